@@ -1,0 +1,65 @@
+"""Single-point kinematics at Python-float speed (the ``math`` module, no numpy).
+
+For a controller loop or an interactive tool that asks one point at a time: the
+same closed-form kernels as :mod:`kinverify.kinematics` (one source of truth),
+evaluated on floats, a few hundred nanoseconds a call. Inputs must be finite
+floats; a posture out of reach or out of stroke raises the same errors, with the
+same messages, as the vectorized functions (by asking them to explain it).
+Points are (x, z) in mm in the device frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+from . import _kernels as kernels
+from . import kinematics
+from .geometry import DeviceGeometry
+
+__all__ = ["centre_from_counts", "counts_from_centre"]
+
+_sqrt = math.sqrt  # raises ValueError on a negative radicand: the slow path explains
+_trig_from_lengths = kernels.trig_from_lengths
+_trig_from_centre = kernels.trig_from_centre
+_lengths_from_trig = kernels.lengths_from_trig
+
+
+def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, float]:
+    """Blade centre C (x, z), mm in the device frame, from encoder counts E1, E2.
+
+    Raises
+    ------
+    StrokeLimitError, UnreachableError, InvalidInputError
+    """
+    k = g.constants
+    r1 = k.r1_home + k.kappa1 * e1
+    r2 = k.r2_home + k.kappa2 * e2
+    if k.r1_lo <= r1 <= k.r1_hi and k.r2_lo <= r2 <= k.r2_hi:
+        try:
+            s1, c1, s2, c2 = _trig_from_lengths(k, r1, r2, _sqrt)
+        except ValueError:  # negative radicand (cannot be assembled) or NaN input
+            pass
+        else:
+            return k.R * s1 + k.L * c2, k.R * c1 - k.L * s2
+    kinematics.centre_from_counts(g, e1, e2)  # raises the detailed error
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def counts_from_centre(g: DeviceGeometry, x: float, z: float) -> tuple[float, float]:
+    """Float encoder counts (E1, E2) that put the blade centre C at (x, z), mm, device frame.
+
+    Raises
+    ------
+    UnreachableError, StrokeLimitError, InvalidInputError
+    """
+    k = g.constants
+    try:
+        s1, c1, s2, c2 = _trig_from_centre(k, x, z, _sqrt)
+        r1, r2 = _lengths_from_trig(k, s1, c1, s2, c2, _sqrt)
+    except (ValueError, ZeroDivisionError):  # out of reach, or the target is O itself
+        pass
+    else:
+        if k.r1_lo <= r1 <= k.r1_hi and k.r2_lo <= r2 <= k.r2_hi:
+            return (r1 - k.r1_home) / k.kappa1, (r2 - k.r2_home) / k.kappa2
+    kinematics.counts_from_centre(g, x, z)  # raises the detailed error
+    raise AssertionError("unreachable")  # pragma: no cover
