@@ -7,11 +7,11 @@ import math
 
 import numpy as np
 import pytest
-from conftest import GEOMETRY, counts_in_stroke, lengths_in_stroke, random_lengths
 from hypothesis import given
 from scipy.optimize import least_squares
 
 import kinverify as kv
+from conftest import GEOMETRY, counts_in_stroke, lengths_in_stroke, random_lengths
 
 G = GEOMETRY
 POINT6_HOME = (24.987, 25.354)  # the paper's point 6, home frame (Table 3)
@@ -158,7 +158,7 @@ def test_fk_agrees_with_numerical_loop_closure():
 # ------------------------------------------------------------------ arrays
 def test_batches_broadcast_and_blocks_agree():
     r1, r2 = random_lengths(20_000, seed=3)  # larger than one evaluation block
-    x, z = kv.centre_from_counts(G, *kv.counts_from_lengths(G, r1, r2))
+    x, _ = kv.centre_from_counts(G, *kv.counts_from_lengths(G, r1, r2))
     x2 = np.array([kv.scalar.centre_from_counts(G, *map(float, kv.counts_from_lengths(
         G, a, b)))[0] for a, b in zip(r1[:50], r2[:50], strict=True)])
     assert np.abs(x[:50] - x2).max() < 1e-12

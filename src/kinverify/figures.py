@@ -10,6 +10,7 @@ import io
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
@@ -21,7 +22,7 @@ from .workspace import Workspace
 __all__ = ["save_figure", "workspace_figure"]
 
 
-def _draw_linkage(ax, g: DeviceGeometry) -> None:  # noqa: ANN001 - matplotlib Axes
+def _draw_linkage(ax: Axes, g: DeviceGeometry) -> None:
     """The home posture's links and actuators, device frame."""
     home = forward(g, angles=(0.0, 0.0))
     px, pz = 0.0, g.R
