@@ -1,0 +1,70 @@
+#!/usr/bin/env python3
+"""Developer entry point; needs only Python 3.11+ on the machine.
+
+    python3 dev.py verify [ARGS]   run `kinverify verify` (the main job) on the embedded example
+    python3 dev.py test [ARGS]     run the test suite (pytest ARGS)
+    python3 dev.py lint            run ruff
+    python3 dev.py bench           run the benchmarks in bench/
+    python3 dev.py kinverify ARGS  run any kinverify command
+
+Each creates `.venv` beside this file on first use and installs the package into it
+(editable, with the test extras), again whenever pyproject.toml changes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
+STAMP = VENV / ".kinverify-installed"
+
+
+def _ensure_env() -> None:
+    if sys.version_info < (3, 11):
+        sys.exit(f"dev.py: error: Python >= 3.11 needed, this is {sys.version.split()[0]}")
+    wanted = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    if STAMP.exists() and STAMP.read_text() == wanted and (BIN / "kinverify").exists():
+        return
+    if not (BIN / "python").exists():
+        print("dev.py: creating .venv", file=sys.stderr)
+        venv.EnvBuilder(with_pip=True, clear=False).create(VENV)
+    print("dev.py: installing kinverify and its test tools into .venv", file=sys.stderr)
+    pip = [str(BIN / "python"), "-m", "pip", "--disable-pip-version-check", "-q"]
+    subprocess.run([*pip, "install", "-e", f"{ROOT}[test]"], check=True)
+    STAMP.write_text(wanted)
+
+
+def _run(cmd: list[str]) -> int:
+    return subprocess.call(cmd, cwd=ROOT)
+
+
+def main(argv: list[str]) -> int:
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0 if argv else 2
+    what, rest = argv[0], argv[1:]
+    _ensure_env()
+    if what == "verify":
+        return _run([str(BIN / "kinverify"), "verify", *rest])
+    if what == "kinverify":
+        return _run([str(BIN / "kinverify"), *rest])
+    if what == "test":
+        return _run([str(BIN / "python"), "-m", "pytest", *rest])
+    if what == "lint":
+        return _run([str(BIN / "ruff"), "check", ".", *rest])
+    if what == "bench":
+        return _run([str(BIN / "python"), "bench/bench_kinematics.py", *rest])
+    print(f"dev.py: error: unknown command '{what}' (verify, test, lint, bench, kinverify)",
+          file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
