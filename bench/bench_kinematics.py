@@ -23,20 +23,22 @@ def _best(fn, repeat: int, number: int) -> float:
     return min(timeit.repeat(fn, repeat=repeat, number=number)) / number
 
 
+def _batch_cases(e1: np.ndarray, e2: np.ndarray) -> dict:
+    x, z = kv.centre_from_counts(G, e1, e2)
+    return {
+        "FK counts -> C (centre_from_counts)": lambda: kv.centre_from_counts(G, e1, e2),
+        "IK C -> counts (counts_from_centre)": lambda: kv.counts_from_centre(G, x, z),
+        "FK counts -> every coordinate (forward)": lambda: kv.forward(G, counts=(e1, e2)),
+        "IK C -> every coordinate (inverse)": lambda: kv.inverse(G, x, z),
+    }
+
+
 def batch_rows() -> list[tuple[str, int, float]]:
     rng = np.random.default_rng(0)
     rows = []
     for n in (1_000, 100_000, 1_000_000):
-        e1 = rng.uniform(-11_000, 11_000, n)
-        e2 = rng.uniform(-11_000, 11_000, n)
-        x, z = kv.centre_from_counts(G, e1, e2)
+        cases = _batch_cases(rng.uniform(-11_000, 11_000, n), rng.uniform(-11_000, 11_000, n))
         number = max(1, 200_000 // n)
-        cases = {
-            "FK counts -> C (centre_from_counts)": lambda: kv.centre_from_counts(G, e1, e2),
-            "IK C -> counts (counts_from_centre)": lambda: kv.counts_from_centre(G, x, z),
-            "FK counts -> every coordinate (forward)": lambda: kv.forward(G, counts=(e1, e2)),
-            "IK C -> every coordinate (inverse)": lambda: kv.inverse(G, x, z),
-        }
         for name, fn in cases.items():
             rows.append((name, n, n / _best(fn, repeat=7, number=number)))
     return rows

@@ -25,7 +25,8 @@ from .examples import paper_targets
 from .geometry import DeviceGeometry, load_geometry
 from .kinematics import Posture, forward, inverse
 
-_out = Console(highlight=False)
+# Tables keep their shape when piped: 120 columns unless a terminal says otherwise.
+_out = Console(highlight=False, width=None if sys.stdout.isatty() else 120)
 
 # ------------------------------------------------------------------ shared options
 _device_option = click.option(
