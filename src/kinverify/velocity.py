@@ -76,8 +76,8 @@ def task_jacobian(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike,
 
 
 def _actuator_terms(g: DeviceGeometry, s1: Array, c1: Array, s2: Array,
-                    c2: Array) -> tuple[Array, Array, Array, Array]:
-    """(r1, r2, dr1/dtheta1, [dr2/dtheta1, dr2/dtheta2] numerators) of eq. 8 and corrected 11."""
+                    c2: Array) -> tuple[Array, Array, Array]:
+    """(r2, dr1/dtheta1, r2 * [dr2/dtheta1, dr2/dtheta2]) of eq. 8 and eq. 10."""
     k = g.constants
     sin_t1_t0 = s1 * k.cos0 - c1 * k.sin0
     cos_t1_t0 = c1 * k.cos0 + s1 * k.sin0
@@ -86,7 +86,7 @@ def _actuator_terms(g: DeviceGeometry, s1: Array, c1: Array, s2: Array,
     b = g.R * c1 - g.L2 * s2
     r2 = np.hypot(a, b)
     dr1_dt1 = 0.5 * k.K2 * cos_t1_t0 / r1  # L1 R1 cos(theta1 - theta0) / r1, eq. 8
-    return r1, r2, dr1_dt1, np.stack([a * g.R * c1 - b * g.R * s1,
+    return r2, dr1_dt1, np.stack([a * g.R * c1 - b * g.R * s1,
                                       -(a * g.L2 * s2 + b * g.L2 * c2)], axis=-1)
 
 
@@ -98,7 +98,7 @@ def actuator_jacobian(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike) -
     ``r2 dr2/dtheta1 = a R c1 - b R s1``, ``r2 dr2/dtheta2 = -(a L2 s2 + b L2 c2)``.
     """
     s1, c1, s2, c2 = _trig(theta1, theta2)
-    _, r2, d11, n2 = _actuator_terms(g, s1, c1, s2, c2)
+    r2, d11, n2 = _actuator_terms(g, s1, c1, s2, c2)
     return _matrix(d11, np.zeros_like(d11), n2[..., 0] / r2, n2[..., 1] / r2)
 
 
