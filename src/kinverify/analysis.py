@@ -1,0 +1,244 @@
+"""The verification analysis of a measurement campaign: every statistic, and what they say.
+
+:func:`analyze` runs, on nominal vs measured points of any mechanism:
+
+1. the position error per observation (3-D distance and components) and its descriptive set;
+2. the regression of the error on the nominal coordinates that vary (the paper's Table 4);
+3. the 2^2 factorial analysis with centre points, when the campaign is one (Minitab's);
+4. the Anderson-Darling test of the regression's residuals (the paper's Fig. 13);
+5. ISO 9283 AP and RP per point, when points are replicated;
+6. the best-fit registration that separates frame misalignment from mechanism error;
+7. the upper normal tolerance bound of the error, beside the observed maximum;
+
+and words conclusions from the numbers. A section that does not apply to the campaign (no
+factorial design, no replicates, too few observations) is ``None`` with the reason in
+:attr:`Analysis.notes`, never an exception.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import KinverifyError
+from .measurements import AXES, MeasurementSet
+from .registration import Registration, register
+from .stats.descriptive import Descriptive, describe
+from .stats.factorial import Factorial, analyze_factorial, design_from_data
+from .stats.iso9283 import PoseStatistics, iso9283
+from .stats.normality import Normality, anderson_darling
+from .stats.regression import Regression, regress
+from .stats.tolerance import ToleranceBound, upper_tolerance_bound
+
+__all__ = ["Analysis", "analyze"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Analysis:
+    """Everything :func:`analyze` computed; ``None`` sections are explained in ``notes``."""
+
+    measurements: MeasurementSet
+    alpha: float
+    error: NDArray[np.float64]
+    error_stats: Descriptive
+    predictors: tuple[str, ...]
+    regression: Regression | None
+    factorial: Factorial | None
+    normality: Normality | None
+    iso: dict[str, PoseStatistics] | None
+    registration: Registration | None
+    tolerance: ToleranceBound
+    notes: dict[str, str]
+    conclusions: tuple[str, ...]
+
+    @property
+    def worst(self) -> tuple[str, int, float]:
+        """(point, replicate, error in mm) of the largest error."""
+        i = int(np.argmax(self.error))
+        return self.measurements.point[i], int(self.measurements.replicate[i]), float(
+            self.error[i])
+
+    def as_dict(self) -> dict:
+        """Every number, JSON-ready (the document of ``kinverify analyze --json``)."""
+        m = self.measurements
+        s = self.error_stats
+        comp = m.errors
+        doc: dict = {
+            "source": m.source, "frame": m.frame, "n": len(m), "points": m.points,
+            "alpha": self.alpha,
+            "error": s.as_dict() | {"worst": {"point": self.worst[0],
+                                              "replicate": self.worst[1],
+                                              "error": self.worst[2]}},
+            "components": {a: describe(comp[:, k]).as_dict() for k, a in enumerate(AXES)},
+            "observations": [
+                {"point": m.point[i], "role": m.role[i], "replicate": int(m.replicate[i]),
+                 "order": int(m.order[i]), "nominal": m.nominal[i].tolist(),
+                 "measured": m.measured[i].tolist(), "delta": comp[i].tolist(),
+                 "error": float(self.error[i])} for i in range(len(m))],
+            "predictors": list(self.predictors),
+            "regression": self.regression.as_dict() if self.regression else None,
+            "factorial": self.factorial.as_dict() if self.factorial else None,
+            "anderson_darling": self.normality.as_dict() if self.normality else None,
+            "iso9283": {p: v.as_dict() for p, v in self.iso.items()} if self.iso else None,
+            "registration": self.registration.as_dict() if self.registration else None,
+            "tolerance_bound": self.tolerance.bound,
+            "tolerance": self.tolerance.as_dict(),
+            "notes": self.notes,
+            "conclusions": list(self.conclusions),
+        }
+        return doc
+
+
+def _fmt_p(p: float) -> str:
+    return "p < 0.001" if p < 0.001 else f"p = {p:.3f}"
+
+
+def _conclusions(a: Analysis) -> tuple[str, ...]:
+    m, s = a.measurements, a.error_stats
+    out = []
+    wp, wr, we = a.worst
+    out.append(
+        f"The position error (3-D distance measured - nominal, n = {s.count}) has mean "
+        f"{s.mean:.3f} mm and ranges from {s.minimum:.3f} to {s.maximum:.3f} mm (range "
+        f"{s.range:.3f} mm); the largest, {we:.3f} mm, is at point {wp} (replicate {wr}). "
+        f"The error's range is not its bound: every error is below {s.maximum:.3f} mm, not "
+        f"below {s.range:.3f} mm.")
+    if a.regression is not None:
+        r = a.regression
+        sig = [k for k in a.predictors if r.terms[k].p < a.alpha]
+        terms = ", ".join(f"{k}: {r.terms[k].coef:+.4g} mm/mm ({_fmt_p(r.terms[k].p)})"
+                          for k in a.predictors)
+        lo = m.nominal.min(axis=0)
+        hi = m.nominal.max(axis=0)
+        corners = np.array(np.meshgrid(*[[lo[AXES.index(k)], hi[AXES.index(k)]]
+                                         for k in a.predictors])).reshape(len(a.predictors), -1)
+        pred = r.predict(**{k: corners[i] for i, k in enumerate(a.predictors)})
+        j = int(np.argmax(pred))
+        where = ", ".join(f"{k} = {corners[i, j]:.1f}" for i, k in enumerate(a.predictors))
+        verdict = (f"the error depends on position: {', '.join(sig)} significant at alpha = "
+                   f"{a.alpha:g}" if sig else f"no coordinate is significant at alpha = "
+                   f"{a.alpha:g}")
+        out.append(f"Regression of the error on the nominal {', '.join(a.predictors)} "
+                   f"(R-sq {r.r_squared:.1%}, R-sq(pred) {r.r_squared_pred:.1%}, S = "
+                   f"{r.s:.4f} mm): {terms}; {verdict}. The fitted error is largest, "
+                   f"{pred[j]:.3f} mm, at the corner of the measured region where {where} mm.")
+    if a.factorial is not None:
+        f = a.factorial
+        fa, fb = f.design.factors
+        names = {"A": f"A ({fa})", "B": f"B ({fb})", "AB": f"AB ({fa} x {fb})"}
+        sig = [names[k] for k in ("A", "B", "AB") if k in f.rows and f.rows[k].p is not None
+               and f.rows[k].p < a.alpha]
+        not_sig = [f"{names[k]} ({_fmt_p(f.rows[k].p)})" for k in ("A", "B", "AB")
+                   if k in f.rows and f.rows[k].p is not None and f.rows[k].p >= a.alpha]
+        text = (f"Factorial analysis (2^2 with {int(f.design.center.sum())} centre "
+                f"observations): significant at alpha = {a.alpha:g}: "
+                f"{', '.join(sig) if sig else 'none'}")
+        if not_sig:
+            text += f"; not significant: {', '.join(not_sig)}"
+        out.append(text + ".")
+        if "curvature" in f.rows and f.center_mean is not None:
+            c = f.rows["curvature"]
+            corner_mean = float(np.mean(list(f.cell_means.values())))
+            if c.p is not None and c.p < a.alpha:
+                out.append(
+                    f"Curvature is significant ({_fmt_p(c.p)}): the mean error at the centre, "
+                    f"{f.center_mean:.3f} mm, differs from the corners' average, "
+                    f"{corner_mean:.3f} mm, by {f.center_mean - corner_mean:+.3f} mm, so a "
+                    "plane in the coordinates (the linear regression) does not describe the "
+                    "error inside the region.")
+            elif c.p is not None:
+                out.append(f"Curvature is not significant ({_fmt_p(c.p)}): the centre's mean "
+                           f"error, {f.center_mean:.3f} mm, is in line with the corners' "
+                           f"{corner_mean:.3f} mm.")
+    if a.normality is not None:
+        nm = a.normality
+        out.append(f"Anderson-Darling test of the regression residuals: A^2 = {nm.a2:.3f}, "
+                   f"{_fmt_p(nm.p)}: " + ("no evidence against normality at 0.05."
+                                          if nm.p >= 0.05 else
+                                          "the residuals are not normal at 0.05."))
+    if a.registration is not None:
+        g = a.registration
+        angle, axis = g.angle_axis
+        t = g.translation
+        out.append(
+            f"A best-fit rigid {'similarity ' if 'scale' not in g.locked else ''}transform of "
+            f"the measuring frame (rotation {angle:.3f} deg about [{axis[0]:.2f}, "
+            f"{axis[1]:.2f}, {axis[2]:.2f}], translation [{t[0]:.3f}, {t[1]:.3f}, "
+            f"{t[2]:.3f}] mm) removes {g.explained_share:.1%} of the mean-square error: the "
+            f"rms error falls from {np.sqrt(np.mean(g.before**2)):.3f} to "
+            f"{np.sqrt(np.mean(g.after**2)):.3f} mm (max {g.after.max():.3f} mm). That "
+            "remainder is what the mechanism and the instrument owe; the rest a better "
+            "work-object frame would remove.")
+    if a.iso is not None:
+        ap = max(a.iso.values(), key=lambda v: v.ap)
+        rp = max(a.iso.values(), key=lambda v: v.rp)
+        cycles = min(v.n for v in a.iso.values())
+        out.append(f"ISO 9283: the worst accuracy AP is {ap.ap:.3f} mm at point {ap.point}, "
+                   f"the worst repeatability RP {rp.rp:.3f} mm at point {rp.point}"
+                   + (f" (from {cycles} cycles per point; ISO 9283 prescribes 30)."
+                      if cycles < 30 else "."))
+    tb = a.tolerance
+    pooled = (" It pools all positions, and the error depends on position: it bounds the "
+              "campaign's mix of points, not any one point." if a.regression is not None and any(
+                  a.regression.terms[k].p < a.alpha for k in a.predictors) else "")
+    out.append(f"With {tb.confidence:.0%} confidence, {tb.coverage:.0%} of errors lie below "
+               f"{tb.bound:.3f} mm (normal tolerance bound, k = {tb.k:.3f}, n = {tb.n}); the "
+               f"observed maximum {tb.maximum:.3f} mm covers {tb.coverage:.0%} with only "
+               f"{tb.maximum_confidence:.0%} confidence.{pooled}")
+    return tuple(out)
+
+
+def analyze(m: MeasurementSet, *, alpha: float = 0.01, coverage: float = 0.99,
+            confidence: float = 0.95, lock: tuple[str, ...] = (),
+            scale: bool = False) -> Analysis:
+    """Run every analysis that applies to a campaign.
+
+    Parameters
+    ----------
+    m : MeasurementSet
+    alpha : float
+        Significance level of the tests (the paper's 0.01).
+    coverage, confidence : float
+        Of the tolerance bound (99 % coverage with 95 % confidence by default).
+    lock : tuple of str
+        Registration degrees of freedom held at zero (rx, ry, rz, tx, ty, tz).
+    scale : bool
+        Let the registration fit a scale factor.
+    """
+    error = np.linalg.norm(m.errors, axis=1)
+    notes: dict[str, str] = {}
+    varying = tuple(a for k, a in enumerate(AXES) if np.ptp(m.nominal[:, k]) > 0)
+    regression = normality = factorial = iso = registration = None
+    try:
+        regression = regress(error, {a: m.nominal[:, AXES.index(a)] for a in varying})
+    except KinverifyError as e:
+        notes["regression"] = f"not computed: {e}"
+    if regression is not None:
+        try:
+            normality = anderson_darling(regression.residuals)
+        except KinverifyError as e:
+            notes["anderson_darling"] = f"not computed: {e}"
+    else:
+        notes["anderson_darling"] = "not computed: no regression residuals"
+    if len(varying) >= 2:
+        try:
+            factorial = analyze_factorial(error, design_from_data(m, varying[:2]))  # type: ignore[arg-type]
+        except KinverifyError as e:
+            notes["factorial"] = f"not a factorial campaign: {e}"
+    else:
+        notes["factorial"] = "not a factorial campaign: fewer than two nominal axes vary"
+    try:
+        iso = iso9283(m)
+    except KinverifyError as e:
+        notes["iso9283"] = f"not computed: {e}"
+    try:
+        registration = register(m.nominal, m.measured, scale=scale, lock=lock)
+    except KinverifyError as e:
+        notes["registration"] = f"not computed: {e}"
+    partial = Analysis(m, alpha, error, describe(error), varying, regression, factorial,
+                       normality, iso, registration,
+                       upper_tolerance_bound(error, coverage=coverage, confidence=confidence),
+                       notes, ())
+    return dataclasses.replace(partial, conclusions=_conclusions(partial))

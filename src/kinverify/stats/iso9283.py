@@ -1,0 +1,73 @@
+"""ISO 9283 pose accuracy AP and pose repeatability RP, per commanded point (positions only).
+
+For a point commanded at c and reached n times at x_i (here: commanded = nominal):
+barycentre x̄ = mean(x_i); AP = |x̄ - c| with components AP_x = x̄_x - c_x, ...;
+l_i = |x_i - x̄|, RP = mean(l) + 3 S_l with S_l the sample standard deviation of l.
+ISO 9283 prescribes 30 cycles; with fewer, RP is computed all the same and flagged.
+The per-axis spread ``3 s_x`` is reported beside RP (ISO 9283 defines no per-axis RP).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..measurements import MeasurementSet
+
+__all__ = ["ISO_CYCLES", "PoseStatistics", "iso9283"]
+
+#: The number of cycles ISO 9283 prescribes for AP and RP.
+ISO_CYCLES = 30
+
+
+@dataclasses.dataclass(frozen=True)
+class PoseStatistics:
+    """AP, RP and their components at one point, mm."""
+
+    point: str
+    n: int
+    ap: float
+    ap_xyz: tuple[float, float, float]
+    rp: float
+    l_mean: float
+    l_sd: float
+    spread_xyz: tuple[float, float, float]
+    barycentre: tuple[float, float, float]
+
+    @property
+    def iso_cycles(self) -> bool:
+        """Whether the point has the 30 cycles ISO 9283 prescribes."""
+        return self.n >= ISO_CYCLES
+
+    def as_dict(self) -> dict:
+        return {"ap": self.ap, "ap_x": self.ap_xyz[0], "ap_y": self.ap_xyz[1],
+                "ap_z": self.ap_xyz[2], "rp": self.rp, "l_mean": self.l_mean, "s_l": self.l_sd,
+                "spread_3s": list(self.spread_xyz), "barycentre": list(self.barycentre),
+                "n": self.n, "iso_cycles": self.iso_cycles}
+
+
+def iso9283(m: MeasurementSet) -> dict[str, PoseStatistics]:
+    """AP and RP of every point of a campaign.
+
+    Raises
+    ------
+    DatasetError
+        A point with fewer than 2 replicates (RP needs a spread).
+    """
+    m.require_replicates(2, "ISO 9283 repeatability")
+    out = {}
+    for p in m.points:
+        idx = m.indices(p)
+        x = m.measured[idx]
+        c = m.nominal[idx[0]]
+        bary = x.mean(axis=0)
+        dist = np.linalg.norm(x - bary, axis=1)
+        s_l = float(np.std(dist, ddof=1))
+        out[p] = PoseStatistics(
+            point=p, n=len(idx), ap=float(np.linalg.norm(bary - c)),
+            ap_xyz=tuple(float(v) for v in bary - c),  # type: ignore[arg-type]
+            rp=float(dist.mean() + 3.0 * s_l), l_mean=float(dist.mean()), l_sd=s_l,
+            spread_xyz=tuple(float(v) for v in 3.0 * x.std(axis=0, ddof=1)),  # type: ignore[arg-type]
+            barycentre=tuple(float(v) for v in bary))  # type: ignore[arg-type]
+    return out

@@ -1,0 +1,68 @@
+"""Normality of residuals: Anderson-Darling test and the normal probability plot's data.
+
+The statistic A^2 is the unadjusted one Minitab prints; its p-value comes from the
+small-sample adjusted A*^2 = A^2 (1 + 0.75/n + 2.25/n^2) (D'Agostino and Stephens), as
+statsmodels' ``normal_ad`` computes it. Plot positions are Minitab's median ranks
+(i - 0.3)/(n + 0.4).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import stats
+from statsmodels.stats.diagnostic import normal_ad
+
+from ..errors import InvalidInputError
+
+__all__ = ["Normality", "anderson_darling"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Normality:
+    """Anderson-Darling result and normal-probability-plot data.
+
+    Attributes
+    ----------
+    a2 : float
+        The Anderson-Darling statistic (unadjusted).
+    p : float
+        Its p-value for "the data are normal" (mean and variance estimated).
+    n : int
+    mean, sd : float
+        The fitted normal (the plot's straight line).
+    sorted_values : ndarray
+        The data in increasing order.
+    percent : ndarray
+        Median-rank plot positions, percent.
+    theoretical : ndarray
+        Standard normal quantiles of those positions.
+    """
+
+    a2: float
+    p: float
+    n: int
+    mean: float
+    sd: float
+    sorted_values: NDArray[np.float64]
+    percent: NDArray[np.float64]
+    theoretical: NDArray[np.float64]
+
+    def as_dict(self) -> dict:
+        return {"a2": self.a2, "p": self.p, "n": self.n, "mean": self.mean, "sd": self.sd,
+                "plot": {"value": self.sorted_values.tolist(), "percent": self.percent.tolist()}}
+
+
+def anderson_darling(values: ArrayLike) -> Normality:
+    """Anderson-Darling normality test of a sample (n >= 8, as the p-value formula needs)."""
+    x = np.asarray(values, dtype=np.float64).ravel()
+    if x.size < 8:
+        raise InvalidInputError(f"the Anderson-Darling p-value needs at least 8 values, got "
+                                f"{x.size}", name="values")
+    a2, p = normal_ad(x)
+    n = x.size
+    ranks = (np.arange(1, n + 1) - 0.3) / (n + 0.4)
+    return Normality(float(a2), float(p), n, float(x.mean()), float(x.std(ddof=1)), np.sort(x),
+                     100.0 * ranks, stats.norm.ppf(ranks))
