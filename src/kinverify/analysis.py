@@ -22,9 +22,9 @@ import dataclasses
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import KinverifyError
+from .errors import InvalidInputError, KinverifyError
 from .measurements import AXES, MeasurementSet
-from .registration import Registration, register
+from .registration import DOF, Registration, register
 from .stats.descriptive import Descriptive, describe
 from .stats.factorial import Factorial, analyze_factorial, design_from_data
 from .stats.iso9283 import PoseStatistics, iso9283
@@ -68,9 +68,10 @@ class Analysis:
         doc: dict = {
             "source": m.source, "frame": m.frame, "n": len(m), "points": m.points,
             "alpha": self.alpha,
-            "error": s.as_dict() | {"worst": {"point": self.worst[0],
-                                              "replicate": self.worst[1],
-                                              "error": self.worst[2]}},
+            "error": s.as_dict() | {
+                "min": s.minimum, "max": s.maximum,
+                "worst": {"point": self.worst[0], "replicate": self.worst[1],
+                          "error": self.worst[2]}},
             "components": {a: describe(comp[:, k]).as_dict() for k, a in enumerate(AXES)},
             "observations": [
                 {"point": m.point[i], "role": m.role[i], "replicate": int(m.replicate[i]),
@@ -207,6 +208,10 @@ def analyze(m: MeasurementSet, *, alpha: float = 0.01, coverage: float = 0.99,
     scale : bool
         Let the registration fit a scale factor.
     """
+    unknown = [d for d in lock if d not in DOF[:6]]
+    if unknown:
+        raise InvalidInputError(f"unknown degree of freedom {unknown[0]!r} (lockable: "
+                                f"{', '.join(DOF[:6])})", name="lock")
     error = np.linalg.norm(m.errors, axis=1)
     notes: dict[str, str] = {}
     varying = tuple(a for k, a in enumerate(AXES) if np.ptp(m.nominal[:, k]) > 0)

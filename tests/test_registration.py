@@ -1,0 +1,93 @@
+"""Registration: synthetic campaigns with a known rotation, offset, scale and noise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from kinverify.errors import InvalidInputError
+from kinverify.registration import DegenerateRegistrationError, register
+
+
+def _truth(rng, n=40, angles=(0.8, -0.5, 1.7), t=(1.5, -2.0, 0.7), s=1.0, noise=0.0):
+    rot = Rotation.from_euler("xyz", angles, degrees=True)
+    p = rng.uniform(-60, 60, (n, 3))
+    q = s * rot.apply(p) + np.array(t) + rng.normal(0, noise, (n, 3)) if noise else \
+        s * rot.apply(p) + np.array(t)
+    return p, q, rot
+
+
+def test_exact_recovery_without_noise():
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        angles = rng.uniform(-20, 20, 3)
+        t = rng.uniform(-50, 50, 3)
+        p, q, rot = _truth(rng, angles=angles, t=t)
+        r = register(p, q)
+        assert np.abs(r.rotation - rot.as_matrix()).max() < 1e-12
+        assert np.abs(r.translation - t).max() < 1e-9
+        assert r.rotation_deg == pytest.approx(list(angles), abs=1e-9)
+        assert r.after.max() < 1e-9 and r.success
+
+
+def test_recovery_within_the_noise():
+    rng = np.random.default_rng(12)
+    sigma = 0.02
+    p, q, _ = _truth(rng, n=60, noise=sigma)
+    r = register(p, q)
+    truth = dict(zip(("rx", "ry", "rz", "tx", "ty", "tz"), (0.8, -0.5, 1.7, 1.5, -2.0, 0.7),
+                     strict=True))
+    for k, v in truth.items():
+        assert abs(r.parameters[k] - v) < 4 * r.standard_errors[k], k
+    rms = np.sqrt(np.mean(r.after**2))
+    assert rms == pytest.approx(sigma * np.sqrt(3 * (60 * 3 - 6) / (60 * 3)), rel=0.15)
+
+
+def test_scale_is_fitted_only_when_asked():
+    rng = np.random.default_rng(13)
+    p, q, _ = _truth(rng, s=1.002)
+    assert register(p, q, scale=True).scale == pytest.approx(1.002, abs=1e-12)
+    fixed = register(p, q)
+    assert fixed.scale == 1.0 and "scale" in fixed.locked and fixed.after.max() > 0.05
+
+
+def test_locked_degrees_of_freedom():
+    rng = np.random.default_rng(14)
+    p, q, _ = _truth(rng, angles=(0.0, 0.0, 2.5), t=(1.0, 2.0, 0.0))
+    r = register(p, q, lock=("rx", "ry", "tz"))
+    assert (r.parameters["rx"], r.parameters["ry"], r.parameters["tz"]) == (0.0, 0.0, 0.0)
+    assert r.parameters["rz"] == pytest.approx(2.5, abs=1e-9)
+    assert r.after.max() < 1e-9 and "rx" not in r.standard_errors
+    # locking a DOF the data need leaves a residual
+    p2, q2, _ = _truth(rng, angles=(1.0, 0.0, 0.0))
+    assert register(p2, q2, lock=("rx",)).after.max() > 0.1
+
+
+def test_angle_axis_inverse_and_share():
+    rng = np.random.default_rng(15)
+    p, q, rot = _truth(rng)
+    r = register(p, q)
+    angle, axis = r.angle_axis
+    rv = rot.as_rotvec()
+    assert angle == pytest.approx(np.degrees(np.linalg.norm(rv)), rel=1e-9)
+    assert axis == pytest.approx(list(rv / np.linalg.norm(rv)), abs=1e-9)
+    assert np.abs(r.measured2nominal(r.nominal2measured(p)) - p).max() < 1e-9
+    assert r.explained_share == pytest.approx(1.0, abs=1e-12)
+
+
+def test_planar_nominal_points_suffice_collinear_do_not():
+    rng = np.random.default_rng(16)
+    p, q, _ = _truth(rng)
+    p[:, 1] = 0.0  # all nominal points in one plane, as in the paper's campaign
+    q = Rotation.from_euler("z", 1.0, degrees=True).apply(p) + np.array([0.1, 0.2, 0.3])
+    assert register(p, q).parameters["rz"] == pytest.approx(1.0, abs=1e-9)
+    line = np.outer(np.arange(6.0), [1.0, 2.0, 0.5])
+    with pytest.raises(DegenerateRegistrationError, match="are collinear"):
+        register(line, line + 1.0)
+    assert register(line, line + 1.0, lock=("rx", "ry", "rz")).translation == \
+        pytest.approx([1.0, 1.0, 1.0])
+    with pytest.raises(InvalidInputError, match="unknown degree of freedom 'rq'"):
+        register(p, q, lock=("rq",))
+    with pytest.raises(InvalidInputError, match="differ in shape"):
+        register(p, q[:-1])
