@@ -10,6 +10,7 @@ prints that line and exits with code 2.
 from __future__ import annotations
 
 __all__ = [
+    "DatasetError",
     "DeviceFileError",
     "InvalidInputError",
     "KinverifyError",
@@ -139,3 +140,23 @@ class SingularPostureError(KinverifyError, ValueError):
         self.condition_number = condition_number
         self.limit = limit
         self.index = index
+
+
+class DatasetError(KinverifyError, ValueError):
+    """A measurement file that cannot be used as it is.
+
+    The message reads ``"<file>, line <n>, column <name>: <detail>"``.
+
+    Attributes
+    ----------
+    path : str
+    line : int or None
+        1-based line in the file (comments included).
+    column : str or None
+    """
+
+    def __init__(self, detail: str, *, path: str, line: int | None = None,
+                 column: str | None = None) -> None:
+        where = path + (f", line {line}" if line else "") + (f", column {column}" if column else "")
+        super().__init__(f"{where}: {detail}")
+        self.path, self.line, self.column, self.detail = path, line, column, detail

@@ -25,7 +25,6 @@ replicates ask :meth:`MeasurementSet.require_replicates`, which names the point.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from collections.abc import Iterable
@@ -34,7 +33,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import KinverifyError
+from .csvfile import number as _number
+from .csvfile import read_table as _rows
+from .csvfile import whole as _whole
+from .errors import DatasetError
 
 __all__ = [
     "ROLES",
@@ -51,69 +53,6 @@ _REQUIRED = ("point", "role", "replicate", "nominal_x", "nominal_y", "nominal_z"
              "measured_x", "measured_y", "measured_z")
 _OPTIONAL = ("run_order", "e1", "e2", "frame", "description")
 AXES = ("x", "y", "z")
-
-
-class DatasetError(KinverifyError, ValueError):
-    """A measurement file that cannot be used as it is.
-
-    The message reads ``"<file>, line <n>, column <name>: <detail>"``.
-
-    Attributes
-    ----------
-    path : str
-    line : int or None
-        1-based line in the file (comments included).
-    column : str or None
-    """
-
-    def __init__(self, detail: str, *, path: str, line: int | None = None,
-                 column: str | None = None) -> None:
-        where = path + (f", line {line}" if line else "") + (f", column {column}" if column else "")
-        super().__init__(f"{where}: {detail}")
-        self.path, self.line, self.column, self.detail = path, line, column, detail
-
-
-def _rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]], str]:
-    """Header and data rows with their 1-based line numbers; comments and blank lines skipped."""
-    source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as e:
-        raise DatasetError(f"cannot read: {e.strerror}", path=source) from None
-    numbered = [(i + 1, line) for i, line in enumerate(text.splitlines())
-                if line.strip() and not line.lstrip().startswith("#")]
-    if not numbered:
-        raise DatasetError("no header row and no data", path=source)
-    parsed = list(csv.reader([line for _, line in numbered]))
-    header = [h.strip() for h in parsed[0]]
-    rows = [(numbered[i][0], [c.strip() for c in parsed[i]]) for i in range(1, len(parsed))]
-    for lineno, cells in rows:
-        if len(cells) != len(header):
-            raise DatasetError(f"{len(cells)} cells, the header has {len(header)}", path=source,
-                               line=lineno)
-    return header, rows, source
-
-
-def _number(cell: str, *, path: str, line: int, column: str) -> float:
-    if cell == "":
-        raise DatasetError("empty cell (not measured yet?)", path=path, line=line, column=column)
-    try:
-        v = float(cell)
-    except ValueError:
-        raise DatasetError(f"'{cell}' is not a number", path=path, line=line,
-                           column=column) from None
-    if not math.isfinite(v):
-        raise DatasetError(f"'{cell}' is not a finite number", path=path, line=line,
-                           column=column)
-    return v
-
-
-def _whole(cell: str, *, path: str, line: int, column: str, positive: bool) -> int:
-    v = _number(cell, path=path, line=line, column=column)
-    if v != int(v) or (positive and v < 1):
-        kind = "a positive whole number" if positive else "a whole number"
-        raise DatasetError(f"'{cell}' is not {kind}", path=path, line=line, column=column)
-    return int(v)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,441 @@
+"""Reading and writing ABB RAPID data: robtarget, wobjdata and tooldata declarations.
+
+Read: ``CONST``, ``PERS`` and ``VAR`` declarations (with ``LOCAL`` or ``TASK`` before them,
+one-dimensional arrays ``{n}``, comments ``!``, line breaks anywhere inside, scientific
+notation such as the ``9E+09`` of unused external axes), and the ``Move`` instructions that say
+which tool and ``\\WObj`` each robtarget was taught with. Positions are mm; orientations are
+RAPID quaternions ``[q1, q2, q3, q4]``, q1 the scalar part (converted only in
+:mod:`kinverify.rotations`). A declaration without a value (``VAR robtarget p;``) has nothing to
+read: it is listed in :attr:`RapidModule.uninitialized`, never silently dropped.
+
+Write: ``tooldata`` and ``wobjdata`` declarations that a user pastes into the controller.
+
+Malformed text is refused with :class:`RapidSyntaxError`: the line and what was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from ..errors import KinverifyError
+from ..rotations import QUATERNION_NORM_TOLERANCE, rotation_from_rapid_quaternion
+
+__all__ = [
+    "RapidModule",
+    "RapidSyntaxError",
+    "RobTarget",
+    "ToolData",
+    "WobjData",
+    "load_rapid",
+    "parse_rapid",
+    "tooldata_declaration",
+    "wobjdata_declaration",
+]
+
+
+class RapidSyntaxError(KinverifyError, ValueError):
+    """RAPID text that cannot be read. Message: ``"<source>, line <n>: <what was expected>"``."""
+
+    def __init__(self, detail: str, *, source: str, line: int) -> None:
+        super().__init__(f"{source}, line {line}: {detail}")
+        self.source, self.line, self.detail = source, line, detail
+
+
+@dataclasses.dataclass(frozen=True)
+class RobTarget:
+    """A robtarget: the TCP's pose in its work object (or the flange's, when taught with tool0).
+
+    Attributes
+    ----------
+    name : str
+        Declared name (``name{i}`` for array elements, 1-based like RAPID).
+    storage : str
+        ``CONST``, ``PERS`` or ``VAR``.
+    trans : ndarray, shape (3,)
+        Position, mm.
+    rot : ndarray, shape (4,)
+        RAPID quaternion [q1, q2, q3, q4], q1 scalar, normalized.
+    robconf : ndarray, shape (4,)
+    extax : ndarray, shape (6,)
+        External axes (9E+09 where unused).
+    line : int
+    tool, wobj : str or None
+        The tool and \\WObj of the first Move instruction that uses it, if any.
+    """
+
+    name: str
+    storage: str
+    trans: NDArray[np.float64]
+    rot: NDArray[np.float64]
+    robconf: NDArray[np.float64]
+    extax: NDArray[np.float64]
+    line: int
+    tool: str | None = None
+    wobj: str | None = None
+
+    @property
+    def rotation(self) -> Rotation:
+        return rotation_from_rapid_quaternion(self.rot)
+
+
+@dataclasses.dataclass(frozen=True)
+class WobjData:
+    """A work object: user frame and object frame, each a position (mm) and RAPID quaternion."""
+
+    name: str
+    storage: str
+    robhold: bool
+    ufprog: bool
+    ufmec: str
+    uframe_trans: NDArray[np.float64]
+    uframe_rot: NDArray[np.float64]
+    oframe_trans: NDArray[np.float64]
+    oframe_rot: NDArray[np.float64]
+    line: int
+
+    def object2world(self) -> NDArray[np.float64]:
+        """4x4 transform of object-frame coordinates to world: uframe composed with oframe."""
+        from ..rotations import transform_from
+
+        user2world = transform_from(rotation_from_rapid_quaternion(self.uframe_rot),
+                                    self.uframe_trans)
+        object2user = transform_from(rotation_from_rapid_quaternion(self.oframe_rot),
+                                     self.oframe_trans)
+        return user2world @ object2user
+
+
+@dataclasses.dataclass(frozen=True)
+class ToolData:
+    """A tool: its TCP frame in the flange frame (mm, RAPID quaternion) and its load."""
+
+    name: str
+    storage: str
+    robhold: bool
+    tframe_trans: NDArray[np.float64]
+    tframe_rot: NDArray[np.float64]
+    mass: float
+    cog: NDArray[np.float64]
+    aom: NDArray[np.float64]
+    inertia: NDArray[np.float64]
+    line: int
+
+
+@dataclasses.dataclass(frozen=True)
+class RapidModule:
+    """Everything read from one RAPID text, in declaration order."""
+
+    source: str
+    robtargets: tuple[RobTarget, ...]
+    wobjs: tuple[WobjData, ...]
+    tools: tuple[ToolData, ...]
+    uninitialized: tuple[tuple[str, str, int], ...]  # (type, name, line)
+
+    def robtarget(self, name: str) -> RobTarget:
+        for r in self.robtargets:
+            if r.name.lower() == name.lower():
+                return r
+        raise KinverifyError(f"{self.source}: no robtarget named '{name}' (found: "
+                             f"{', '.join(r.name for r in self.robtargets) or 'none'})")
+
+
+# ------------------------------------------------------------------ lexing
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+_DECL = re.compile(
+    r"\b(?:(?:LOCAL|TASK)\s+)?(CONST|PERS|VAR)\s+(robtarget|wobjdata|tooldata)\s+"
+    r"([A-Za-z]\w*)\s*(\{\s*\d+\s*\})?\s*(:=\s*([^;]*))?;", re.IGNORECASE)
+_MOVE = re.compile(r"\b(Move(?:L|J|C|LDO|JDO|LSync|JSync))\b([^;]*);", re.IGNORECASE)
+
+
+def _strip_comments(text: str) -> str:
+    """Remove ``!`` comments (outside strings), keeping every newline."""
+    out = []
+    for line in text.split("\n"):
+        in_str = False
+        for i, ch in enumerate(line):
+            if ch == '"':
+                in_str = not in_str
+            elif ch == "!" and not in_str:
+                line = line[:i]
+                break
+        out.append(line)
+    return "\n".join(out)
+
+
+class _Parser:
+    """Recursive descent over one aggregate value, tracking lines for messages."""
+
+    def __init__(self, text: str, offset: int, full: str, source: str, what: str) -> None:
+        self.text, self.pos, self.base, self.full = text, 0, offset, full
+        self.source, self.what = source, what
+
+    def line(self) -> int:
+        return self.full.count("\n", 0, self.base + self.pos) + 1
+
+    def fail(self, expected: str) -> RapidSyntaxError:
+        near = self.text[self.pos:self.pos + 20].strip() or "end of declaration"
+        return RapidSyntaxError(f"{self.what}: expected {expected}, found '{near}'",
+                                source=self.source, line=self.line())
+
+    def skip(self) -> None:
+        while self.pos < len(self.text) and self.text[self.pos].isspace():
+            self.pos += 1
+
+    def value(self) -> Any:
+        self.skip()
+        if self.pos >= len(self.text):
+            raise self.fail("a value")
+        ch = self.text[self.pos]
+        if ch == "[":
+            self.pos += 1
+            items = []
+            self.skip()
+            if self.text[self.pos:self.pos + 1] == "]":
+                self.pos += 1
+                return items
+            while True:
+                items.append(self.value())
+                self.skip()
+                nxt = self.text[self.pos:self.pos + 1]
+                if nxt == ",":
+                    self.pos += 1
+                elif nxt == "]":
+                    self.pos += 1
+                    return items
+                else:
+                    raise self.fail("',' or ']'")
+        if ch == '"':
+            end = self.text.find('"', self.pos + 1)
+            if end < 0:
+                raise self.fail("a closing '\"'")
+            s = self.text[self.pos + 1:end]
+            self.pos = end + 1
+            return s
+        for word, val in (("TRUE", True), ("FALSE", False)):
+            if self.text[self.pos:self.pos + len(word)].upper() == word:
+                self.pos += len(word)
+                return val
+        m = _NUMBER.match(self.text, self.pos)
+        if not m:
+            raise self.fail("a number")
+        self.pos = m.end()
+        return float(m.group())
+
+    def parse(self) -> Any:
+        v = self.value()
+        self.skip()
+        if self.pos != len(self.text):
+            raise self.fail("';' after the value")
+        return v
+
+
+# ------------------------------------------------------------------ structure checks
+def _nums(v: Any, n: int, what: str, fail: Any) -> NDArray[np.float64]:
+    if not (isinstance(v, list) and len(v) == n and all(isinstance(x, float) for x in v)):
+        raise fail(f"{what} as [{n} numbers]", v)
+    return np.array(v, dtype=np.float64)
+
+
+def _quat(v: Any, what: str, fail: Any) -> NDArray[np.float64]:
+    q = _nums(v, 4, f"{what} [q1, q2, q3, q4]", fail)
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        raise fail(f"{what} as a unit quaternion (norm {norm:.6f})", v)
+    return q / norm
+
+
+def _bool(v: Any, what: str, fail: Any) -> bool:
+    if not isinstance(v, bool):
+        raise fail(f"{what} as TRUE or FALSE", v)
+    return v
+
+
+def _pose(v: Any, what: str, fail: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    if not (isinstance(v, list) and len(v) == 2):
+        raise fail(f"{what} as [[x, y, z], [q1, q2, q3, q4]]", v)
+    return _nums(v[0], 3, f"{what} position", fail), _quat(v[1], f"{what} orientation", fail)
+
+
+def _robtarget(v: Any, name: str, storage: str, line: int, fail: Any) -> RobTarget:
+    if not (isinstance(v, list) and len(v) == 4):
+        raise fail("robtarget as [[x, y, z], [q1, q2, q3, q4], [cf1, cf4, cf6, cfx], "
+                   "[eax_a, ..., eax_f]]", v)
+    trans = _nums(v[0], 3, "position [x, y, z]", fail)
+    rot = _quat(v[1], "orientation", fail)
+    conf = _nums(v[2], 4, "robconf [cf1, cf4, cf6, cfx]", fail)
+    extax = _nums(v[3], 6, "extax [eax_a, ..., eax_f]", fail)
+    return RobTarget(name, storage, trans, rot, conf, extax, line)
+
+
+def _wobj(v: Any, name: str, storage: str, line: int, fail: Any) -> WobjData:
+    if not (isinstance(v, list) and len(v) == 5):
+        raise fail("wobjdata as [robhold, ufprog, \"ufmec\", uframe, oframe]", v)
+    if not isinstance(v[2], str):
+        raise fail("ufmec as a string", v[2])
+    ut, ur = _pose(v[3], "uframe", fail)
+    ot, orr = _pose(v[4], "oframe", fail)
+    return WobjData(name, storage, _bool(v[0], "robhold", fail), _bool(v[1], "ufprog", fail),
+                    v[2], ut, ur, ot, orr, line)
+
+
+def _tool(v: Any, name: str, storage: str, line: int, fail: Any) -> ToolData:
+    if not (isinstance(v, list) and len(v) == 3):
+        raise fail("tooldata as [robhold, tframe, tload]", v)
+    tt, tr = _pose(v[1], "tframe", fail)
+    load = v[2]
+    if not (isinstance(load, list) and len(load) == 6 and isinstance(load[0], float)):
+        raise fail("tload as [mass, [cx, cy, cz], [q1, q2, q3, q4], ix, iy, iz]", load)
+    inertia = _nums(load[3:], 3, "inertia ix, iy, iz", fail)
+    return ToolData(name, storage, _bool(v[0], "robhold", fail), tt, tr, float(load[0]),
+                    _nums(load[1], 3, "cog [cx, cy, cz]", fail),
+                    _quat(load[2], "aom", fail), inertia, line)
+
+
+def _split_args(s: str) -> list[str]:
+    depth, cur, out = 0, [], []
+    for ch in s:
+        if ch in "[(":
+            depth += 1
+        elif ch in "])":
+            depth -= 1
+        if ch == "," and depth == 0:
+            out.append("".join(cur))
+            cur = []
+        else:
+            cur.append(ch)
+    out.append("".join(cur))
+    return [a.strip() for a in out]
+
+
+def _move_contexts(text: str) -> dict[str, tuple[str | None, str | None]]:
+    """robtarget name -> (tool, wobj) of the first Move instruction that uses it."""
+    uses: dict[str, tuple[str | None, str | None]] = {}
+    for m in _MOVE.finditer(text):
+        instr, args = m.group(1).upper(), m.group(2)
+        wobj = re.search(r"\\WObj\s*:=\s*([A-Za-z]\w*)", args, re.IGNORECASE)
+        plain = [re.sub(r"\\\w+(\s*:=\s*[^\\,]*)?", "", a).strip() for a in _split_args(args)]
+        n_points = 2 if instr == "MOVEC" else 1
+        if len(plain) < n_points + 3:
+            continue
+        tool = plain[n_points + 2] or None
+        for target in plain[:n_points]:
+            if re.fullmatch(r"[A-Za-z]\w*(\{\d+\})?", target):
+                uses.setdefault(target.lower(), (tool, wobj.group(1) if wobj else None))
+    return uses
+
+
+def parse_rapid(text: str, source: str = "<text>") -> RapidModule:
+    """Read the robtarget, wobjdata and tooldata declarations of RAPID text.
+
+    Raises
+    ------
+    RapidSyntaxError
+        With the line and what was expected.
+    """
+    clean = _strip_comments(text)
+    robtargets: list[RobTarget] = []
+    wobjs: list[WobjData] = []
+    tools: list[ToolData] = []
+    uninit: list[tuple[str, str, int]] = []
+    contexts = _move_contexts(clean)
+    for m in _DECL.finditer(clean):
+        storage, kind, name = m.group(1).upper(), m.group(2).lower(), m.group(3)
+        line = clean.count("\n", 0, m.start()) + 1
+        if m.group(5) is None:
+            uninit.append((kind, name, line))
+            continue
+        body_offset = m.start(6)
+        parser = _Parser(m.group(6), body_offset, clean, source, f"{kind} {name}")
+        value = parser.parse()
+        vline = clean.count("\n", 0, body_offset) + 1
+
+        def fail(expected: str, got: Any, _line: int = vline, _what: str = f"{kind} {name}"):
+            shown = repr(got) if not isinstance(got, list) else f"{len(got)} item(s)"
+            return RapidSyntaxError(f"{_what}: expected {expected}, got {shown}",
+                                    source=source, line=_line)
+
+        if m.group(4):  # an array: the value holds n elements
+            n = int(m.group(4).strip("{} \t\n"))
+            if not (isinstance(value, list) and len(value) == n):
+                raise fail(f"an array of {n} {kind} values", value)
+            elements = [(f"{name}{{{i + 1}}}", v) for i, v in enumerate(value)]
+        else:
+            elements = [(name, value)]
+        for ename, v in elements:
+            if kind == "robtarget":
+                r = _robtarget(v, ename, storage, line, fail)
+                tool, wobj = contexts.get(ename.lower(), (None, None))
+                robtargets.append(dataclasses.replace(r, tool=tool, wobj=wobj))
+            elif kind == "wobjdata":
+                wobjs.append(_wobj(v, ename, storage, line, fail))
+            else:
+                tools.append(_tool(v, ename, storage, line, fail))
+    if not (robtargets or wobjs or tools or uninit) and re.search(
+            r"\b(robtarget|wobjdata|tooldata)\b", clean, re.IGNORECASE):
+        first = re.search(r"\b(robtarget|wobjdata|tooldata)\b", clean, re.IGNORECASE)
+        assert first is not None
+        raise RapidSyntaxError(f"a declaration 'CONST|PERS|VAR {first.group(1)} name := "
+                               "[...];' (is the ';' missing?)", source=source,
+                               line=clean.count("\n", 0, first.start()) + 1)
+    return RapidModule(source, tuple(robtargets), tuple(wobjs), tools=tuple(tools),
+                       uninitialized=tuple(uninit))
+
+
+def load_rapid(path: str | Path) -> RapidModule:
+    """Read a RAPID module file (.mod, .modx, .sys, .prg or any text)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8", errors="strict")
+    except UnicodeDecodeError:
+        text = p.read_text(encoding="latin-1")
+    except OSError as e:
+        raise KinverifyError(f"{p}: cannot read: {e.strerror}") from None
+    return parse_rapid(text, str(p))
+
+
+# ------------------------------------------------------------------ writing
+def _f(v: float, digits: int) -> str:
+    s = f"{v:.{digits}f}".rstrip("0").rstrip(".")
+    return "0" if s in ("-0", "") else s
+
+
+def _vec(v: Any, digits: int) -> str:
+    return "[" + ",".join(_f(float(x), digits) for x in v) + "]"
+
+
+def _check_name(name: str) -> None:
+    if not re.fullmatch(r"[A-Za-z]\w{0,31}", name):
+        from ..errors import InvalidInputError
+
+        raise InvalidInputError(f"'{name}' is not a RAPID identifier (a letter, then letters, "
+                                "digits or '_', at most 32 characters)", name="name")
+
+
+def tooldata_declaration(name: str, tcp: Any, rot: Any = (1.0, 0.0, 0.0, 0.0), *,
+                         mass: float = 1.0, cog: Any = (0.0, 0.0, 0.0), robhold: bool = True,
+                         storage: str = "PERS") -> str:
+    """A ``tooldata`` declaration: TCP position (mm, flange frame), orientation (RAPID quaternion).
+
+    The load (``mass`` in kg, ``cog`` in mm) is not measured by the TCP calibration: set it to the
+    tool's real values (RAPID refuses a mass of 0 for a tool in use).
+    """
+    _check_name(name)
+    return (f"{storage} tooldata {name}:=[{str(robhold).upper()},[{_vec(tcp, 6)},"
+            f"{_vec(rot, 9)}],[{_f(mass, 6)},{_vec(cog, 6)},[1,0,0,0],0,0,0]];")
+
+
+def wobjdata_declaration(name: str, uframe_trans: Any, uframe_rot: Any, *,
+                         oframe_trans: Any = (0.0, 0.0, 0.0),
+                         oframe_rot: Any = (1.0, 0.0, 0.0, 0.0), robhold: bool = False,
+                         ufprog: bool = True, ufmec: str = "", storage: str = "PERS") -> str:
+    """A ``wobjdata`` declaration: user frame (mm, RAPID quaternion) in world; object frame."""
+    _check_name(name)
+    return (f"{storage} wobjdata {name}:=[{str(robhold).upper()},{str(ufprog).upper()},"
+            f"\"{ufmec}\",[{_vec(uframe_trans, 6)},{_vec(uframe_rot, 9)}],"
+            f"[{_vec(oframe_trans, 6)},{_vec(oframe_rot, 9)}]];")

@@ -1,0 +1,126 @@
+"""RAPID: realistic snippets, the quaternion order, round trips, and malformed text."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from kinverify.errors import InvalidInputError
+from kinverify.metrology.rapid import (
+    RapidSyntaxError,
+    parse_rapid,
+    tooldata_declaration,
+    wobjdata_declaration,
+)
+from kinverify.rotations import rapid_quaternion_from_rotation, rotation_from_rapid_quaternion
+
+MODULE = """%%%
+  VERSION:1
+  LANGUAGE:ENGLISH
+%%%
+MODULE Measure
+  ! taught with the pointer on the deboning device; "!" inside a string stays: "a!b"
+  CONST robtarget p10:=[[600.5,-12.25e1,400],[0.707107,0,0.707107,0],[0,0,0,0],
+                        [9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]];
+  LOCAL PERS robtarget p20 := [ [ 601, 2,
+       399.75 ], [1, 0, 0, 0],  ! orientation on its own line
+       [0,-1,0,1], [9E9,9E+09,9E+09,9E+09,9E+09,9E+09] ];
+  TASK VAR robtarget pTmp;
+  const robtarget arr{2}:=[[[1,2,3],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]],
+                           [[4,5,6.5E-1],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]];
+  PERS wobjdata wobjDev:=[FALSE,TRUE,"",[[1000,200,300],[0.9238795,0,0,0.3826834]],
+                          [[0,0,0],[1,0,0,0]]];
+  PERS tooldata tPointer:=[TRUE,[[0.5,-1,215.25],[1,0,0,0]],[0.8,[0,0,100],[1,0,0,0],0,0,0]];
+  PROC main()
+    MoveL p10, v100, fine, tPointer\\WObj:=wobjDev;
+    MoveJ p20, v500\\V:=1000, z10\\Z:=5, tool0;
+  ENDPROC
+ENDMODULE
+"""
+
+
+def test_realistic_module():
+    m = parse_rapid(MODULE, "Measure.mod")
+    names = [r.name for r in m.robtargets]
+    assert names == ["p10", "p20", "arr{1}", "arr{2}"]
+    p10, p20 = m.robtargets[:2]
+    assert p10.trans.tolist() == [600.5, -122.5, 400.0] and p10.storage == "CONST"
+    assert (p10.tool, p10.wobj) == ("tPointer", "wobjDev")
+    assert (p20.tool, p20.wobj) == ("tool0", None) and p20.storage == "PERS"
+    assert p20.trans.tolist() == [601.0, 2.0, 399.75] and p20.robconf.tolist() == [0, -1, 0, 1]
+    assert p10.extax.tolist() == [9e9] * 6
+    assert m.robtargets[3].trans.tolist() == [4.0, 5.0, 0.65]
+    assert np.linalg.norm(p10.rot) == pytest.approx(1.0, abs=1e-15)  # normalized on reading
+    assert p10.line == 7 and p20.line == 9
+    assert m.uninitialized == (("robtarget", "pTmp", 12),)
+    w = m.wobjs[0]
+    assert w.uframe_trans.tolist() == [1000, 200, 300] and w.ufprog and not w.robhold
+    t = m.tools[0]
+    assert t.tframe_trans.tolist() == [0.5, -1.0, 215.25] and t.mass == 0.8
+
+
+def test_quaternion_order_is_scalar_first():
+    # a 90 deg turn about z: RAPID [cos45, 0, 0, sin45]; scipy scalar-last [0, 0, sin45, cos45]
+    q = [np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)]
+    r = rotation_from_rapid_quaternion(q)
+    assert r.apply([1.0, 0.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0], abs=1e-15)
+    assert r.as_quat() == pytest.approx([0, 0, np.sqrt(0.5), np.sqrt(0.5)])
+    # read as scalar-last, the same numbers would be a 90 deg turn about x instead
+    wrong = Rotation.from_quat(q)
+    assert wrong.as_rotvec() == pytest.approx([np.pi / 2, 0.0, 0.0])
+    assert rapid_quaternion_from_rotation(Rotation.from_euler("z", 90, degrees=True)) == \
+        pytest.approx(q, abs=1e-15)
+    # q and -q are one rotation; the RAPID form keeps q1 >= 0
+    assert rapid_quaternion_from_rotation(Rotation.from_quat([0, 0, -0.6, -0.8]))[0] > 0
+    with pytest.raises(InvalidInputError, match=r"quaternion norm 2\.000000 is not 1"):
+        rotation_from_rapid_quaternion([2, 0, 0, 0])
+
+
+def test_wobj_object2world_composes_uframe_and_oframe():
+    text = ('PERS wobjdata w:=[FALSE,TRUE,"",[[10,0,0],[0.7071068,0,0,0.7071068]],'
+            '[[1,0,0],[1,0,0,0]]];')
+    w = parse_rapid(text).wobjs[0]
+    # oframe origin (1, 0, 0) in the user frame, which is turned 90 deg about z at (10, 0, 0)
+    assert w.object2world()[:3, 3] == pytest.approx([10, 1, 0], abs=1e-6)
+
+
+def test_round_trip_of_exported_declarations():
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        tcp = rng.uniform(-300, 300, 3)
+        origin = rng.uniform(-2000, 2000, 3)
+        q = rapid_quaternion_from_rotation(Rotation.random(random_state=rng))
+        text = (tooldata_declaration("tX", tcp, q, mass=1.25, cog=[0, 0, 50]) + "\n"
+                + wobjdata_declaration("wX", origin, q))
+        m = parse_rapid(text)
+        assert m.tools[0].tframe_trans == pytest.approx(tcp, abs=5e-7)
+        assert m.tools[0].tframe_rot == pytest.approx(q, abs=1e-9)
+        assert m.tools[0].mass == 1.25 and m.tools[0].cog.tolist() == [0, 0, 50]
+        assert m.wobjs[0].uframe_trans == pytest.approx(origin, abs=5e-7)
+        assert m.wobjs[0].uframe_rot == pytest.approx(q, abs=1e-9)
+    with pytest.raises(InvalidInputError, match="not a RAPID identifier"):
+        tooldata_declaration("1tool", [0, 0, 0])
+
+
+@pytest.mark.parametrize(("text", "line", "expected"), [
+    ("CONST robtarget p:=[[1,2],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];", 1,
+     "robtarget p: expected position [x, y, z] as [3 numbers], got 2 item(s)"),
+    ("\n\nCONST robtarget p:=[[1,2,3],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9]];", 3,
+     "extax [eax_a, ..., eax_f] as [6 numbers]"),
+    ("CONST robtarget p:=[[1,2,x],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];", 1,
+     "expected a number, found 'x]"),
+    ("\nPERS wobjdata w:=[FALSE,TRUE,\"\",[[0,0,0],[2,0,0,0]],[[0,0,0],[1,0,0,0]]];", 2,
+     "uframe orientation as a unit quaternion (norm 2.000000)"),
+    ("CONST robtarget p:=[[1,2,3],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]", 1,
+     "is the ';' missing?"),
+    ("CONST robtarget p:=[[1,2,3] [1,0,0,0]];", 1, "expected ',' or ']'"),
+    ("PERS tooldata t:=[TRUE,[[0,0,1],[1,0,0,0]]];", 1, "tooldata as [robhold, tframe, tload]"),
+    ("CONST robtarget a{3}:=[[[1,2,3],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]];", 1,
+     "an array of 3 robtarget values"),
+])
+def test_malformed_rapid_names_line_and_expectation(text, line, expected):
+    with pytest.raises(RapidSyntaxError) as info:
+        parse_rapid(text, "bad.mod")
+    assert info.value.line == line and expected in str(info.value)
+    assert str(info.value).startswith(f"bad.mod, line {line}: ")
