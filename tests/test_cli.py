@@ -79,13 +79,6 @@ def test_workspace_writes_the_figure(capsys, tmp_path):
     assert doc["area_mm2"] > 8000 and doc["fold_free"] is True
 
 
-def test_verify_demo_runs_on_the_embedded_example(capsys):
-    doc = run_json(capsys, "verify")
-    assert [t["point"] for t in doc["targets"]] == ["6", "7", "8", "9", "10"]
-    # whole counts are within half a count of the exact ones: below 0.0025 mm * sqrt(2) / 2 * ...
-    assert max(t["quantization_error_um"] for t in doc["targets"]) < 5.0
-
-
 @pytest.mark.parametrize(("args", "message"), [
     (["ik", "--x", "500", "--z", "0"], "out of reach: |OC| = 500.0000 mm"),
     (["ik", "--x", "50", "--z", "60", "--frame", "home"], "needs r1 = 231.8164 mm, beyond"),

@@ -1,25 +1,17 @@
-"""Figures, drawn with matplotlib's object-oriented API (no pyplot state, no display needed).
-
-Every function takes computed results, returns a :class:`matplotlib.figure.Figure`,
-and leaves writing to :func:`save_figure`, which writes atomically.
-"""
+"""The workspace figure: the device, the workspace of C and its conditioning."""
 
 from __future__ import annotations
-
-import io
-from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
-from ._io import atomic_write_bytes
-from .geometry import DeviceGeometry
-from .kinematics import forward
-from .workspace import Workspace
+from ..geometry import DeviceGeometry
+from ..kinematics import forward
+from ..workspace import Workspace
 
-__all__ = ["save_figure", "workspace_figure"]
+__all__ = ["workspace_figure"]
 
 
 def _draw_linkage(ax: Axes, g: DeviceGeometry) -> None:
@@ -70,7 +62,7 @@ def workspace_figure(ws: Workspace, g: DeviceGeometry, *,
     ax1.grid(alpha=0.3)
 
     mesh = ax2.pcolormesh(ws.c_grid[..., 0], ws.c_grid[..., 1], ws.condition, shading="gouraud",
-                          cmap="viridis")
+                          cmap="viridis", rasterized=True)  # vector formats stay small
     ax2.plot(closed[:, 0], closed[:, 1], color="k", lw=1)
     ax2.plot(hx, hz, "w+", ms=12, mew=2)
     fig.colorbar(mesh, ax=ax2, label="condition number of d(x, z)/d(r1, r2)")
@@ -83,12 +75,3 @@ def workspace_figure(ws: Workspace, g: DeviceGeometry, *,
     ax2.grid(alpha=0.3)
     fig.suptitle(f"Device: {g.name}", fontsize=11)
     return fig
-
-
-def save_figure(fig: Figure, path: str | Path, *, dpi: int = 120) -> Path:
-    """Write a figure as PNG or SVG (by the file's suffix), atomically."""
-    path = Path(path)
-    fmt = path.suffix.lstrip(".").lower() or "png"
-    buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=dpi, metadata={"Software": None} if fmt == "png" else None)
-    return atomic_write_bytes(path, buf.getvalue())

@@ -1,0 +1,31 @@
+"""Figures, drawn with matplotlib's object-oriented API (no pyplot state, no display needed).
+
+Every function takes computed results and returns a :class:`matplotlib.figure.Figure`;
+:func:`save_figure` writes it atomically, as PNG or SVG, byte-for-byte reproducibly.
+"""
+
+from __future__ import annotations
+
+from ._save import save_figure
+from .verification import (
+    effects_figure,
+    error_map_figure,
+    error_order_figure,
+    error_vectors_figure,
+    normal_probability_figure,
+    point_spread_figure,
+    residuals_vs_fits_figure,
+)
+from .workspace import workspace_figure
+
+__all__ = [
+    "effects_figure",
+    "error_map_figure",
+    "error_order_figure",
+    "error_vectors_figure",
+    "normal_probability_figure",
+    "point_spread_figure",
+    "residuals_vs_fits_figure",
+    "save_figure",
+    "workspace_figure",
+]

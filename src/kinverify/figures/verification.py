@@ -1,0 +1,232 @@
+"""Figures of a verification campaign: the paper's Figs. 12 and 13, and what it lacked.
+
+Coordinates are those of the campaign's frame (the home frame for the paper's data), mm.
+The workspace outline, when given, is (N, 2) [x, z] in that same frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.path import Path as MplPath
+from numpy.typing import NDArray
+
+from ..analysis import Analysis
+from ..measurements import AXES
+from ..stats.factorial import Factorial
+from ..stats.normality import Normality
+from ..stats.regression import Regression
+
+__all__ = [
+    "effects_figure",
+    "error_map_figure",
+    "error_order_figure",
+    "error_vectors_figure",
+    "normal_probability_figure",
+    "point_spread_figure",
+    "residuals_vs_fits_figure",
+]
+
+_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+           "tab:pink", "tab:gray", "tab:olive", "tab:cyan"]
+
+
+def _point_colors(points: list[str]) -> dict[str, str]:
+    return {p: _COLORS[i % len(_COLORS)] for i, p in enumerate(points)}
+
+
+def error_order_figure(a: Analysis) -> Figure:
+    """Position error against observation order (the paper's Fig. 12), coloured by point."""
+    m = a.measurements
+    order = m.order
+    idx = np.argsort(order)
+    fig = Figure(figsize=(8, 4), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(order[idx], a.error[idx], "-", color="0.7", lw=1, zorder=1)
+    colors = _point_colors(m.points)
+    for p in m.points:
+        i = m.indices(p)
+        ax.plot(order[i], a.error[i], "o", color=colors[p], label=f"point {p}", zorder=2)
+    ax.axhline(a.error.mean(), color="k", ls="--", lw=1,
+               label=f"mean {a.error.mean():.3f} mm")
+    ax.set_xlabel("observation order" + ("" if m.run_order is not None else
+                                         " (file order: no run order recorded)"))
+    ax.set_ylabel("position error |measured - nominal| (mm)")
+    ax.set_title("Position error by observation order")
+    ax.legend(fontsize=8, ncol=3)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def normal_probability_figure(nm: Normality) -> Figure:
+    """Normal probability plot of residuals, with the Anderson-Darling result (paper Fig. 13)."""
+    fig = Figure(figsize=(6, 4.5), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(nm.sorted_values, nm.theoretical, "o", color="tab:blue", label="residuals")
+    z = np.array([nm.theoretical.min() - 0.3, nm.theoretical.max() + 0.3])
+    ax.plot(nm.mean + nm.sd * z, z, "-", color="tab:red", label="fitted normal")
+    ticks = np.array([1, 5, 10, 20, 30, 50, 70, 80, 90, 95, 99])
+    from scipy import stats
+
+    ax.set_yticks(stats.norm.ppf(ticks / 100.0), [f"{t:g}" for t in ticks])
+    ax.set_xlabel("residual (mm)")
+    ax.set_ylabel("percent")
+    ax.set_title("Normal probability plot of the regression residuals")
+    ax.text(0.03, 0.97, f"Anderson-Darling\nA² = {nm.a2:.3f}\np = {nm.p:.3f}\nN = {nm.n}",
+            transform=ax.transAxes, va="top", fontsize=9,
+            bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"})
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def residuals_vs_fits_figure(r: Regression) -> Figure:
+    """Residuals of the regression against its fitted values."""
+    fig = Figure(figsize=(6, 4), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(r.fitted, r.residuals, "o", color="tab:blue")
+    ax.axhline(0.0, color="k", lw=1)
+    ax.set_xlabel("fitted error (mm)")
+    ax.set_ylabel("residual (mm)")
+    ax.set_title(f"Residuals versus fits (S = {r.s:.4f} mm)")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def _plane_axes(a: Analysis) -> tuple[int, int]:
+    preds = [AXES.index(p) for p in a.predictors]
+    return (preds[0], preds[1]) if len(preds) >= 2 else (0, 2)
+
+
+def _outline(ax: Axes, outline: NDArray[np.float64] | None) -> None:
+    if outline is not None:
+        closed = np.vstack([outline, outline[:1]])
+        ax.plot(closed[:, 0], closed[:, 1], color="0.4", lw=1.2, label="workspace of C")
+
+
+def error_vectors_figure(a: Analysis, outline: NDArray[np.float64] | None = None) -> Figure:
+    """Error vectors nominal -> measured of every observation, in the plane, scaled."""
+    m = a.measurements
+    i, j = _plane_axes(a)
+    d = m.errors
+    span = np.ptp(m.nominal[:, [i, j]], axis=0).max() if len(m) > 1 else 1.0
+    span = span if span > 0 else 1.0
+    biggest = float(np.hypot(d[:, i], d[:, j]).max()) or 1.0
+    want = 0.25 * span / biggest  # the longest arrow a quarter of the points' span
+    decade = 10 ** np.floor(np.log10(want))
+    scale = float(max(k * decade for k in (1, 2, 5) if k * decade <= want))
+    fig = Figure(figsize=(7, 6), layout="constrained")
+    ax = fig.subplots()
+    _outline(ax, outline)
+    colors = _point_colors(m.points)
+    for p in m.points:
+        k = m.indices(p)
+        x0, z0 = m.nominal[k[0], i], m.nominal[k[0], j]
+        ax.plot(x0, z0, "s", color=colors[p], ms=6)
+        ax.quiver(m.nominal[k, i], m.nominal[k, j], d[k, i], d[k, j], angles="xy",
+                  scale_units="xy", scale=1.0 / scale, color=colors[p], width=0.004)
+        out = d[k, 3 - i - j].mean()
+        ax.annotate(f"{p}: Δ{AXES[3 - i - j]} {out:+.2f} mm", (x0, z0),
+                    textcoords="offset points", xytext=(8, 8), fontsize=8)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"nominal {AXES[i]} ({m.frame} frame, mm)")
+    ax.set_ylabel(f"nominal {AXES[j]} ({m.frame} frame, mm)")
+    ax.set_title(f"Error vectors in the {AXES[i]}-{AXES[j]} plane (arrows x{scale:g}; "
+                 f"labels: mean out-of-plane error)", fontsize=10)
+    ax.plot([], [], color="k", label=f"arrow = error x{scale:g}: 1 mm drawn as {scale:g} mm")
+    ax.legend(fontsize=8, loc="lower left")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def point_spread_figure(a: Analysis) -> Figure:
+    """Per-point spread of the error, with ISO 9283 AP and RP when computed."""
+    m = a.measurements
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.subplots()
+    data = [a.error[m.indices(p)] for p in m.points]
+    ax.boxplot(data, tick_labels=m.points, widths=0.5)
+    colors = _point_colors(m.points)
+    for k, (p, v) in enumerate(zip(m.points, data, strict=True)):
+        ax.plot(np.full(len(v), k + 1.0), v, "o", color=colors[p], alpha=0.7)
+        if a.iso is not None:
+            s = a.iso[p]
+            ax.annotate(f"AP {s.ap:.2f}\nRP {s.rp:.2f}", (k + 1, v.max()),
+                        textcoords="offset points", xytext=(0, 6), ha="center", fontsize=8)
+    ax.set_xlabel("point")
+    ax.set_ylabel("position error (mm)")
+    ax.set_title("Spread of the error per point" + (" (ISO 9283 AP, RP in mm)"
+                                                    if a.iso is not None else ""))
+    ax.grid(alpha=0.3, axis="y")
+    ax.margins(y=0.2)
+    return fig
+
+
+def effects_figure(f: Factorial) -> Figure:
+    """Main effects (with the centre point) and the interaction plot of a 2^2 design."""
+    fa, fb = f.design.factors
+    cm = f.cell_means
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    ax1, ax2, ax3 = fig.subplots(1, 3, sharey=True)
+    for ax, name, level in ((ax1, f"A ({fa})", 0), (ax2, f"B ({fb})", 1)):
+        lo = np.mean([v for k, v in cm.items() if k[level] < 0])
+        hi = np.mean([v for k, v in cm.items() if k[level] > 0])
+        ax.plot([-1, 1], [lo, hi], "o-", color="tab:blue", label="factorial points")
+        if f.center_mean is not None:
+            ax.plot([0], [f.center_mean], "D", color="tab:red", label="centre point")
+        ax.set_xticks([-1, 0, 1], [f"low\n{f.design.low[level]:.1f}", "centre",
+                                   f"high\n{f.design.high[level]:.1f}"])
+        ax.set_xlabel(f"{name}, mm")
+        ax.set_title(f"Main effect of {name}")
+        ax.grid(alpha=0.3)
+    ax1.set_ylabel("mean position error (mm)")
+    ax1.legend(fontsize=8)
+    for b, color in ((-1, "tab:green"), (1, "tab:purple")):
+        ax3.plot([-1, 1], [cm[(-1, b)], cm[(1, b)]], "o-", color=color,
+                 label=f"B ({fb}) {'low' if b < 0 else 'high'}")
+    ax3.set_xticks([-1, 1], ["A low", "A high"])
+    ax3.set_title("Interaction A x B")
+    ax3.legend(fontsize=8)
+    ax3.grid(alpha=0.3)
+    return fig
+
+
+def error_map_figure(a: Analysis, outline: NDArray[np.float64] | None = None) -> Figure:
+    """The regression's predicted error as a map over the plane (inside the workspace if given)."""
+    r = a.regression
+    assert r is not None and len(a.predictors) >= 2
+    m = a.measurements
+    i, j = _plane_axes(a)
+    pts = outline if outline is not None else m.nominal[:, [i, j]]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.05 * (hi - lo)
+    gx, gz = np.meshgrid(np.linspace(lo[0] - pad[0], hi[0] + pad[0], 120),
+                         np.linspace(lo[1] - pad[1], hi[1] + pad[1], 120))
+    names = list(a.predictors)
+    values = {names[0]: gx, names[1]: gz}
+    for extra in names[2:]:
+        values[extra] = np.full_like(gx, m.nominal[:, AXES.index(extra)].mean())
+    pred = r.predict(**values)
+    if outline is not None:
+        inside = MplPath(outline).contains_points(np.column_stack([gx.ravel(), gz.ravel()]))
+        pred = np.where(inside.reshape(gx.shape), pred, np.nan)
+    fig = Figure(figsize=(7, 6), layout="constrained")
+    ax = fig.subplots()
+    cs = ax.contourf(gx, gz, pred, levels=14, cmap="viridis")
+    ax.contour(gx, gz, pred, levels=cs.levels, colors="k", linewidths=0.3)
+    fig.colorbar(cs, ax=ax, label="predicted position error (mm)")
+    _outline(ax, outline)
+    for p in m.points:
+        k = m.indices(p)
+        ax.plot(m.nominal[k[0], i], m.nominal[k[0], j], "wo", mec="k")
+        ax.annotate(f"{p}: {a.error[k].mean():.2f}", (m.nominal[k[0], i], m.nominal[k[0], j]),
+                    textcoords="offset points", xytext=(6, 6), fontsize=8, color="white",
+                    bbox={"boxstyle": "round", "fc": "0.2", "alpha": 0.6})
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"{AXES[i]} ({m.frame} frame, mm)")
+    ax.set_ylabel(f"{AXES[j]} ({m.frame} frame, mm)")
+    ax.set_title("Regression's predicted error (labels: measured mean error, mm)")
+    if outline is not None:
+        ax.legend(fontsize=8, loc="lower left")
+    return fig
