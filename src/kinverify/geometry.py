@@ -29,7 +29,9 @@ __all__ = [
     "STROKE_TOLERANCE",
     "DeviceGeometry",
     "default_geometry",
+    "geometry_from_mapping",
     "load_geometry",
+    "read_device_file",
 ]
 
 #: Lengths within this distance (mm) outside a stroke limit are accepted (rounding of the
@@ -248,16 +250,24 @@ def _bad(field: str, value: object, detail: str) -> DeviceFileError:
     return DeviceFileError(detail, key=field, value=value, source="<geometry>")
 
 
-def _geometry_from_mapping(doc: dict[str, Any], source: str) -> DeviceGeometry:
+#: Sections of a device file that other modules read (:mod:`kinverify.device`).
+OTHER_SECTIONS = ("limits", "servo")
+
+
+def geometry_from_mapping(doc: dict[str, Any], source: str) -> DeviceGeometry:
+    """The geometry of a parsed device file (its other sections are left to their readers)."""
     fields: dict[str, Any] = {}
     for key, value in doc.items():
         if key in _TOP_LEVEL:
             if key == "name":
                 fields["name"] = str(value)
             continue
+        if key in OTHER_SECTIONS:
+            continue
         if key not in _SECTIONS:
             raise DeviceFileError(f"unknown key (expected one of: "
-                                  f"{', '.join(sorted(_TOP_LEVEL | set(_SECTIONS)))})",
+                                  f"{', '.join(sorted(_TOP_LEVEL | set(_SECTIONS)))}, "
+                                  f"{', '.join(OTHER_SECTIONS)})",
                                   key=key, value=value, source=source)
         if not isinstance(value, dict):
             raise DeviceFileError(f"must be a table [{key}]", key=key, value=value, source=source)
@@ -283,8 +293,29 @@ def _geometry_from_mapping(doc: dict[str, Any], source: str) -> DeviceGeometry:
                               source=source) from None
 
 
+def read_device_file(path: str | Path | None) -> tuple[dict[str, Any], str]:
+    """Parse a device file's TOML (the built-in default with no path): (document, source)."""
+    if path is None:
+        text = resources.files("kinverify.data").joinpath(DEFAULT_DEVICE_FILE).read_text("utf-8")
+        source = f"<built-in {DEFAULT_DEVICE_FILE}>"
+    else:
+        source = str(path)
+        try:
+            text = Path(path).read_text("utf-8")
+        except OSError as e:
+            raise DeviceFileError(f"cannot read device file: {e.strerror}", key="", value=None,
+                                  source=source) from None
+    try:
+        return tomllib.loads(text), source
+    except tomllib.TOMLDecodeError as e:
+        raise DeviceFileError(f"not valid TOML: {e}", key="", value=None, source=source) from None
+
+
 def load_geometry(path: str | Path | None = None) -> DeviceGeometry:
     """Read a device file (TOML); with no path, the illustrative default that ships inside.
+
+    The whole file is validated (its ``[limits]`` and ``[servo]`` sections too, see
+    :func:`kinverify.device.load_device`); the geometry is returned.
 
     Parameters
     ----------
@@ -301,21 +332,9 @@ def load_geometry(path: str | Path | None = None) -> DeviceGeometry:
         Unreadable TOML, an unknown or missing key, a non-numeric, non-positive or
         inconsistent value; the message names the file, the key and the value.
     """
-    if path is None:
-        text = resources.files("kinverify.data").joinpath(DEFAULT_DEVICE_FILE).read_text("utf-8")
-        source = f"<built-in {DEFAULT_DEVICE_FILE}>"
-    else:
-        source = str(path)
-        try:
-            text = Path(path).read_text("utf-8")
-        except OSError as e:
-            raise DeviceFileError(f"cannot read device file: {e.strerror}", key="", value=None,
-                                  source=source) from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise DeviceFileError(f"not valid TOML: {e}", key="", value=None, source=source) from None
-    return _geometry_from_mapping(doc, source)
+    from .device import load_device
+
+    return load_device(path).geometry
 
 
 _DEFAULT: DeviceGeometry | None = None

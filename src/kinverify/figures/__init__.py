@@ -7,6 +7,7 @@ Every function takes computed results and returns a :class:`matplotlib.figure.Fi
 from __future__ import annotations
 
 from ._save import save_figure
+from .motion import servo_counts_figure, servo_path_figure
 from .verification import (
     effects_figure,
     error_map_figure,
@@ -27,5 +28,7 @@ __all__ = [
     "point_spread_figure",
     "residuals_vs_fits_figure",
     "save_figure",
+    "servo_counts_figure",
+    "servo_path_figure",
     "workspace_figure",
 ]

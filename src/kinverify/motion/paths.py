@@ -1,0 +1,331 @@
+"""Cutting paths: chains of line and circular-arc segments in the x-z plane.
+
+A path lives in the **device** or **home** frame (mm). A *template* is written relative to a
+reference point (the bird's shoulder joint); :meth:`CuttingPath.adapted` places it on one bird
+from the joint location the vision station reports and a size scale:
+``p = joint + scale * (p_template - reference)``.
+
+File formats
+------------
+TOML::
+
+    frame = "home"            # frame of the coordinates (and of the joint when adapted)
+    template = true           # coordinates are relative to `reference`
+    reference = [0.0, 0.0]    # the template's reference point, mm
+    start = [-20.0, 30.0]     # where the path starts, mm
+    [[segments]]
+    type = "line"
+    to = [-10.0, 12.0]
+    [[segments]]
+    type = "arc"
+    to = [12.0, -6.0]
+    center = [0.0, 0.0]
+    direction = "cw"          # "cw" or "ccw", seen with +x right and +z up
+
+CSV: columns ``type,x,z,cx,cz,direction``; the first row is ``start``; ``cx, cz, direction``
+only for arcs. The frame is given by the caller (``--frame``), the reference is (0, 0).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..csvfile import number, read_table
+from ..errors import DatasetError, InvalidInputError, KinverifyError
+
+__all__ = ["Arc", "CuttingPath", "Line", "PathFileError", "load_path"]
+
+Array = NDArray[np.float64]
+#: An arc's end must lie on its circle within this, mm.
+ARC_TOLERANCE = 1e-6
+
+
+class PathFileError(KinverifyError, ValueError):
+    """A path file that cannot be used: ``"<file>, segment <k>: <detail>"``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Line:
+    """A straight segment from ``start`` to ``end``, [x, z] mm."""
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+
+    @property
+    def length(self) -> float:
+        return math.dist(self.start, self.end)
+
+    def points(self, u: Array) -> tuple[Array, Array, Array, Array]:
+        """(x, z, tx, tz) at arc lengths ``u`` (mm) from the start: position and unit tangent."""
+        (x0, z0), (x1, z1) = self.start, self.end
+        length = self.length
+        tx, tz = (x1 - x0) / length, (z1 - z0) / length
+        return x0 + tx * u, z0 + tz * u, np.full_like(u, tx), np.full_like(u, tz)
+
+    def transformed(self, offset: Array, scale: float) -> Line:
+        return Line(_move(self.start, offset, scale), _move(self.end, offset, scale))
+
+
+@dataclasses.dataclass(frozen=True)
+class Arc:
+    """A circular arc: centre, radius, start angle and sweep (rad, positive counter-clockwise)."""
+
+    center: tuple[float, float]
+    radius: float
+    start_angle: float
+    sweep: float
+
+    @property
+    def length(self) -> float:
+        return abs(self.sweep) * self.radius
+
+    @property
+    def start(self) -> tuple[float, float]:
+        return self._at(self.start_angle)
+
+    @property
+    def end(self) -> tuple[float, float]:
+        return self._at(self.start_angle + self.sweep)
+
+    def _at(self, angle: float) -> tuple[float, float]:
+        return (self.center[0] + self.radius * math.cos(angle),
+                self.center[1] + self.radius * math.sin(angle))
+
+    def points(self, u: Array) -> tuple[Array, Array, Array, Array]:
+        sign = 1.0 if self.sweep >= 0 else -1.0
+        phi = self.start_angle + sign * u / self.radius
+        c, s = np.cos(phi), np.sin(phi)
+        return (self.center[0] + self.radius * c, self.center[1] + self.radius * s,
+                -sign * s, sign * c)
+
+    def transformed(self, offset: Array, scale: float) -> Arc:
+        return Arc(_move(self.center, offset, scale), self.radius * scale, self.start_angle,
+                   self.sweep)
+
+    @classmethod
+    def through(cls, start: tuple[float, float], end: tuple[float, float],
+                center: tuple[float, float], direction: str) -> Arc:
+        """The arc from ``start`` to ``end`` around ``center``, ``"cw"`` or ``"ccw"``."""
+        r0 = math.dist(start, center)
+        r1 = math.dist(end, center)
+        if r0 == 0:
+            raise InvalidInputError("an arc's start coincides with its centre", name="center")
+        if abs(r1 - r0) > ARC_TOLERANCE * max(1.0, r0):
+            raise InvalidInputError(f"the arc's end is {r1:.6f} mm from the centre but its start "
+                                    f"{r0:.6f} mm: not on one circle", name="to")
+        a0 = math.atan2(start[1] - center[1], start[0] - center[0])
+        a1 = math.atan2(end[1] - center[1], end[0] - center[0])
+        sweep = a1 - a0
+        if direction == "ccw":
+            sweep = sweep % (2 * math.pi) or 2 * math.pi
+        elif direction == "cw":
+            sweep = -((-sweep) % (2 * math.pi) or 2 * math.pi)
+        else:
+            raise InvalidInputError(f"direction must be 'cw' or 'ccw', got {direction!r}",
+                                    name="direction")
+        return cls(center, r0, a0, sweep)
+
+
+def _move(p: tuple[float, float], offset: Array, scale: float) -> tuple[float, float]:
+    return (float(offset[0] + scale * p[0]), float(offset[1] + scale * p[1]))
+
+
+Segment = Line | Arc
+
+
+@dataclasses.dataclass(frozen=True)
+class CuttingPath:
+    """A chain of segments in one frame.
+
+    Attributes
+    ----------
+    segments : tuple of Line | Arc
+    frame : str
+        ``"device"`` or ``"home"``.
+    reference : tuple of float
+        The template's reference point, [x, z] mm (the joint when adapted).
+    template : bool
+    source : str
+    """
+
+    segments: tuple[Segment, ...]
+    frame: str = "home"
+    reference: tuple[float, float] = (0.0, 0.0)
+    template: bool = False
+    source: str = "<memory>"
+
+    def __post_init__(self) -> None:
+        if not self.segments:
+            raise InvalidInputError("a path needs at least one segment", name="segments")
+        if self.frame not in ("device", "home"):
+            raise InvalidInputError(f"frame must be 'device' or 'home', got {self.frame!r}",
+                                    name="frame")
+        for k, seg in enumerate(self.segments):
+            if seg.length <= 0:
+                raise InvalidInputError(f"segment {k + 1} has zero length", name="segments")
+
+    @property
+    def lengths(self) -> Array:
+        return np.array([s.length for s in self.segments])
+
+    @property
+    def length(self) -> float:
+        """Total length, mm."""
+        return float(self.lengths.sum())
+
+    @property
+    def start(self) -> tuple[float, float]:
+        return self.segments[0].start
+
+    def corners(self, *, tolerance_deg: float = 0.5) -> Array:
+        """Arc lengths (mm) of the joints where the tangent turns by more than ``tolerance_deg``.
+
+        The blade must stop at these: a direction change at speed needs infinite acceleration.
+        """
+        edges = np.cumsum(self.lengths)[:-1]
+        out = []
+        for k, s in enumerate(edges):
+            _, _, tx0, tz0 = self.segments[k].points(np.array([self.segments[k].length]))
+            _, _, tx1, tz1 = self.segments[k + 1].points(np.array([0.0]))
+            turn = np.degrees(np.arccos(np.clip(tx0[0] * tx1[0] + tz0[0] * tz1[0], -1.0, 1.0)))
+            if turn > tolerance_deg:
+                out.append(s)
+        return np.array(out)
+
+    def pieces(self, *, tolerance_deg: float = 0.5) -> Array:
+        """Lengths (mm) of the smooth pieces between corners (the profile's rest-to-rest moves)."""
+        cuts = np.concatenate([[0.0], self.corners(tolerance_deg=tolerance_deg), [self.length]])
+        return np.diff(cuts)
+
+    def segment_of(self, s: ArrayLike) -> NDArray[np.intp]:
+        """0-based index of the segment holding each arc length ``s`` (mm)."""
+        edges = np.cumsum(self.lengths)
+        return np.minimum(np.searchsorted(edges, np.asarray(s, float), side="right"),
+                          len(self.segments) - 1)
+
+    def evaluate(self, s: ArrayLike) -> tuple[Array, Array, Array, Array]:
+        """(x, z, tx, tz) at arc lengths ``s`` (mm, clipped to the path): point and unit tangent.
+
+        One vectorized evaluation per segment, none per point.
+        """
+        sv = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length)
+        idx = self.segment_of(sv)
+        starts = np.concatenate([[0.0], np.cumsum(self.lengths)[:-1]])
+        out = [np.empty_like(sv) for _ in range(4)]
+        for k, seg in enumerate(self.segments):
+            mask = idx == k
+            if mask.any():
+                u = np.minimum(sv[mask] - starts[k], seg.length)
+                for o, v in zip(out, seg.points(u), strict=True):
+                    o[mask] = v
+        return out[0], out[1], out[2], out[3]
+
+    def adapted(self, joint: ArrayLike, scale: float = 1.0) -> CuttingPath:
+        """This template placed on one bird: joint location [x, z] mm (path's frame), size scale."""
+        if not (scale > 0 and math.isfinite(scale)):
+            raise InvalidInputError(f"scale must be a positive number, got {scale}", name="scale")
+        j = np.asarray(joint, dtype=np.float64).reshape(2)
+        offset = j - scale * np.asarray(self.reference)
+        return dataclasses.replace(self, segments=tuple(s.transformed(offset, scale)
+                                                        for s in self.segments),
+                                   reference=(float(j[0]), float(j[1])), template=False)
+
+
+def _pair(v: Any, where: str, source: str) -> tuple[float, float]:
+    if not (isinstance(v, list) and len(v) == 2 and all(
+            isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c)
+            for c in v)):
+        raise PathFileError(f"{source}, {where}: expected [x, z] in mm, got {v!r}")
+    return (float(v[0]), float(v[1]))
+
+
+def _from_toml(path: Path) -> CuttingPath:
+    src = str(path)
+    try:
+        doc = tomllib.loads(path.read_text("utf-8"))
+    except OSError as e:
+        raise PathFileError(f"{src}: cannot read: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise PathFileError(f"{src}: not valid TOML: {e}") from None
+    known = {"frame", "template", "reference", "start", "segments", "name", "description"}
+    for key in doc:
+        if key not in known:
+            raise PathFileError(f"{src}: unknown key '{key}' (expected one of: "
+                                f"{', '.join(sorted(known))})")
+    current = _pair(doc.get("start"), "start", src)
+    segs: list[Segment] = []
+    for k, seg in enumerate(doc.get("segments", [])):
+        where = f"segment {k + 1}"
+        kind = seg.get("type")
+        to = _pair(seg.get("to"), f"{where} 'to'", src)
+        try:
+            if kind == "line":
+                segs.append(Line(current, to))
+            elif kind == "arc":
+                segs.append(Arc.through(current, to, _pair(seg.get("center"),
+                                                          f"{where} 'center'", src),
+                                        str(seg.get("direction", ""))))
+            else:
+                raise PathFileError(f"{src}, {where}: type must be 'line' or 'arc', got "
+                                    f"{kind!r}")
+        except InvalidInputError as e:
+            raise PathFileError(f"{src}, {where}: {e}") from None
+        current = to
+    try:
+        return CuttingPath(tuple(segs), frame=str(doc.get("frame", "home")),
+                           reference=_pair(doc.get("reference", [0.0, 0.0]), "reference", src),
+                           template=bool(doc.get("template", False)), source=src)
+    except InvalidInputError as e:
+        raise PathFileError(f"{src}: {e}") from None
+
+
+def _from_csv(path: Path, frame: str) -> CuttingPath:
+    header, rows, src = read_table(path)
+    for c in ("type", "x", "z"):
+        if c not in header:
+            raise DatasetError(f"missing column '{c}'", path=src, column=c)
+    segs: list[Segment] = []
+    current: tuple[float, float] | None = None
+    for line, cells in rows:
+        get = dict(zip(header, cells, strict=True))
+        kind = get["type"].lower()
+        to = (number(get["x"], path=src, line=line, column="x"),
+              number(get["z"], path=src, line=line, column="z"))
+        if current is None:
+            if kind != "start":
+                raise DatasetError("the first row must be 'start'", path=src, line=line,
+                                   column="type")
+        elif kind == "line":
+            segs.append(Line(current, to))
+        elif kind == "arc":
+            c = (number(get.get("cx", ""), path=src, line=line, column="cx"),
+                 number(get.get("cz", ""), path=src, line=line, column="cz"))
+            try:
+                segs.append(Arc.through(current, to, c, get.get("direction", "").lower()))
+            except InvalidInputError as e:
+                raise DatasetError(str(e), path=src, line=line, column="direction") from None
+        else:
+            raise DatasetError(f"type '{kind}' is not start, line or arc", path=src, line=line,
+                               column="type")
+        current = to
+    try:
+        return CuttingPath(tuple(segs), frame=frame, source=src)
+    except InvalidInputError as e:
+        raise DatasetError(str(e), path=src) from None
+
+
+def load_path(path: str | Path, *, frame: str = "home") -> CuttingPath:
+    """Read a path from TOML (``.toml``) or CSV; ``frame`` applies to CSV files."""
+    p = Path(path)
+    if p.suffix.lower() == ".toml":
+        return _from_toml(p)
+    if not p.exists():
+        raise DatasetError("cannot read: No such file or directory", path=str(p))
+    return _from_csv(p, frame)
