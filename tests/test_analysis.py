@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
+from clitools import run
 from kinverify.analysis import analyze
-from kinverify.cli import main
 from kinverify.examples import COORDINATES_FILE, example_path
 from kinverify.measurements import MeasurementSet, load_measurements
 
@@ -62,12 +62,6 @@ def test_a_random_campaign_still_gets_an_analysis():
     assert a.iso is None and "needs at least 2" in a.notes["iso9283"]
     assert a.regression is not None and a.registration is not None
     assert json.dumps(a.as_dict(), allow_nan=False)
-
-
-def run(capsys, *args):
-    code = main(list(args))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_analyze_json_keys(capsys):

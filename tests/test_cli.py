@@ -8,19 +8,7 @@ import sys
 
 import pytest
 
-from kinverify.cli import main
-
-
-def run(capsys, *args):
-    code = main(list(args))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys, *args):
-    code, out, err = run(capsys, *args, "--json")
-    assert code == 0, err
-    return json.loads(out)
+from clitools import run, run_json
 
 
 def test_fk_counts_with_negative_value(capsys):

@@ -2,30 +2,17 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from kinverify.cli import main
+from clitools import run, run_json
 from kinverify.metrology.rapid import load_rapid
 from kinverify.rotations import rapid_quaternion_from_rotation
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-
-
-def run(capsys, *args):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys, *args):
-    code, out, err = run(capsys, *args, "--json")
-    assert code == 0, err
-    return json.loads(out)
 
 
 def _pose_csv(tmp_path, tcp, point, rots):

@@ -2,23 +2,9 @@
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
-from kinverify.cli import main
-
-
-def run(capsys, *args):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys, *args):
-    code, out, err = run(capsys, *args, "--json")
-    assert code == 0, err
-    return json.loads(out)
+from clitools import run, run_json
 
 
 def test_plan_then_simulate(capsys, tmp_path):

@@ -12,17 +12,12 @@ import numpy as np
 import pytest
 from markupsafe import escape
 
+from clitools import run
 from kinverify.cli import main
 from kinverify.measurements import MeasurementSet
 
 EXPECTED_FIGURES = {"workspace", "error_order", "normal_probability", "residuals_vs_fits",
                     "error_vectors", "point_spread", "effects", "error_map"}
-
-
-def run(capsys, *args):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 from ..csvfile import number, read_table
 from ..errors import DatasetError, InvalidInputError
 from ..rotations import rotation_from_rapid_quaternion
-from .rapid import load_rapid
+from .rapid import RobTarget, load_rapid
 
 __all__ = ["Recorded", "is_csv", "read_points", "read_poses"]
 
@@ -68,16 +68,21 @@ def _read_csv(path: Path, with_rotation: bool) -> Recorded:
     return Recorded(tuple(names), np.array(pos), rot, src)
 
 
+def _robtargets(p: Path) -> tuple[RobTarget, ...]:
+    module = load_rapid(p)
+    if not module.robtargets:
+        raise DatasetError("no initialized robtarget declarations", path=str(p))
+    return module.robtargets
+
+
 def read_points(path: str | Path) -> Recorded:
     """Recorded points (TCP positions), mm, from CSV or RAPID."""
     p = Path(path)
     if is_csv(p):
         return _read_csv(p, with_rotation=False)
-    module = load_rapid(p)
-    if not module.robtargets:
-        raise DatasetError("no initialized robtarget declarations", path=str(p))
-    return Recorded(tuple(r.name for r in module.robtargets),
-                    np.array([r.trans for r in module.robtargets]), None, str(p))
+    targets = _robtargets(p)
+    return Recorded(tuple(r.name for r in targets), np.array([r.trans for r in targets]), None,
+                    str(p))
 
 
 def read_poses(path: str | Path, *, require_tool0: bool = True) -> Recorded:
@@ -89,16 +94,12 @@ def read_poses(path: str | Path, *, require_tool0: bool = True) -> Recorded:
     p = Path(path)
     if is_csv(p):
         return _read_csv(p, with_rotation=True)
-    module = load_rapid(p)
-    if not module.robtargets:
-        raise DatasetError("no initialized robtarget declarations", path=str(p))
+    targets = _robtargets(p)
     if require_tool0:
-        for r in module.robtargets:
+        for r in targets:
             if r.tool is not None and r.tool.lower() != "tool0":
                 raise DatasetError(f"robtarget {r.name} is used with tool {r.tool}, not tool0: "
                                    "its pose is that tool's TCP, not the flange (record the "
                                    "calibration poses with tool0)", path=str(p), line=r.line)
-    return Recorded(tuple(r.name for r in module.robtargets),
-                    np.array([r.trans for r in module.robtargets]),
-                    rotation_from_rapid_quaternion(np.array([r.rot for r in module.robtargets])),
-                    str(p))
+    return Recorded(tuple(r.name for r in targets), np.array([r.trans for r in targets]),
+                    rotation_from_rapid_quaternion(np.array([r.rot for r in targets])), str(p))

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError
+from ..stats.iso9283 import spread
 
 __all__ = ["Repeatability", "repeatability"]
 
@@ -57,8 +58,6 @@ def repeatability(points: ArrayLike, *, threshold: float | None = None) -> Repea
         raise InvalidInputError("points must be finite", name="points")
     if threshold is not None and not threshold > 0:
         raise InvalidInputError(f"threshold must be > 0 mm, got {threshold}", name="threshold")
-    bary = x.mean(axis=0)
-    dist = np.linalg.norm(x - bary, axis=1)
-    s_l = float(np.std(dist, ddof=1))
+    bary, dist, s_l, axes = spread(x)
     return Repeatability(len(x), bary, dist, float(dist.mean() + 3 * s_l), float(dist.mean()),
-                         s_l, 3.0 * x.std(axis=0, ddof=1), threshold)
+                         s_l, axes, threshold)

@@ -12,10 +12,11 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..measurements import MeasurementSet
 
-__all__ = ["ISO_CYCLES", "PoseStatistics", "iso9283"]
+__all__ = ["ISO_CYCLES", "PoseStatistics", "iso9283", "spread"]
 
 #: The number of cycles ISO 9283 prescribes for AP and RP.
 ISO_CYCLES = 30
@@ -47,6 +48,18 @@ class PoseStatistics:
                 "n": self.n, "iso_cycles": self.iso_cycles}
 
 
+def spread(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float,
+                                                   NDArray[np.float64]]:
+    """ISO 9283's repeatability terms of repeated positions, shape (n, 3), mm (n >= 2).
+
+    Returns the barycentre, the distances l_i to it, their sample standard deviation S_l, and
+    the per-axis spread 3 s_x, 3 s_y, 3 s_z; RP = mean(l) + 3 S_l.
+    """
+    bary = points.mean(axis=0)
+    dist = np.linalg.norm(points - bary, axis=1)
+    return bary, dist, float(np.std(dist, ddof=1)), 3.0 * points.std(axis=0, ddof=1)
+
+
 def iso9283(m: MeasurementSet) -> dict[str, PoseStatistics]:
     """AP and RP of every point of a campaign.
 
@@ -59,15 +72,12 @@ def iso9283(m: MeasurementSet) -> dict[str, PoseStatistics]:
     out = {}
     for p in m.points:
         idx = m.indices(p)
-        x = m.measured[idx]
         c = m.nominal[idx[0]]
-        bary = x.mean(axis=0)
-        dist = np.linalg.norm(x - bary, axis=1)
-        s_l = float(np.std(dist, ddof=1))
+        bary, dist, s_l, axes = spread(m.measured[idx])
         out[p] = PoseStatistics(
             point=p, n=len(idx), ap=float(np.linalg.norm(bary - c)),
             ap_xyz=tuple(float(v) for v in bary - c),  # type: ignore[arg-type]
             rp=float(dist.mean() + 3.0 * s_l), l_mean=float(dist.mean()), l_sd=s_l,
-            spread_xyz=tuple(float(v) for v in 3.0 * x.std(axis=0, ddof=1)),  # type: ignore[arg-type]
+            spread_xyz=tuple(float(v) for v in axes),  # type: ignore[arg-type]
             barycentre=tuple(float(v) for v in bary))  # type: ignore[arg-type]
     return out
