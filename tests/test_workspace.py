@@ -8,6 +8,7 @@ import pytest
 from scipy.integrate import dblquad
 
 import kinverify as kv
+from clitools import run
 from conftest import GEOMETRY
 from kinverify import velocity as vel
 from kinverify.examples import paper_targets
@@ -72,3 +73,17 @@ def test_figure_is_written(tmp_path, ws):
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
     assert not list(tmp_path.glob(".*.tmp"))  # atomic write left nothing behind
+
+
+def test_a_stroke_box_that_cannot_be_assembled(capsys, tmp_path):
+    wide = G.replace(r1_min=50.0, r1_max=400.0, r2_min=10.0, r2_max=400.0)
+    with pytest.raises(kv.UnreachableError, match=r"not the image of the stroke box r1 \[50, "
+                                                  r"400\] x r2 \[10, 400\] mm") as e:
+        workspace(wide)
+    assert e.value.count > 0
+    path = tmp_path / "wide.toml"
+    path.write_text(wide.to_toml())
+    code, out, _ = run(capsys, "device", "--device", path)
+    assert code == 0 and "R1" in out and "not the image of the stroke box" in out
+    code, _, err = run(capsys, "workspace", "--device", path, "--out", tmp_path / "w.png")
+    assert code == 2 and "not the image of the stroke box" in err

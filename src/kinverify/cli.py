@@ -101,12 +101,18 @@ def cli() -> None:
 @_json_option
 def device(device_file: Path | None, as_json: bool) -> None:
     """Show the device geometry, its derived values and its workspace's extent."""
+    from .errors import UnreachableError
     from .workspace import workspace
 
     g = load_geometry(device_file)
-    ws = workspace(g, edge_points=200, grid=41)
-    doc = g.as_dict() | {"workspace_area_mm2": ws.area,
-                         "workspace_bbox_device": [list(ws.bbox[0]), list(ws.bbox[1])]}
+    try:
+        ws = workspace(g, edge_points=200, grid=41)
+        doc = g.as_dict() | {"workspace_area_mm2": ws.area,
+                             "workspace_bbox_device": [list(ws.bbox[0]), list(ws.bbox[1])]}
+    except UnreachableError as e:  # the geometry is still worth showing
+        ws = None
+        doc = g.as_dict() | {"workspace_area_mm2": None, "workspace_bbox_device": None,
+                             "workspace_error": str(e)}
     if as_json:
         _emit_json(doc)
         return
@@ -126,11 +132,14 @@ def device(device_file: Path | None, as_json: bool) -> None:
     for key, text in meaning.items():
         t.add_row(key, f"{doc[key]:.6g}", text)
     t.add_row("C at home", "({:g}, {:g})".format(*g.centre_home), "device frame, mm")
-    t.add_row("workspace area", f"{ws.area:.1f}", "mm^2")
-    (x0, z0), (x1, z1) = ws.bbox
-    t.add_row("workspace x", f"[{x0:.2f}, {x1:.2f}]", "device frame, mm")
-    t.add_row("workspace z", f"[{z0:.2f}, {z1:.2f}]", "device frame, mm")
+    if ws is not None:
+        t.add_row("workspace area", f"{ws.area:.1f}", "mm^2")
+        (x0, z0), (x1, z1) = ws.bbox
+        t.add_row("workspace x", f"[{x0:.2f}, {x1:.2f}]", "device frame, mm")
+        t.add_row("workspace z", f"[{z0:.2f}, {z1:.2f}]", "device frame, mm")
     _out.print(t)
+    if ws is None:
+        _out.print(f"workspace: {doc['workspace_error']}")
 
 
 @cli.command()

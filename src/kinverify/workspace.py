@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import UnreachableError
 from .geometry import DeviceGeometry
 from .kinematics import angles_from_lengths, centre_from_angles
 from .velocity import lengths_jacobian, singularity
@@ -101,7 +102,14 @@ def workspace(g: DeviceGeometry, *, edge_points: int = 400, grid: int = 81) -> W
                          a1 - (a1 - a0) * s])
     r2 = np.concatenate([b0 + (b1 - b0) * s, np.full_like(s, b1), b1 - (b1 - b0) * s,
                          np.full_like(s, b0)])
-    x, z = centre_from_angles(g, *angles_from_lengths(g, r1, r2))
+    try:
+        x, z = centre_from_angles(g, *angles_from_lengths(g, r1, r2))
+    except UnreachableError as e:
+        raise UnreachableError(
+            f"the workspace is not the image of the stroke box r1 [{a0:g}, {a1:g}] x r2 "
+            f"[{b0:g}, {b1:g}] mm: {e.count} of {r1.size} boundary samples cannot be "
+            f"assembled, the first at r = ({e.point[0]:.4f}, {e.point[1]:.4f}) mm ({e.limit})",
+            point=e.point, limit=e.limit, excess=e.excess, count=e.count) from None
     boundary = np.stack([x, z], axis=-1)
 
     r1g, r2g = np.meshgrid(np.linspace(a0, a1, grid), np.linspace(b0, b1, grid), indexing="ij")
