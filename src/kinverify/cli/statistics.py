@@ -1,0 +1,150 @@
+"""Verification statistics commands: gauge, analyze."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.table import Table
+
+from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
+from ._common import cli, console, emit_json, json_option
+
+_data_argument = click.argument("data", required=False, default=None,
+                                type=click.Path(dir_okay=False, path_type=Path))
+
+
+def _fmt(v: float | None, digits: int = 4) -> str:
+    if v is None:
+        return "-"
+    return f"{v:.{digits}g}" if abs(v) < 1e-3 and v != 0 else f"{v:.{digits}f}"
+
+
+def _p(v: float | None) -> str:
+    return "-" if v is None else ("<0.001" if v < 0.001 else f"{v:.3f}")
+
+
+@cli.command()
+@_data_argument
+@click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+              default=0.99, show_default=True, help="Level of the confidence row and verdict.")
+@json_option
+def gauge(data: Path | None, confidence: float, as_json: bool) -> None:
+    """Gauge study (paper Tables 1-2) of a gauge CSV; default: the embedded paper data."""
+    from ..measurements import load_gauge_study
+    from ..stats.gauge import gauge_study
+
+    path = data or example_path(GAUGE_FILE)
+    result = gauge_study(load_gauge_study(path), confidence=confidence)
+    doc = result.as_dict()
+    if as_json:
+        emit_json(doc)
+        return
+    t = Table(title=f"Gauge study: measured - actual, mm ({path.name})", title_justify="left")
+    t.add_column("statistic")
+    for d in result.distances:
+        t.add_column(f"{d.name} ({d.actual:g})", justify="right")
+    labels = [("mean", "Mean"), ("standard_error", "Standard error"), ("median", "Median"),
+              ("mode", "Mode"), ("standard_deviation", "Standard deviation"),
+              ("sample_variance", "Sample variance"), ("kurtosis", "Kurtosis"),
+              ("skewness", "Skewness"), ("range", "Range"), ("minimum", "Minimum"),
+              ("maximum", "Maximum"), ("sum", "Sum"), ("count", "Count"),
+              ("confidence_level", f"Confidence level ({confidence:.1%})")]
+    for key, label in labels:
+        t.add_row(label, *[("#N/A" if doc[d.name][key] is None else
+                            f"{doc[d.name][key]:.3f}") for d in result.distances])
+    console.print(t)
+    for d in result.distances:
+        console.print(f"- {d.verdict()}")
+
+
+@cli.command()
+@_data_argument
+@click.option("--alpha", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+              default=0.01, show_default=True, help="Significance level of the tests.")
+@click.option("--coverage", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+              default=0.99, show_default=True, help="Coverage of the tolerance bound.")
+@click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+              default=0.95, show_default=True, help="Confidence of the tolerance bound.")
+@click.option("--lock", default="", metavar="DOFS",
+              help="Registration DOFs held at zero, comma-separated (rx,ry,rz,tx,ty,tz).")
+@click.option("--scale", is_flag=True, help="Let the registration fit a scale factor.")
+@json_option
+def analyze(data: Path | None, alpha: float, coverage: float, confidence: float, lock: str,
+            scale: bool, as_json: bool) -> None:
+    """Verification statistics of a measurement CSV; default: the embedded paper data."""
+    from ..analysis import analyze as run_analysis
+    from ..measurements import load_measurements
+
+    path = data or example_path(COORDINATES_FILE)
+    locks = tuple(x.strip() for x in lock.split(",") if x.strip())
+    a = run_analysis(load_measurements(path), alpha=alpha, coverage=coverage,
+                     confidence=confidence, lock=locks, scale=scale)
+    if as_json:
+        emit_json(a.as_dict())
+        return
+    _print_analysis(a, path)
+
+
+def _print_analysis(a: Any, path: Path) -> None:
+    s = a.error_stats
+    console.print(f"[bold]Verification statistics[/bold] of {path.name}: {s.count} observations "
+               f"of {len(a.measurements.points)} points, {a.measurements.frame} frame, mm")
+    console.print(f"error: mean {s.mean:.3f}, sd {s.standard_deviation:.3f}, min {s.minimum:.3f}, "
+               f"max {s.maximum:.3f}, range {s.range:.3f}")
+    if a.regression is not None:
+        t = Table(title="Regression of the error on the nominal coordinates",
+                  title_justify="left")
+        for c in ("term", "coef", "SE coef", "t", "p"):
+            t.add_column(c, justify="right")
+        for k, v in a.regression.terms.items():
+            t.add_row(k, _fmt(v.coef), _fmt(v.se), f"{v.t:.2f}", _p(v.p))
+        t.caption = (f"S = {a.regression.s:.6f}  R-sq = {a.regression.r_squared:.1%}  R-sq(adj) = "
+                     f"{a.regression.r_squared_adj:.1%}  R-sq(pred) = "
+                     f"{a.regression.r_squared_pred:.1%}")
+        console.print(t)
+    if a.factorial is not None:
+        t = Table(title="Factorial ANOVA (adjusted SS)", title_justify="left")
+        for c in ("source", "DF", "SS", "MS", "F", "p"):
+            t.add_column(c, justify="left" if c == "source" else "right")
+        labels = {"model": "Model", "linear": "  Linear", "A": "    A", "B": "    B",
+                  "interaction": "  2-Way Interactions", "AB": "    AB",
+                  "curvature": "  Curvature", "error": "Error", "lack_of_fit": "  Lack-of-Fit",
+                  "pure_error": "  Pure Error", "total": "Total"}
+        for k, r in a.factorial.rows.items():
+            t.add_row(labels[k], str(r.df), f"{r.ss:.4f}", f"{r.ms:.4f}",
+                      "-" if r.f is None else f"{r.f:.2f}", _p(r.p))
+        fa, fb = a.factorial.design.factors
+        t.caption = (f"A = {fa}, B = {fb}; S = {a.factorial.s:.6f}  R-sq = "
+                     f"{a.factorial.r_squared:.1%}")
+        console.print(t)
+    if a.iso is not None:
+        t = Table(title="ISO 9283 (commanded = nominal)", title_justify="left")
+        for c in ("point", "n", "AP", "APx", "APy", "APz", "RP"):
+            t.add_column(c, justify="right")
+        for p, v in a.iso.items():
+            t.add_row(p, str(v.n), f"{v.ap:.3f}", *[f"{c:+.3f}" for c in v.ap_xyz], f"{v.rp:.3f}")
+        console.print(t)
+    if a.registration is not None:
+        g = a.registration
+        angle, axis = g.angle_axis
+        se = g.standard_errors
+        console.print(
+            "registration (nominal -> measured): rotation fixed-axis XYZ "
+            + ", ".join(f"{k} {g.parameters[k]:+.3f}" + (f" +- {se[k]:.3f}" if k in se else "")
+                        for k in ("rx", "ry", "rz"))
+            + f" deg ({angle:.3f} deg about [{', '.join(f'{c:.3f}' for c in axis)}]); "
+            + "translation " + ", ".join(f"{k} {g.parameters[k]:+.3f}" for k in ("tx", "ty", "tz"))
+            + f" mm; scale {g.scale:.6f}; residual mean {g.after.mean():.3f}, max "
+            f"{g.after.max():.3f} mm")
+    tb = a.tolerance
+    console.print(f"tolerance bound ({tb.coverage:.0%} coverage, {tb.confidence:.0%} confidence): "
+               f"{tb.bound:.3f} mm; observed maximum {tb.maximum:.3f} mm")
+    for key, note in a.notes.items():
+        console.print(f"[dim]{key}: {note}[/dim]")
+    console.print("[bold]Conclusions[/bold]")
+    for c in a.conclusions:
+        console.print(f"- {c}")
+
+

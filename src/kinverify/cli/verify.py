@@ -1,0 +1,121 @@
+"""The main job: kinverify verify."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+from rich.console import Console
+
+from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
+from ..geometry import load_geometry
+from ._common import cli, console, device_option, emit_json, json_option
+
+
+@cli.command()
+@click.argument("data", required=False, default=None,
+                type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Gauge-study CSV (default: the embedded one when DATA is not "
+                                 "given, none otherwise).")
+@device_option
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("kinverify-report"), show_default=True,
+              help="Folder for report.html, results.json and figures/.")
+@click.option("--alpha", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+              default=0.01, show_default=True, help="Significance level of the tests.")
+@click.option("--pdf", is_flag=True, help="Also print the report to report.pdf (headless "
+                                          "Chromium).")
+@json_option
+def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None, out: Path,
+           alpha: float, pdf: bool, as_json: bool) -> None:
+    """The main job: verify the kinematics against a measurement campaign, write the report.
+
+    With no DATA it runs on the embedded example: the paper's gauge study and coordinate
+    measurements, and the default device.
+    """
+    from rich.progress import Progress, SpinnerColumn, TextColumn
+
+    from ..measurements import load_gauge_study, load_measurements
+    from ..report import build_report
+
+    g = load_geometry(device_file)
+    data_path = data or example_path(COORDINATES_FILE)
+    gauge_path = gauge_file or (example_path(GAUGE_FILE) if data is None else None)
+    m = load_measurements(data_path)
+    gauge = load_gauge_study(gauge_path) if gauge_path else None
+    labels = {
+        "data_label": (str(data) if data else
+                       f"embedded example: {COORDINATES_FILE} (paper Table 3)"),
+        "gauge_label": (str(gauge_file) if gauge_file else
+                        f"embedded example: {GAUGE_FILE} (paper Table 1)" if gauge_path else None),
+        "device_label": f"{g.name}" + (f" ({device_file})" if device_file else " (built-in)"),
+    }
+    err = Console(stderr=True)
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), console=err,
+                  transient=True, disable=as_json or not err.is_terminal) as bar:
+        task = bar.add_task("verifying", total=None)
+        report = build_report(m, g, out, gauge=gauge, alpha=alpha,
+                              progress=lambda s: bar.update(task, description=f"verify: {s}"),
+                              **labels)
+        pdf_path = None
+        if pdf:
+            bar.update(task, description="verify: printing to PDF")
+            pdf_path = _print_pdf(report.html, out / "report.pdf")
+    s = report.document["summary"]
+    if as_json:
+        emit_json({"out": str(out), "report": str(report.html), "results": str(report.results),
+                    "pdf": str(pdf_path) if pdf_path else None,
+                    "figures": {k: str(v) for k, v in report.figures.items()}, "summary": s})
+        return
+    le = s["largest_error"]
+    console.print(f"[bold]kinverify verify[/bold]: {len(m)} observations of {len(m.points)} points "
+               f"({labels['data_label']}); device: {labels['device_label']}")
+    console.print(f"  largest error {le['error']:.3f} mm at point {le['point']} (replicate "
+               f"{le['replicate']}); mean {s['mean_error']:.3f} mm")
+    console.print(f"  significant at alpha = {alpha:g}: "
+               f"{', '.join(s['significant']) if s['significant'] else 'none'}")
+    if s["frame_share"] is not None:
+        console.print(f"  frame misalignment explains {s['frame_share']:.1%} of the mean-square "
+                   f"error (rms after a best-fit frame {s['residual_rms_after_frame_fit']:.3f} mm)")
+    console.print(f"  tolerance bound: 99% of errors below {s['tolerance_bound']:.3f} mm "
+               "(95% confidence)")
+    console.print(f"  wrote {report.html}, {report.results}, {len(report.figures)} figures in "
+               f"{out / 'figures'}" + (f", {pdf_path}" if pdf_path else ""))
+
+
+def _chromium() -> str | None:
+    import shutil
+
+    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def _print_pdf(html: Path, pdf: Path) -> Path:
+    """Print a page to PDF with headless Chromium, atomically."""
+    import subprocess
+    import tempfile
+
+    from .._io import atomic_write_bytes
+
+    exe = _chromium()
+    if exe is None:
+        raise click.ClickException("--pdf needs Chromium (chromium or google-chrome on PATH); "
+                                   "none found: install it (Debian: apt-get install chromium)")
+    with tempfile.TemporaryDirectory() as tmp:
+        target = Path(tmp) / "report.pdf"
+        cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+               "--disable-background-networking", "--disable-component-update",
+               "--disable-sync", f"--user-data-dir={tmp}/profile", "--no-pdf-header-footer",
+               f"--print-to-pdf={target}", html.resolve().as_uri()]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180, check=False)
+        if proc.returncode != 0 or not target.exists():
+            last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+            raise click.ClickException(f"Chromium could not print the PDF (exit "
+                                       f"{proc.returncode}): {last}")
+        return atomic_write_bytes(pdf, target.read_bytes())
+
+
