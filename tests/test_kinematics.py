@@ -255,6 +255,8 @@ def test_bad_arguments(g):
         kv.inverse(g, [200, 201], [150, 151, 152])
     with pytest.raises(kv.InvalidInputError, match="must be numeric"):
         kv.inverse(g, "abc", 150)
+    with pytest.raises(kv.InvalidInputError, match="on_invalid must be 'raise' or 'nan'"):
+        kv.inverse(g, 200, 150, on_invalid="ignore")  # type: ignore[arg-type]
 
 
 def test_scalar_path_raises_the_same_errors(g):

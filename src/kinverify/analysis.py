@@ -171,7 +171,9 @@ def _conclusions(a: Analysis) -> tuple[str, ...]:
             f"rms error falls from {np.sqrt(np.mean(g.before**2)):.3f} to "
             f"{np.sqrt(np.mean(g.after**2)):.3f} mm (max {g.after.max():.3f} mm). That "
             "remainder is what the mechanism and the instrument owe; the rest a better "
-            "work-object frame would remove.")
+            "work-object frame would remove. With "
+            f"{len(m.points)} distinct points the fit can also absorb a mechanism error that "
+            "varies linearly with position, so the share is an upper bound on the frame's.")
     if a.iso is not None:
         ap = max(a.iso.values(), key=lambda v: v.ap)
         rp = max(a.iso.values(), key=lambda v: v.rp)

@@ -112,11 +112,11 @@ def _finish(outs: tuple[Array, ...], ok: Mask, on_invalid: OnInvalid,
     ``explain(raise_all)`` always raises for non-finite input; with ``raise_all`` it raises
     for the first element out of stroke, out of reach or not assemblable.
     """
-    if ok.all():
-        return outs
     if on_invalid not in ("raise", "nan"):
         raise InvalidInputError(f"on_invalid must be 'raise' or 'nan', got {on_invalid!r}",
                                 name="on_invalid")
+    if ok.all():
+        return outs
     explain(on_invalid == "raise")
     if on_invalid == "raise":
         validity.raise_unexplained(what, ok)
