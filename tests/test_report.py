@@ -91,10 +91,10 @@ def test_a_campaign_without_design_still_gets_a_report(tmp_path, capsys):
     code, stdout, err = run(capsys, "verify", data, "--out", out)
     assert code == 0, err
     html = (out / "report.html").read_text()
-    assert "Does not apply: not a factorial campaign" in html
+    assert "Not a factorial campaign: " in html and "a 2^2 design needs 4 corner points" in html
     assert "No gauge study was given" in html
-    assert "Not computed: not computed: point 0 has 1 replicate(s)" not in html
-    assert "needs at least 2" in html  # ISO 9283 section says why it is missing
+    assert "not computed: not computed" not in html.lower()
+    assert "ISO 9283 repeatability needs at least 2" in html  # the section says why it is missing
     doc = json.loads((out / "results.json").read_text())
     assert "effects" not in doc["figures"] and doc["analysis"]["factorial"] is None
     assert "largest error" in stdout

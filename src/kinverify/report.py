@@ -226,6 +226,7 @@ def build_report(m: MeasurementSet, g: DeviceGeometry, out: str | Path, *,
                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True)
     env.filters["f"] = _fmt
     env.filters["p"] = _p
+    env.filters["sentence"] = lambda t: t[:1].upper() + t[1:]
     env.filters["pct"] = lambda v: "-" if v is None else f"{100 * v:.1f} %"
     html = env.get_template("report.html.j2").render(doc=doc, a=doc["analysis"],
                                                      images=images)
