@@ -33,6 +33,7 @@ def read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]], str]
 
 
 def number(cell: str, *, path: str, line: int, column: str) -> float:
+    """A finite float from a cell; DatasetError with file, line and column otherwise."""
     if cell == "":
         raise DatasetError("empty cell (not measured yet?)", path=path, line=line, column=column)
     try:
@@ -47,6 +48,7 @@ def number(cell: str, *, path: str, line: int, column: str) -> float:
 
 
 def whole(cell: str, *, path: str, line: int, column: str, positive: bool) -> int:
+    """A whole number (positive if asked) from a cell; DatasetError otherwise."""
     v = number(cell, path=path, line=line, column=column)
     if v != int(v) or (positive and v < 1):
         kind = "a positive whole number" if positive else "a whole number"

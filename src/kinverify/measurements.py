@@ -105,6 +105,7 @@ class MeasurementSet:
         return np.flatnonzero(np.asarray(self.point) == point)
 
     def role_of(self, point: str) -> str:
+        """The role (corner, center, other) of a point."""
         return self.role[int(self.indices(point)[0])]
 
     @property

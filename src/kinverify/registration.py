@@ -107,6 +107,7 @@ class Registration:
         return (p - self.translation) @ self.rotation / self.scale
 
     def as_dict(self) -> dict:
+        """The registration as a JSON-ready dict (degrees, mm)."""
         angle, axis = self.angle_axis
         return {
             "rotation_deg": self.rotation_deg, "rotation_angle_deg": angle,

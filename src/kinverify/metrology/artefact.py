@@ -37,6 +37,7 @@ class FrameCheck:
     tolerance_upper: float | None
 
     def as_dict(self) -> dict:
+        """The check as a JSON-ready dict (mm)."""
         return {"predicted": self.predicted.tolist(),
                 "measured_in_frame": self.measured_in_frame.tolist(),
                 "errors": self.errors.tolist(), "mean": self.mean, "sd": self.sd,

@@ -32,6 +32,7 @@ class Recorded:
     source: str
 
     def position(self, name: str) -> NDArray[np.float64]:
+        """The position named ``name`` (case-insensitive), mm."""
         for n, p in zip(self.names, self.positions, strict=True):
             if n.lower() == name.lower():
                 return p
@@ -40,6 +41,7 @@ class Recorded:
 
 
 def is_csv(path: Path) -> bool:
+    """Whether a file is read as CSV (by its suffix); anything else is RAPID."""
     return path.suffix.lower() == ".csv"
 
 

@@ -82,6 +82,7 @@ class RobTarget:
 
     @property
     def rotation(self) -> Rotation:
+        """The orientation as a scipy Rotation (converted from RAPID's scalar-first order)."""
         return rotation_from_rapid_quaternion(self.rot)
 
 
@@ -138,6 +139,7 @@ class RapidModule:
     uninitialized: tuple[tuple[str, str, int], ...]  # (type, name, line)
 
     def robtarget(self, name: str) -> RobTarget:
+        """The robtarget declared as ``name`` (case-insensitive, as RAPID)."""
         for r in self.robtargets:
             if r.name.lower() == name.lower():
                 return r

@@ -33,9 +33,11 @@ class Repeatability:
 
     @property
     def passed(self) -> bool | None:
+        """RP <= threshold, or None without a threshold."""
         return None if self.threshold is None else bool(self.rp <= self.threshold)
 
     def as_dict(self) -> dict:
+        """The result as a JSON-ready dict (mm)."""
         return {"n": self.n, "barycentre": self.barycentre.tolist(), "rp": self.rp,
                 "l_mean": self.l_mean, "s_l": self.l_sd, "spread_3s": self.spread_xyz.tolist(),
                 "distances": self.distances.tolist(), "threshold": self.threshold,

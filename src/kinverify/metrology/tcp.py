@@ -78,13 +78,16 @@ class TcpCalibration:
 
     @property
     def mean_error(self) -> float:
+        """Mean residual over the poses, mm."""
         return float(self.errors.mean())
 
     @property
     def max_error(self) -> float:
+        """Largest residual over the poses, mm."""
         return float(self.errors.max())
 
     def as_dict(self) -> dict:
+        """The calibration as a JSON-ready dict (mm)."""
         return {"tcp": self.tcp.tolist(), "point": self.point.tolist(),
                 "errors": self.errors.tolist(), "mean_error": self.mean_error,
                 "max_error": self.max_error, "condition_number": self.condition_number,

@@ -55,10 +55,12 @@ class WorkObject:
 
     @property
     def origin(self) -> NDArray[np.float64]:
+        """The frame origin (X1) in the base frame, mm."""
         return self.wobj2base[:3, 3].copy()
 
     @property
     def rotation(self) -> Rotation:
+        """The frame orientation (wobj to base) as a scipy Rotation."""
         return Rotation.from_matrix(self.wobj2base[:3, :3])
 
     @property
@@ -68,6 +70,7 @@ class WorkObject:
 
     @property
     def base2wobj(self) -> NDArray[np.float64]:
+        """The inverse transform: base coordinates to work-object coordinates."""
         inv = np.eye(4)
         r = self.wobj2base[:3, :3]
         inv[:3, :3] = r.T
@@ -89,6 +92,7 @@ class WorkObject:
             return self.rotation.as_euler("xyz", degrees=True).tolist()
 
     def as_dict(self) -> dict:
+        """The frame as a JSON-ready dict (origin mm, axes, RAPID quaternion)."""
         return {"origin": self.origin.tolist(), "quaternion_rapid": self.rapid_quaternion.tolist(),
                 "x_axis": self.wobj2base[:3, 0].tolist(), "y_axis": self.wobj2base[:3, 1].tolist(),
                 "z_axis": self.wobj2base[:3, 2].tolist(),

@@ -62,6 +62,7 @@ class Plan:
     seed: int
 
     def summary(self) -> dict:
+        """Runs, points, levels (mm, home frame) and seed, for --json."""
         return {"runs": len(self.point), "points": list(dict.fromkeys(self.point)),
                 "x_levels": list(self.x_levels), "z_levels": list(self.z_levels),
                 "seed": self.seed, "frame": "home"}

@@ -60,6 +60,7 @@ class Line:
 
     @property
     def length(self) -> float:
+        """Length, mm."""
         return math.dist(self.start, self.end)
 
     def points(self, u: Array) -> tuple[Array, Array, Array, Array]:
@@ -70,6 +71,7 @@ class Line:
         return x0 + tx * u, z0 + tz * u, np.full_like(u, tx), np.full_like(u, tz)
 
     def transformed(self, offset: Array, scale: float) -> Line:
+        """The segment scaled by ``scale`` about the origin, then moved by ``offset`` (mm)."""
         return Line(_move(self.start, offset, scale), _move(self.end, offset, scale))
 
 
@@ -84,14 +86,17 @@ class Arc:
 
     @property
     def length(self) -> float:
+        """Length, mm."""
         return abs(self.sweep) * self.radius
 
     @property
     def start(self) -> tuple[float, float]:
+        """Start point [x, z], mm."""
         return self._at(self.start_angle)
 
     @property
     def end(self) -> tuple[float, float]:
+        """End point [x, z], mm."""
         return self._at(self.start_angle + self.sweep)
 
     def _at(self, angle: float) -> tuple[float, float]:
@@ -99,6 +104,7 @@ class Arc:
                 self.center[1] + self.radius * math.sin(angle))
 
     def points(self, u: Array) -> tuple[Array, Array, Array, Array]:
+        """(x, z, tx, tz) at arc lengths ``u`` (mm) from the start: position and unit tangent."""
         sign = 1.0 if self.sweep >= 0 else -1.0
         phi = self.start_angle + sign * u / self.radius
         c, s = np.cos(phi), np.sin(phi)
@@ -106,6 +112,7 @@ class Arc:
                 -sign * s, sign * c)
 
     def transformed(self, offset: Array, scale: float) -> Arc:
+        """The arc scaled by ``scale`` about the origin, then moved by ``offset`` (mm)."""
         return Arc(_move(self.center, offset, scale), self.radius * scale, self.start_angle,
                    self.sweep)
 
@@ -173,6 +180,7 @@ class CuttingPath:
 
     @property
     def lengths(self) -> Array:
+        """Length of every segment, mm."""
         return np.array([s.length for s in self.segments])
 
     @property
@@ -182,6 +190,7 @@ class CuttingPath:
 
     @property
     def start(self) -> tuple[float, float]:
+        """Where the path starts, [x, z] mm."""
         return self.segments[0].start
 
     def corners(self, *, tolerance_deg: float = 0.5) -> Array:

@@ -48,6 +48,7 @@ class MotionProfile:
 
     @property
     def duration(self) -> float:
+        """Total time, s."""
         return float(self.durations.sum())
 
     def _starts(self) -> tuple[Array, Array, Array]:
@@ -151,22 +152,27 @@ class ChainedProfile:
 
     @property
     def length(self) -> float:
+        """Total length, mm."""
         return float(sum(p.length for p in self.pieces))
 
     @property
     def duration(self) -> float:
+        """Total time, s."""
         return float(sum(p.duration for p in self.pieces))
 
     @property
     def v_peak(self) -> float:
+        """Highest speed reached, mm/s."""
         return max(p.v_peak for p in self.pieces)
 
     @property
     def a_peak(self) -> float:
+        """Highest acceleration reached, mm/s^2."""
         return max(p.a_peak for p in self.pieces)
 
     @property
     def kind(self) -> str:
+        """"trapezoid" or "s-curve"."""
         return self.pieces[0].kind
 
     def evaluate(self, t: ArrayLike) -> tuple[Array, Array, Array]:

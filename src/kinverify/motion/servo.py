@@ -90,6 +90,7 @@ class ServoRun:
         return np.mean(np.abs(self.voltage) >= self.voltage_max * (1 - 1e-12), axis=0)
 
     def statistics(self) -> dict:
+        """Tracking statistics per actuator, counts (steady state: the last sample of the hold)."""
         e = self.error.astype(float)
         tail = self.t >= self.t[-1] - 0.1 * self.hold if self.hold > 0 else self.t >= self.t[-1]
         return {

@@ -149,6 +149,7 @@ class Setpoints:
         return np.column_stack([self.e1, self.e2])
 
     def summary(self) -> dict:
+        """Samples, rate, duration and peak actuator rates, for --json."""
         return {"samples": len(self.t), "rate_hz": self.rate, "duration_s": float(self.t[-1]),
                 "max_speed": np.nanmax(np.abs(self.speed), axis=0).tolist()
                 if np.isfinite(self.speed).any() else None,

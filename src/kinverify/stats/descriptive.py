@@ -46,6 +46,7 @@ class Descriptive:
         return (self.mean - self.confidence_level, self.mean + self.confidence_level)
 
     def as_dict(self) -> dict[str, float | int | None]:
+        """The ToolPak rows as a dict (without the confidence level used)."""
         d = dataclasses.asdict(self)
         d.pop("confidence")
         return d

@@ -109,6 +109,8 @@ def design_from_data(m: MeasurementSet, factors: tuple[str, str] = ("x", "z")) -
 
 @dataclasses.dataclass(frozen=True)
 class AnovaRow:
+    """One ANOVA row: degrees of freedom, adjusted SS and MS, F and p (None where not tested)."""
+
     df: int
     ss: float
     ms: float
@@ -146,6 +148,7 @@ class Factorial:
     center_mean: float | None
 
     def as_dict(self) -> dict:
+        """The analysis as a JSON-ready dict."""
         return {
             "factors": {"A": self.design.factors[0], "B": self.design.factors[1]},
             "levels": {"low": list(self.design.low), "high": list(self.design.high),

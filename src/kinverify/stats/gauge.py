@@ -38,6 +38,7 @@ class GaugeDistance:
         return self.bias_low if abs(self.bias_low) > abs(self.bias_high) else self.bias_high
 
     def verdict(self) -> str:
+        """The verdict in words, computed from the bias interval."""
         c = f"{self.stats.confidence:.0%}"
         head = (f"{self.name} ({self.actual:g} mm): measured - actual = {self.stats.mean:+.3f} mm "
                 f"(n = {self.stats.count}); {c} interval for the bias [{self.bias_low:+.3f}, "
@@ -51,10 +52,13 @@ class GaugeDistance:
 
 @dataclasses.dataclass(frozen=True)
 class GaugeResult:
+    """Every distance of a gauge study, at one confidence level."""
+
     distances: tuple[GaugeDistance, ...]
     confidence: float
 
     def as_dict(self) -> dict[str, dict]:
+        """Keyed by distance name: the ToolPak set, the bias interval and the verdict."""
         return {d.name: d.stats.as_dict() | {
             "actual": d.actual, "bias_interval": [d.bias_low, d.bias_high],
             "significant": d.significant, "verdict": d.verdict()} for d in self.distances}

@@ -42,6 +42,7 @@ class PoseStatistics:
         return self.n >= ISO_CYCLES
 
     def as_dict(self) -> dict:
+        """AP, RP and components as a JSON-ready dict (mm)."""
         return {"ap": self.ap, "ap_x": self.ap_xyz[0], "ap_y": self.ap_xyz[1],
                 "ap_z": self.ap_xyz[2], "rp": self.rp, "l_mean": self.l_mean, "s_l": self.l_sd,
                 "spread_3s": list(self.spread_xyz), "barycentre": list(self.barycentre),

@@ -51,6 +51,7 @@ class Normality:
     theoretical: NDArray[np.float64]
 
     def as_dict(self) -> dict:
+        """A^2, p and the plot data as a JSON-ready dict."""
         return {"a2": self.a2, "p": self.p, "n": self.n, "mean": self.mean, "sd": self.sd,
                 "plot": {"value": self.sorted_values.tolist(), "percent": self.percent.tolist()}}
 

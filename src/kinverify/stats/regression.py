@@ -20,6 +20,8 @@ __all__ = ["Regression", "Term", "regress"]
 
 @dataclasses.dataclass(frozen=True)
 class Term:
+    """One term of a regression: coefficient, standard error, t and p."""
+
     coef: float
     se: float
     t: float
@@ -57,6 +59,7 @@ class Regression:
     df_resid: int
 
     def equation(self, response: str = "y", digits: int = 4) -> str:
+        """The fitted equation in words, e.g. "error = 1.184 - 0.01647 x - 0.007122 z"."""
         parts = [f"{self.terms['const'].coef:.{digits}g}"]
         for name, t in self.terms.items():
             if name != "const":
@@ -72,6 +75,7 @@ class Regression:
         return np.asarray(out, dtype=np.float64)
 
     def as_dict(self) -> dict:
+        """The fit as a JSON-ready dict."""
         return {
             "terms": {k: dataclasses.asdict(v) for k, v in self.terms.items()},
             "s": self.s, "r_squared": self.r_squared, "r_squared_adj": self.r_squared_adj,

@@ -46,6 +46,7 @@ class ToleranceBound:
     maximum_confidence: float
 
     def as_dict(self) -> dict:
+        """The bound and its ingredients as a JSON-ready dict."""
         return dataclasses.asdict(self)
 
 
