@@ -11,7 +11,8 @@ import kinverify as kv
 from clitools import run
 from conftest import GEOMETRY
 from kinverify import velocity as vel
-from kinverify.examples import paper_targets
+from kinverify.examples import COORDINATES_FILE, example_path
+from kinverify.measurements import load_measurements
 from kinverify.workspace import polygon_area, workspace
 
 G = GEOMETRY
@@ -48,9 +49,8 @@ def test_bbox_and_contains(ws):
     (x0, z0), (x1, z1) = ws.bbox
     assert x0 < G.L < x1 and z0 < G.R < z1
     hx, hz = G.centre_home
-    targets = paper_targets()
-    inside = ws.contains(np.array([t.x + hx for t in targets]),
-                         np.array([t.z + hz for t in targets]))
+    targets = load_measurements(example_path(COORDINATES_FILE)).nominal
+    inside = ws.contains(targets[:, 0] + hx, targets[:, 2] + hz)
     assert inside.all()  # the spec chose the default geometry so
     assert not ws.contains(hx + 100.0, hz)
     # a point just outside the polygon is also refused by the inverse kinematics

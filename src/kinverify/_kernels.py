@@ -1,9 +1,9 @@
 """Closed-form kernels of the device's kinematics, free of trigonometric calls.
 
 Each kernel is plain arithmetic on floats *or* numpy arrays, with the square
-root passed in (``numpy.sqrt`` for arrays, a NaN-returning ``math.sqrt`` for
-scalars), so one formula serves the vectorized API and the scalar fast path.
-No kernel validates anything: an impossible posture gives NaN, which the
+root passed in (``numpy.sqrt`` for arrays, ``math.sqrt`` for scalars), so one
+formula serves the vectorized API and the scalar fast path. No kernel validates
+anything: an impossible posture gives NaN (numpy) or ValueError (math), which the
 callers turn into an error or a mask.
 
 A posture is carried as the four numbers ``s1, c1, s2, c2`` (sine and cosine of
@@ -13,18 +13,12 @@ Derivations: ``docs/conventions.md``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
 from .geometry import _Constants
 
 Sqrt = Callable[[Any], Any]
-
-
-def sqrt_or_nan(v: float) -> float:
-    """``math.sqrt`` that returns NaN for a negative argument instead of raising."""
-    return math.sqrt(v) if v >= 0.0 else math.nan
 
 
 def trig_from_lengths(k: _Constants, r1: Any, r2: Any, sqrt: Sqrt) -> tuple[Any, Any, Any, Any]:
