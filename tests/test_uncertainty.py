@@ -5,6 +5,7 @@ the distributions, Welch-Satterthwaite by hand, the budget's sources and every r
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -180,7 +181,12 @@ def test_correlated_inputs(cutter, q6):
     r = np.array([[1.0, -0.6, 0.3], [-0.6, 1.0, -0.5], [0.3, -0.5, 1.0]])
     b = Budget(tuple(inputs), r)
     g = gum(cutter, b, q6, frame="home")
-    assert g.dof_eff is None and "correlated" in g.dof_reason
+    # correlated inputs of infinite degrees of freedom leave Welch-Satterthwaite's sum alone
+    assert g.dof_eff is not None and np.isinf(g.dof_eff).all() and np.allclose(g.k, 2.0)
+    finite = Budget(tuple(dataclasses.replace(i, dof=8.0) for i in inputs), r)
+    g8 = gum(cutter, finite, q6, frame="home")
+    assert g8.dof_eff is None and "correlated" in g8.dof_reason
+    assert g8.as_dict()["dof_eff"] is None
     mc = monte_carlo(cutter, b, q6, frame="home", seed=4, trials=400_000)
     assert mc.covariance == pytest.approx(g.covariance, rel=0.02, abs=1e-7)
     uncorrelated = gum(cutter, Budget.independent(inputs), q6, frame="home")
@@ -338,7 +344,8 @@ def test_uncertainty_over_a_campaign_with_the_gauge(capsys, tmp_path):
     (["--input", "R=-0.1"], ">= 0"),
     (["--input", "R=0.1:cauchy"], "distribution must be one of"),
     (["--frame", "moon"], "frame must be one of"),
-    (["--trials", "100"], "needs --monte-carlo"),
+    (["--trials", "20000"], "needs --monte-carlo"),
+    (["--monte-carlo", "--trials", "100"], "10000"),
     (["--at", "1,2", "--campaign", "x.csv"], "not both"),
     (["--instrument-sigma", "0"], "positive length"),
 ])
@@ -407,7 +414,9 @@ def test_the_registrations_covariance_enters_with_frame_fit(capsys):
     doc = run_json(capsys, "uncertainty", "--campaign", data, "--frame-fit")
     rows = {r["name"]: r for r in doc["points"][0]["budget"]}
     assert {"frame rx", "frame ty", "frame tz"} <= set(rows)
-    assert doc["points"][0]["dof_eff"] is None
+    # the frame's six inputs are correlated but of infinite degrees of freedom: W-S still holds
+    assert doc["points"][0]["dof_eff"] == [None, None]
+    assert "infinite" in doc["points"][0]["dof_reason"]
     # tx moves x one to one, ty (out of the plane) nothing in it
     assert rows["frame tx"]["sensitivity"] == pytest.approx([1.0, 0.0])
     assert rows["frame ty"]["sensitivity"] == pytest.approx([0.0, 0.0])

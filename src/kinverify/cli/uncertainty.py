@@ -12,13 +12,17 @@ from ._common import Pair, console, device_note, device_option, emit_json, json_
 
 __all__ = ["uncertainty"]
 
+_SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
+          "u-shaped": "U"}
+
 
 @click.command()
 @click.option("--at", "at", type=Pair(), default=None, metavar="A,B",
               help="The point, mm, in --frame (the plane's coordinates: x,z for the joint "
                    "cutter, x,y for the five-bar). Default: the reference posture's point.")
 @click.option("--campaign", "campaign", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="A measurement CSV: the budget at each of its points.")
+              default=None, help="A measurement CSV: the budget at each of its points (in the "
+                                 "campaign's frame).")
 @click.option("--frame", default="device", show_default=True,
               help="Frame of --at and of the results: device, or another of the device's.")
 @click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
@@ -28,29 +32,33 @@ __all__ = ["uncertainty"]
               help="The instrument's repeatability per coordinate, mm (adds it, or replaces "
                    "the gauge's).")
 @click.option("--input", "inputs", multiple=True, metavar="NAME=U[:DIST]",
-              help="Declare or replace an input: NAME=U (a standard uncertainty) or NAME=+-A "
-                   "(a half-width), optionally :normal, :rectangular, :triangular, :u-shaped; "
-                   "units at the user's edge (mm, degrees, counts, K). NAME: a parameter, an "
-                   "input (e1, q1), encoders or temperature.")
+              help="Declare or replace an input: NAME=U (a standard uncertainty; normal by "
+                   "default) or NAME=+-A (a half-width; rectangular by default), optionally "
+                   ":normal, :rectangular, :triangular or :u-shaped; units at the user's edge "
+                   "(mm, degrees, counts, K). NAME: a parameter, an input (e1, q1), encoders "
+                   "or temperature. The device file's [uncertainty] table declares them too.")
 @click.option("--frame-fit", is_flag=True,
               help="With --campaign: register the campaign's measured points on its nominal "
                    "ones and add the measuring frame's covariance (six correlated inputs).")
 @click.option("--monte-carlo", "with_mc", is_flag=True,
               help="Also propagate by Monte Carlo (JCGM 101) and validate the GUM against it.")
-@click.option("--trials", type=click.IntRange(min=2), default=None,
+@click.option("--trials", type=click.IntRange(min=10_000), default=None,
               help="With --monte-carlo: a fixed number of trials (default: adaptive).")
 @click.option("--ndig", type=click.IntRange(1, 4), default=2, show_default=True,
               help="With --monte-carlo: significant digits the adaptive procedure aims at.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Of the Monte Carlo.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="With --monte-carlo: the seed of its random draws.")
 @click.option("--figures", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Folder for the figures: the U map over the workspace, the budget (Pareto), "
-                   "the ellipses at the campaign's points.")
+                   "the ellipses at the points.")
 @device_option
 @json_option
-def uncertainty(at: tuple[float, float] | None, campaign: Path | None, frame: str,
-                gauge_file: Path | None, instrument_sigma: float | None, inputs: tuple[str, ...],
-                frame_fit: bool, with_mc: bool, trials: int | None, ndig: int, seed: int,
-                figures: Path | None, device_file: Path | None, as_json: bool) -> None:
+@click.pass_context
+def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Path | None,
+                frame: str, gauge_file: Path | None, instrument_sigma: float | None,
+                inputs: tuple[str, ...], frame_fit: bool, with_mc: bool, trials: int | None,
+                ndig: int, seed: int, figures: Path | None, device_file: Path | None,
+                as_json: bool) -> None:
     """The uncertainty of the device's point: a GUM budget (JCGM 100) and, with
     --monte-carlo, a JCGM 101 Monte Carlo that validates it.
 
@@ -63,31 +71,44 @@ def uncertainty(at: tuple[float, float] | None, campaign: Path | None, frame: st
     import numpy as np
 
     from ..device_file import load_mechanism
+    from ..errors import UnreachableError
     from ..uncertainty import gum, instrument_budget, monte_carlo, validate
-    from ..uncertainty.table import device_budget, parse_cli_input
+    from ..uncertainty.table import cli_table, device_budget
 
+    given = {name for name in ("frame", "ndig", "seed")
+             if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE}
     if at is not None and campaign is not None:
         raise click.UsageError("give --at or --campaign, not both")
-    if not with_mc and trials is not None:
-        raise click.UsageError("--trials needs --monte-carlo")
+    for name, flag in (("trials", trials is not None), ("ndig", "ndig" in given),
+                       ("seed", "seed" in given)):
+        if flag and not with_mc:
+            raise click.UsageError(f"--{name} needs --monte-carlo")
     if frame_fit and campaign is None:
         raise click.UsageError("--frame-fit needs --campaign")
     mech = load_mechanism(device_file)
     mech.frame_origin(frame)  # refuses a frame the device does not know
-    budget = device_budget(mech, dict(parse_cli_input(t) for t in inputs))
-    if gauge_file is not None or instrument_sigma is not None:
-        from ..campaign.files import load_gauge_study
-
-        gauge = load_gauge_study(gauge_file) if gauge_file is not None else None
-        budget = budget.plus(instrument_budget(mech, gauge=gauge,
-                                               instrument_sigma=instrument_sigma))
+    budget = device_budget(mech, cli_table(inputs))
+    m = None
     if campaign is not None:
         from ..campaign.files import load_measurements
 
         m = load_measurements(campaign, inputs=mech.inputs)
         if m.frame not in mech.frames:
             raise click.ClickException(f"the campaign's frame {m.frame!r} is not one of the "
-                                       f"device's ({', '.join(mech.frames)})")
+                                       f"device's ({', '.join(mech.frames)}): is --device the "
+                                       "campaign's device?")
+        if "frame" in given and frame != m.frame:
+            raise click.UsageError(f"the campaign's points are in its {m.frame!r} frame; "
+                                   "--frame is for --at")
+        frame = m.frame
+    if gauge_file is not None or instrument_sigma is not None:
+        from ..campaign.files import load_gauge_study
+
+        gauge = load_gauge_study(gauge_file) if gauge_file is not None else None
+        budget = budget.plus(instrument_budget(
+            mech, gauge=gauge, instrument_sigma=instrument_sigma,
+            measurement_frame=m.frame if m is not None else None))
+    if m is not None:
         if frame_fit:
             from ..uncertainty.budget import frame_covariance_of, measurement_inputs
             from ..verification.registration import register
@@ -95,21 +116,27 @@ def uncertainty(at: tuple[float, float] | None, campaign: Path | None, frame: st
             reg = register(m.nominal, m.measured)
             budget = budget.plus(measurement_inputs(
                 mech, frame_covariance=frame_covariance_of(reg),
-                frame_source=f"registration of {campaign.name}: the measuring frame's "
-                             "covariance"))
-        first = {p: i for i, p in reversed(list(enumerate(m.point)))}
-        names = list(dict.fromkeys(m.point))
-        targets = np.array([mech.project(m.nominal[first[p]]) for p in names])
-        frame = m.frame
+                frame_source=f"registration of {campaign.name if campaign else ''}: the "
+                             "measuring frame's covariance"))
+        names = m.points
+        first = [int(m.indices(p)[0]) for p in names]
+        targets = mech.project(m.nominal[first])
     else:
         names = ["point"]
         targets = (np.array([at]) if at is not None else
                    mech.from_device(mech.forward(mech.home_inputs)[0], frame)[None, :])
-    q = mech.checked_inverse(targets, frame)
+    try:
+        q = mech.checked_inverse(targets, frame)
+    except UnreachableError as e:
+        if m is None:
+            raise
+        raise click.ClickException(f"the campaign's points are not all within this device's "
+                                   f"reach (is --device the campaign's device?): {e}") from None
     results = [gum(mech, budget, q[k], frame=frame) for k in range(len(q))]
     docs = []
     for k, (name, r) in enumerate(zip(names, results, strict=True)):
         doc: dict[str, Any] = {"point_id": name} | r.as_dict() | {
+            "nominal_point": [float(v) for v in targets[k]],
             "inputs": {c.name: float(c.to_display(q[k, i])) for i, c in enumerate(mech.inputs)}}
         if with_mc:
             mc = monte_carlo(mech, budget, q[k], frame=frame, seed=seed, trials=trials,
@@ -120,50 +147,69 @@ def uncertainty(at: tuple[float, float] | None, campaign: Path | None, frame: st
         docs.append(doc)
     written = _figures(mech, budget, frame, targets, results, names, figures) if figures else {}
     if as_json:
-        out = docs[0] if campaign is None else {"points": docs}
+        out = docs[0] if m is None else {"points": docs}
         emit_json(out | {"device": device_note(mech, device_file), "figures": written})
         return
     console.print(f"[bold]kinverify uncertainty[/bold]: {device_note(mech, device_file)}; "
-                  f"{len(budget)} inputs; {frame} frame; coverage k = 2 (95.45 %)")
+                  f"{len(budget)} inputs; {frame} frame; coverage 95.45 % (k = 2 for infinite "
+                  "degrees of freedom)")
+    if len(docs) > 1:
+        _print_summary(docs, results)
     for doc, r in zip(docs, results, strict=True):
-        _print_point(mech, doc, r)
+        _print_point(doc, r)
     for name, path in written.items():
         console.print(f"  wrote {path} ({name})")
 
 
-_SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
-          "u-shaped": "U"}
+def _print_summary(docs: list[dict[str, Any]], results: list[Any]) -> None:
+    a, b = results[0].axes
+    t = Table(title="Every point", title_justify="left")
+    for col in ("point", f"{a} mm", f"{b} mm", f"u({a}) mm", f"u({b}) mm", f"U({a}) mm",
+                f"U({b}) mm", "U, least certain direction, mm"):
+        t.add_column(col, justify="right")
+    for doc in docs:
+        p, u, big_u = doc["point"], doc["u_combined"], doc["U"]
+        t.add_row(doc["point_id"], f"{p[0]:.4f}", f"{p[1]:.4f}", f"{u[0]:.4f}", f"{u[1]:.4f}",
+                  f"{big_u[0]:.4f}", f"{big_u[1]:.4f}", f"{doc['U_max']:.4f}")
+    console.print(t)
 
 
-def _print_point(mech: Any, doc: dict[str, Any], r: Any) -> None:
+def _dof(v: float | None) -> str:
+    if v is None:
+        return "inf"
+    return f"{v:.1f}" if v < 1000 else f"{v:.3g}"
+
+
+def _print_point(doc: dict[str, Any], r: Any) -> None:
     a, b = r.axes
     p = doc["point"]
     inputs = ", ".join(f"{k} = {v:.6g}" for k, v in doc["inputs"].items())
     console.print(f"\n[bold]{doc['point_id']}[/bold]: ({a}, {b}) = ({p[0]:.4f}, {p[1]:.4f}) mm; "
                   f"{inputs}")
+    nominal = doc["nominal_point"]
+    if max(abs(p[0] - nominal[0]), abs(p[1] - nominal[1])) > 5e-5:
+        console.print(f"  (the inputs' values move the point from ({nominal[0]:.4f}, "
+                      f"{nominal[1]:.4f}): a temperature off 20 degC, or a declared value)")
     t = Table(title="Budget", title_justify="left",
-              caption="c: sensitivity, mm per unit of the input; u(x): its contribution; share: "
-                      "of the point's variance (both coordinates)", caption_justify="left")
+              caption="c: sensitivity, mm per unit of the input; u(x): its contribution |c| u; "
+                      "share: of the point's variance (both coordinates)", caption_justify="left")
     for col in ("input", "value", "u", "unit", "dist.", "type, dof", f"c_{a}", f"c_{b}",
                 f"u({a}) mm", f"u({b}) mm", "share"):
         t.add_column(col, justify="left" if col in ("input", "unit", "dist.", "type, dof")
                      else "right")
+    total = sum(x["contribution"][0] ** 2 + x["contribution"][1] ** 2 for x in doc["budget"])
     for row in sorted(doc["budget"], key=lambda x: -(x["contribution"][0] ** 2
                                                      + x["contribution"][1] ** 2)):
-        share = (row["contribution"][0] ** 2 + row["contribution"][1] ** 2)
-        total = sum(x["contribution"][0] ** 2 + x["contribution"][1] ** 2
-                    for x in doc["budget"])
+        share = row["contribution"][0] ** 2 + row["contribution"][1] ** 2
         t.add_row(row["name"], f"{row['value']:.6g}", f"{row['u']:.3g}", row["unit"],
-                  _SHORT[row["distribution"]],
-                  f"{row['type']}, {'inf' if row['dof'] is None else format(row['dof'], 'g')}",
+                  _SHORT[row["distribution"]], f"{row['type']}, {_dof(row['dof'])}",
                   f"{row['sensitivity'][0]:.3g}", f"{row['sensitivity'][1]:.3g}",
                   f"{row['contribution'][0]:.4f}", f"{row['contribution'][1]:.4f}",
                   f"{share / total:.1%}" if total > 0 else "-")
     console.print(t)
     dof = doc["dof_eff"]
-    dof_text = ("; ".join(f"{c} {'inf' if v is None else f'{v:.1f}'}"
-                          for c, v in zip(r.axes, dof, strict=True)) if dof is not None
-                else f"none ({doc['dof_reason']})")
+    dof_text = ("; ".join(f"{c} {_dof(v)}" for c, v in zip(r.axes, dof, strict=True))
+                if doc["budget_correlated"] is False else f"none ({doc['dof_reason']})")
     u, k, big_u = doc["u_combined"], doc["k"], doc["U"]
     console.print("  combined: " + ", ".join(
         f"u({c}) = {u[i]:.4f} mm, k = {k[i]:.3f}, U({c}) = {big_u[i]:.4f} mm"
@@ -171,8 +217,8 @@ def _print_point(mech: Any, doc: dict[str, Any], r: Any) -> None:
     e = doc["ellipse"]
     console.print(f"  {e['probability']:.0%} coverage ellipse: semi-axes "
                   f"{e['semi_axes'][0]:.4f} and {e['semi_axes'][1]:.4f} mm, major axis at "
-                  f"{e['angle_deg']:.1f} deg from {a}; U (k = 2) in the least certain "
-                  f"direction {doc['U_max']:.4f} mm")
+                  f"{e['angle_deg']:.1f} deg from {a}; U in the least certain direction "
+                  f"{doc['U_max']:.4f} mm")
     if "monte_carlo" in doc:
         mc = doc["monte_carlo"]
         how = "adaptive" if mc["adaptive"] else "fixed"
@@ -183,12 +229,15 @@ def _print_point(mech: Any, doc: dict[str, Any], r: Any) -> None:
                                   for i, c in enumerate(r.axes))
                       + (f"; {mc['invalid']} trials out of reach, excluded" if mc["invalid"]
                          else ""))
+        if not mc["converged"]:
+            console.print(f"  the adaptive procedure did not reach its tolerance in "
+                          f"{mc['trials']:,} trials (ask fewer digits: --ndig)")
         v = doc["validation"]
-        worst = max(max(v["d_low"]), max(v["d_high"]))
+        worst = ", ".join(f"{c} {max(v['d_low'][i], v['d_high'][i]):.2g} mm against "
+                          f"{v['tolerance'][i]:.2g} mm" for i, c in enumerate(r.axes))
         console.print(f"  GUM {'valid' if doc['gum_valid'] else 'NOT valid'} at {mc['ndig']} "
                       f"significant digits (JCGM 101 8): its interval ends differ from the Monte "
-                      f"Carlo's by up to {worst:.2g} mm against a tolerance of "
-                      f"{min(v['tolerance']):.2g} mm")
+                      f"Carlo's by up to {worst}")
 
 
 def _figures(mech: Any, budget: Any, frame: str, targets: Any, results: list[Any],
@@ -208,8 +257,10 @@ def _figures(mech: Any, budget: Any, frame: str, targets: Any, results: list[Any
     device_points = mech.to_device(targets, frame)
     out = {"map": folder / "uncertainty_map.png", "budget": folder / "uncertainty_budget.png",
            "ellipses": folder / "uncertainty_ellipses.png"}
-    save_figure(uncertainty_map_figure(mech, ws, grid, result, device_points), out["map"])
+    save_figure(uncertainty_map_figure(mech, ws, grid, result, device_points,
+                                       points_label="points" if len(names) == 1
+                                       else "campaign points"), out["map"])
     worst = int(np.argmax([float(r.U_max) for r in results]))
-    save_figure(budget_figure(results[worst]), out["budget"])
+    save_figure(budget_figure(results[worst], point=names[worst]), out["budget"])
     save_figure(ellipses_figure(mech, ws, device_points, results, names), out["ellipses"])
     return {k: str(v) for k, v in out.items()}

@@ -141,7 +141,7 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
         out["uncertainty_budget"] = (f"The position budget at point {names[worst]}, where the "
                                      "device is least certain of the campaign's points: each "
                                      "input's share of the variance.",
-                                     fu.budget_figure(results[worst]))
+                                     fu.budget_figure(results[worst], names[worst]))
         out["uncertainty_ellipses"] = ("The 95 % coverage ellipse of the device's point at "
                                        "each of the campaign's points, magnified.",
                                        fu.ellipses_figure(mech, ws, pts, results, names))

@@ -66,6 +66,29 @@ STEEL_ALPHA = 11.5e-6
 _FRAME_UNITS = {"rx": "rad", "ry": "rad", "rz": "rad", "tx": "mm", "ty": "mm", "tz": "mm"}
 
 
+#: Other names of the distributions (any case).
+ALIASES = {"gaussian": "normal", "gauss": "normal", "rect": "rectangular",
+           "rect.": "rectangular", "uniform": "rectangular", "triang": "triangular",
+           "triang.": "triangular", "u": "u-shaped", "ushaped": "u-shaped",
+           "u_shaped": "u-shaped", "arcsine": "u-shaped"}
+
+
+def canonical_distribution(name: object) -> Distribution:
+    """A distribution's name as the library writes it (any case, and the aliases).
+
+    Raises
+    ------
+    InvalidInputError
+        An unknown distribution.
+    """
+    key = name.strip().lower() if isinstance(name, str) else name
+    key = ALIASES.get(key, key) if isinstance(key, str) else key
+    if key not in DISTRIBUTIONS:
+        raise InvalidInputError(f"distribution must be one of {', '.join(DISTRIBUTIONS)}, got "
+                                f"{name!r}", name="distribution")
+    return key  # type: ignore[return-value]
+
+
 def half_width_factor(distribution: str) -> float | None:
     """a / u of a distribution (None for normal).
 
@@ -74,10 +97,7 @@ def half_width_factor(distribution: str) -> float | None:
     InvalidInputError
         An unknown distribution.
     """
-    if distribution not in DISTRIBUTIONS:
-        raise InvalidInputError(f"distribution must be one of {', '.join(DISTRIBUTIONS)}, got "
-                                f"{distribution!r}", name="distribution")
-    return DISTRIBUTIONS[distribution]
+    return DISTRIBUTIONS[canonical_distribution(distribution)]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,7 +143,7 @@ class Input:
         if self.kind not in KINDS:
             raise InvalidInputError(f"{self.name}: kind must be one of {', '.join(KINDS)}, got "
                                     f"{self.kind!r}", name=self.name)
-        half_width_factor(self.distribution)
+        object.__setattr__(self, "distribution", canonical_distribution(self.distribution))
         for what, v in (("value", self.value), ("standard uncertainty", self.u)):
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 raise InvalidInputError(f"{self.name}: the {what} must be a finite number, "
@@ -138,9 +158,11 @@ class Input:
                 math.isnan(self.dof) or self.dof < 1:
             raise InvalidInputError(f"{self.name}: degrees of freedom must be >= 1 (or inf), "
                                     f"got {self.dof!r}", name=self.name)
-        if self.kind == "temperature" and (self.alpha is None or not math.isfinite(self.alpha)):
-            raise InvalidInputError(f"{self.name}: a temperature input needs alpha, the "
-                                    "expansion per K", name=self.name)
+        if self.kind == "temperature" and (self.alpha is None or not math.isfinite(self.alpha)
+                                           or not 0.0 <= self.alpha <= 1e-3):
+            raise InvalidInputError(f"{self.name}: a temperature input needs alpha, the linear "
+                                    "expansion per K, in [0, 1e-3] (steel 11.5e-6), got "
+                                    f"{self.alpha!r}", name=self.name)
         object.__setattr__(self, "value", float(self.value))
         object.__setattr__(self, "u", float(self.u))
         object.__setattr__(self, "dof", float(self.dof))
@@ -349,7 +371,8 @@ def position_budget(mech: PlanarMechanism) -> Budget:
 
 
 def instrument_budget(mech: PlanarMechanism, *, gauge: Any = None,
-                      instrument_sigma: float | None = None) -> Budget:
+                      instrument_sigma: float | None = None,
+                      measurement_frame: str | None = None) -> Budget:
     """The instrument's inputs: its repeatability on each coordinate and, from a gauge study,
     its scale error.
 
@@ -360,7 +383,12 @@ def instrument_budget(mech: PlanarMechanism, *, gauge: Any = None,
     origin, with its standard error u_s, uncorrected (the measurements are taken as read) and
     so counted as uncertainty: u = sqrt(s^2 + u_s^2) (as ISO 15530-3 counts a bias).
     ``instrument_sigma`` (mm) overrides the gauge's repeatability (type B).
+    ``measurement_frame`` is the frame the instrument measures in (its work object): the
+    scale error pivots about its origin, whatever frame the results are given in (default:
+    ``home`` where the device has one, else ``device``).
     """
+    pivot = measurement_frame or ("home" if "home" in mech.frames else "device")
+    mech.frame_origin(pivot)
     sigma = None
     dof = math.inf
     source = ""
@@ -371,6 +399,13 @@ def instrument_budget(mech: PlanarMechanism, *, gauge: Any = None,
         actual = np.asarray(gauge.actual, dtype=np.float64).reshape(-1)  # (k,)
         n = dev.shape[0]
         pooled = float(np.sqrt(np.mean(np.var(dev, axis=0, ddof=1))))
+        if not pooled > 0:
+            from ..errors import DatasetError
+
+            raise DatasetError("the gauge study's measured distances do not vary (their "
+                               "standard deviation is 0, a display's resolution?): state the "
+                               "instrument's repeatability with --instrument-sigma",
+                               path=gauge.source)
         sigma = pooled / math.sqrt(2.0)
         dof = float(actual.size * (n - 1))
         source = (f"gauge study {gauge.source.rsplit('/', 1)[-1]}: pooled standard deviation "
@@ -393,7 +428,7 @@ def instrument_budget(mech: PlanarMechanism, *, gauge: Any = None,
         sigma, dof, source = float(instrument_sigma), math.inf, "stated: --instrument-sigma"
     return measurement_inputs(mech, instrument_sigma=sigma, instrument_dof=dof,
                               instrument_source=source, scale_u=scale_u,
-                              scale_source=scale_source)
+                              scale_source=scale_source, scale_frame=pivot)
 
 
 def frame_covariance_of(registration: Any) -> Array:
@@ -417,11 +452,12 @@ def frame_covariance_of(registration: Any) -> Array:
 def measurement_inputs(mech: PlanarMechanism, *, instrument_sigma: float | None = None,
                        instrument_dof: float = math.inf, instrument_source: str = "",
                        scale_u: float | None = None, scale_source: str = "",
-                       frame_covariance: Array | None = None,
+                       scale_frame: str = "device", frame_covariance: Array | None = None,
                        frame_source: str = "") -> Budget:
     """The measurement budget: the instrument's repeatability on each coordinate of the
     mechanism's plane, its relative scale error, and the measuring frame's six DOFs with
-    their covariance (rad and mm, the registration's order rx, ry, rz, tx, ty, tz)."""
+    their covariance (rad and mm, the registration's order rx, ry, rz, tx, ty, tz). The scale
+    error pivots about the origin of ``scale_frame``, the frame the instrument measures in."""
     inputs: list[Input] = []
     if instrument_sigma is not None:
         for axis in mech.output_names:
@@ -429,8 +465,9 @@ def measurement_inputs(mech: PlanarMechanism, *, instrument_sigma: float | None 
                                 "mm", "normal", "A" if math.isfinite(instrument_dof) else "B",
                                 instrument_dof, instrument_source))
     if scale_u is not None:
-        inputs.append(Input("instrument scale", "scale", "", 0.0, scale_u, "1", "normal", "B",
-                            math.inf, scale_source))
+        inputs.append(Input("instrument scale", "scale", scale_frame, 0.0, scale_u, "1",
+                            "normal", "B", math.inf,
+                            f"{scale_source} (about the {scale_frame} frame's origin)"))
     n0 = len(inputs)
     correlation_block = None
     if frame_covariance is not None:

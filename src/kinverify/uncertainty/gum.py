@@ -5,12 +5,16 @@ covariance U_x: the point's covariance U_y = C U_x C^T; per input and coordinate
 contribution u_i(y_j) = |c_ji| u(x_i) and its share u_i(y_j)^2 / sum_i u_i(y_j)^2 (of the
 independent part: with correlated inputs the covariance terms are not a share of anyone's);
 the combined standard uncertainty u(y_j) = sqrt(U_y[j, j]); the effective degrees of freedom by
-Welch-Satterthwaite, nu_eff = u^4 / sum_i u_i^4 / nu_i, only when the inputs are uncorrelated
-(G.4.1 assumes independence; otherwise it is None and the Monte Carlo is the check); the
+Welch-Satterthwaite, nu_eff = u^4 / sum_i u_i^4 / nu_i (G.4.1 assumes independence; see
+below); the
 coverage factor k = t_p(nu_eff) for p = 95.45 % (k = 2 for infinite degrees of freedom) and
 the expanded uncertainty U = k u; and the 95 % coverage ellipse of the point (JCGM 102 6.5:
 (y - ybar)^T U_y^-1 (y - ybar) <= chi2_2(0.95) = 5.991), its semi-axes and the major axis's
-angle from the plane's first axis.
+angle from the plane's first axis. The ellipse takes the degrees of freedom as infinite (JCGM
+102's Hotelling form for finite ones is not applied: with few degrees of freedom it is too
+small, and the Monte Carlo is the check). Welch-Satterthwaite is refused only when an input of
+finite degrees of freedom correlates with another (correlated inputs of infinite degrees of
+freedom, a calibration's estimates say, add nothing to its sum).
 """
 
 from __future__ import annotations
@@ -91,9 +95,10 @@ class GumResult:
 
     @property
     def U_max(self) -> Array:
-        """2 x the largest standard deviation in any direction of the plane, mm (the
-        expanded uncertainty of the point in its least certain direction, k = 2)."""
-        return np.asarray(2.0 * self.ellipse_axes[..., 0] / math.sqrt(_CHI2_95))
+        """k x the largest standard deviation in any direction of the plane, mm (the expanded
+        uncertainty of the point in its least certain direction; k the larger coordinate's)."""
+        return np.asarray(np.max(self.k, axis=-1) * self.ellipse_axes[..., 0]
+                          / math.sqrt(_CHI2_95))
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready, for a single posture (the ``uncertainty --json`` document)."""
@@ -116,8 +121,9 @@ class GumResult:
         return {
             "frame": self.frame, "axes": list(self.axes), "point": self.point.tolist(),
             "budget": rows, "covariance": self.covariance.tolist(),
+            "budget_correlated": self.budget.correlated,
             "correlation": (self.budget.correlation.tolist() if self.budget.correlated
-                            else None),
+                            else None),  # null: the inputs are independent
             "u_combined": self.u.tolist(), "dof_eff": dof, "dof_reason": self.dof_reason,
             "coverage_probability": COVERAGE, "k": self.k.tolist(), "U": self.U.tolist(),
             "U_max": float(self.U_max),
@@ -154,19 +160,22 @@ def gum(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "de
         independent = np.sum(contribution**2, axis=-2, keepdims=True)
         share = np.where(independent > 0, contribution**2 / independent, 0.0)
         u = np.sqrt(np.clip(np.einsum("...ii->...i", cov), 0.0, None))
-        if budget.correlated:
+        nu_all = np.array([i.dof for i in budget.inputs])
+        coupled = np.abs(budget.correlation - np.eye(len(budget))) > 1e-15
+        if (coupled.any(axis=1) & np.isfinite(nu_all)).any():
             dof_eff = None
-            reason = ("the inputs are correlated: Welch-Satterthwaite does not apply; k = 2 is "
-                      "assumed and the Monte Carlo is the check")
+            reason = ("an input of finite degrees of freedom is correlated with another: "
+                      "Welch-Satterthwaite does not apply; k = 2 is assumed and the Monte Carlo "
+                      "is the check")
             k = np.full(u.shape, 2.0)
-        else:
+        else:  # correlated inputs of infinite degrees of freedom add nothing to its sum
             nu = np.array([i.dof for i in budget.inputs])
             terms = np.where(np.isinf(nu)[:, None], 0.0, contribution**4 / nu[:, None])
             denominator = terms.sum(axis=-2)
             dof_eff = np.where(denominator > 0, u**4 / np.where(denominator > 0, denominator,
                                                                   1.0), np.inf)
-            reason = ("Welch-Satterthwaite; infinite where every contribution's degrees of "
-                      "freedom are")
+            reason = ("Welch-Satterthwaite (null: infinite, where every contribution's degrees "
+                      "of freedom are)")
             k = np.where(np.isinf(dof_eff), 2.0, stats.t.ppf(0.5 + COVERAGE / 2.0,
                                                              np.where(np.isinf(dof_eff), 1.0,
                                                                       dof_eff)))

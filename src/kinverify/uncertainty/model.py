@@ -1,13 +1,15 @@
 """The measurand of a budget and its sensitivities: a mechanism's point, as an instrument sees it.
 
-    y = P( (1 + s) (R(r) E (forward(q + dq, theta(dT)) - o) + t) ) + e
+    y = (1 + s) (P(R(r) E (forward(q + dq, theta(dT)) - o) + t) - d) + d + e
 
 with ``forward`` the mechanism's point (device frame) at the commanded inputs q shifted by
 their quantisation dq, its parameters theta (each length and lead stretched by 1 + alpha dT),
 o the origin of the frame the point is given in (``device`` or ``home``), E the embedding of the
 mechanism's plane in 3-D, (R(r), t) a perturbation of the measuring frame (fixed-axis x-y-z
-angles, rad; mm), s the instrument's relative scale error, P the projection back onto the
-plane and e the instrument's repeatability on each coordinate. With every deviation zero, y is
+angles, rad; mm), P the projection back onto the plane, s the instrument's relative scale
+error about the origin of the frame it measures in (d, that origin, in the frame of y: the
+pivot does not change with the frame the results are given in) and e the instrument's
+repeatability on each coordinate. With every deviation zero, y is
 the nominal point in the frame. The GUM propagates the first derivatives
 (:func:`sensitivities`, analytic through the seam's Jacobians); the Monte Carlo evaluates the
 model itself (:func:`evaluate`).
@@ -27,18 +29,20 @@ __all__ = ["Plan", "evaluate", "sensitivities"]
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
+Target = int | list[int] | str  # what an input moves: an index, indices, or a frame
 _AXES = ("x", "y", "z")
 _GENERATORS = (np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=float),   # d R / d rx at 0
                np.array([[0, 0, 1], [0, 0, 0], [-1, 0, 0]], dtype=float),   # d R / d ry
                np.array([[0, -1, 0], [1, 0, 0], [0, 0, 0]], dtype=float))   # d R / d rz
 
 
-def _targets(mech: PlanarMechanism, budget: Budget) -> list[tuple[str, int | list[int]]]:
+def _targets(mech: PlanarMechanism, budget: Budget
+             ) -> list[tuple[str, Target]]:
     """Per input, what it moves: (kind, index) with the index into the parameters, the
     inputs, the output coordinates or the frame's DOFs (temperature: the stretched
     parameters)."""
     params = mech.parameters
-    out: list[tuple[str, int | list[int]]] = []
+    out: list[tuple[str, Target]] = []
     for item in budget.inputs:
         if item.kind == "parameter":
             if item.target not in params.names:
@@ -61,7 +65,11 @@ def _targets(mech: PlanarMechanism, budget: Budget) -> list[tuple[str, int | lis
                                         name=item.name)
             out.append(("instrument", mech.output_names.index(item.target)))
         elif item.kind == "scale":
-            out.append(("scale", 0))
+            pivot = item.target or "device"
+            if pivot not in mech.frames:
+                raise InvalidInputError(f"{item.name}: no frame {pivot!r} (frames: "
+                                        f"{', '.join(mech.frames)})", name=item.name)
+            out.append(("scale", pivot))
         else:
             out.append(("frame", ("rx", "ry", "rz", "tx", "ty", "tz").index(item.target)))
     return out
@@ -105,7 +113,7 @@ def sensitivities(mech: PlanarMechanism, budget: Budget, q: ArrayLike, frame: st
     stretch = np.ones(len(theta))  # a parameter's input is stretched by the temperature too
     for item, (kind, idx) in zip(budget.inputs, targets, strict=True):
         if kind == "temperature" and item.value != 0.0:
-            assert item.alpha is not None
+            assert isinstance(idx, list) and item.alpha is not None
             stretch[idx] *= 1.0 + item.alpha * item.value
     columns = []
     for item, (kind, idx) in zip(budget.inputs, targets, strict=True):
@@ -113,6 +121,7 @@ def sensitivities(mech: PlanarMechanism, budget: Budget, q: ArrayLike, frame: st
             assert isinstance(idx, int)
             col = jp[..., :, idx] * stretch[idx]
         elif kind == "input":
+            assert isinstance(idx, int)
             col = ji[..., :, idx]
         elif kind == "temperature":
             assert isinstance(idx, list) and item.alpha is not None
@@ -120,10 +129,12 @@ def sensitivities(mech: PlanarMechanism, budget: Budget, q: ArrayLike, frame: st
             col = (jp[..., :, idx] * (theta[idx] / (1.0 + item.alpha * item.value))).sum(
                 axis=-1) * item.alpha
         elif kind == "instrument":
+            assert isinstance(idx, int)
             col = np.zeros_like(y)
             col[..., idx] = 1.0
         elif kind == "scale":
-            col = y.copy()
+            assert isinstance(idx, str)
+            col = point - mech.frame_origin(idx)   # about the measuring frame's origin
         else:
             assert isinstance(idx, int)
             if idx < 3:
@@ -137,8 +148,7 @@ def sensitivities(mech: PlanarMechanism, budget: Budget, q: ArrayLike, frame: st
     return y, sens, valid
 
 
-def _theta(mech: PlanarMechanism, budget: Budget,
-           targets: list[tuple[str, int | list[int]]]) -> Array:
+def _theta(mech: PlanarMechanism, budget: Budget, targets: list[tuple[str, Target]]) -> Array:
     """The parameter vector at the inputs' values (a calibrated or declared value replaces the
     nominal; a temperature offset stretches the lengths)."""
     theta = mech.parameters.to_vector()
@@ -176,7 +186,10 @@ class Plan:
         self.param_cols, self.param_idx = cols("parameter")
         self.input_cols, self.input_idx = cols("input")
         self.instrument_cols, self.instrument_idx = cols("instrument")
-        self.scale_cols, _ = cols("scale")
+        self.scale_cols = np.array([k for k, (kd, _) in enumerate(targets) if kd == "scale"],
+                                   dtype=np.intp)
+        self.scale_pivots = [mech.frame_origin(str(idx)) - self.origin
+                             for kd, idx in targets if kd == "scale"]
         self.frame_cols, self.frame_idx = cols("frame")
         self.temperatures = [(k, np.array(idx, dtype=np.intp), budget.inputs[k].alpha)
                              for k, (kd, idx) in enumerate(targets) if kd == "temperature"]
@@ -222,9 +235,9 @@ def evaluate(plan: Plan, draws: Array) -> tuple[Array, Mask]:
             (r if idx < 3 else t)[:, idx % 3] += dev[:, j]
         y3 = Rotation.from_euler("xyz", r).apply(y3) + t
         y = y3[:, plan.axes]
-    if plan.scale_cols.size:
-        s = (draws[:, plan.scale_cols] - plan.values[plan.scale_cols]).sum(axis=1)
-        y = y * (1.0 + s)[:, None]
+    for col, pivot in zip(plan.scale_cols, plan.scale_pivots, strict=True):
+        s = draws[:, col] - plan.values[col]
+        y = (y - pivot) * (1.0 + s)[:, None] + pivot
     for col, idx in zip(plan.instrument_cols, plan.instrument_idx, strict=True):
         y[:, idx] += draws[:, col] - plan.values[col]
     return y, valid

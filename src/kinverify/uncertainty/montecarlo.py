@@ -38,7 +38,8 @@ from .budget import Budget
 from .gum import COVERAGE, GumResult
 from .model import Plan, evaluate
 
-__all__ = ["BLOCK", "MonteCarloResult", "Validation", "draw", "monte_carlo",
+__all__ = ["BLOCK", "MAX_TRIALS", "MIN_TRIALS", "MonteCarloResult", "Validation", "draw",
+           "monte_carlo",
            "numerical_tolerance", "validate"]
 
 Array = NDArray[np.float64]
@@ -47,6 +48,8 @@ Array = NDArray[np.float64]
 BLOCK = 10_000
 #: At most this many trials in the adaptive procedure.
 MAX_TRIALS = 10_000_000
+#: At least this many trials when a fixed number is asked for.
+MIN_TRIALS = 10_000
 
 
 def numerical_tolerance(u: float, ndig: int) -> float:
@@ -133,6 +136,9 @@ class MonteCarloResult:
     interval : ndarray, shape (2, 2)
         Per coordinate the probabilistically symmetric 95.45 % coverage interval [low, high].
     seed : int or None
+    converged : bool
+        The adaptive procedure met its tolerance (False when it stopped at
+        :data:`MAX_TRIALS`; True for a fixed number of trials).
     values : ndarray, shape (M, 2), optional
         The trials' points (kept when asked for).
     """
@@ -147,12 +153,14 @@ class MonteCarloResult:
     covariance: Array
     interval: Array
     seed: int | None
+    converged: bool = True
     values: Array | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (``monte_carlo`` of ``uncertainty --json``)."""
         return {"trials": self.trials, "invalid": self.invalid, "adaptive": self.adaptive,
-                "ndig": self.ndig, "tolerance": self.tolerance, "seed": self.seed,
+                "converged": self.converged, "ndig": self.ndig, "tolerance": self.tolerance,
+                "seed": self.seed,
                 "coverage_probability": COVERAGE, "mean": self.mean.tolist(),
                 "std": self.std.tolist(), "covariance": self.covariance.tolist(),
                 "interval": self.interval.tolist()}
@@ -191,9 +199,12 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
         Fewer than 2 trials, ndig outside 1-4, or no valid trial.
     """
     if trials is not None and (isinstance(trials, bool) or not isinstance(trials, int)
-                               or trials < 2):
-        raise InvalidInputError(f"trials must be a whole number >= 2, got {trials!r}",
-                                name="trials")
+                               or trials < MIN_TRIALS):
+        raise InvalidInputError(f"trials must be a whole number >= {MIN_TRIALS:,} (JCGM 101 "
+                                "7.2: a 95 % coverage interval needs far more than a few "
+                                f"hundred), got {trials!r}", name="trials")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise InvalidInputError(f"seed must be a whole number >= 0, got {seed!r}", name="seed")
     if isinstance(ndig, bool) or not isinstance(ndig, int) or not 1 <= ndig <= 4:
         raise InvalidInputError(f"ndig must be 1, 2, 3 or 4, got {ndig!r}", name="ndig")
     if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
@@ -274,7 +285,8 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
     return MonteCarloResult(trials=len(values), invalid=int((~ok_all).sum()),
                             adaptive=trials is None, ndig=ndig, tolerance=float(tolerance),
                             mean=mean, std=std, covariance=cov, interval=_interval(good),
-                            seed=seed, values=values if keep else None)
+                            seed=seed, converged=trials is not None or stopped,
+                            values=values if keep else None)
 
 
 def _converged(stats: Array, ndig: int) -> tuple[float, bool]:

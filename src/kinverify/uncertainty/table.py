@@ -29,8 +29,8 @@ default).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Any, cast
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -41,11 +41,13 @@ from .budget import (
     Budget,
     Distribution,
     Input,
+    canonical_distribution,
     half_width_factor,
     position_budget,
 )
 
-__all__ = ["FIELDS", "apply_table", "device_budget", "parse_cli_input", "temperature_targets"]
+__all__ = ["FIELDS", "apply_table", "cli_table", "device_budget", "parse_cli_input",
+           "temperature_targets"]
 
 FIELDS = ("u", "half_width", "distribution", "type", "dof", "source", "value", "alpha")
 
@@ -77,6 +79,10 @@ def _spread(entry: Mapping[str, Any], where: str, factor_to_library: float
     if not isinstance(distribution, str):
         raise InvalidInputError(f"{where}: distribution must be text, got {distribution!r}",
                                 name=where)
+    try:
+        distribution = canonical_distribution(distribution)
+    except InvalidInputError as e:
+        raise InvalidInputError(f"{where}: {e}", name=where) from None
     factor = half_width_factor(distribution)
     if a is not None:
         if factor is None:
@@ -88,7 +94,7 @@ def _spread(entry: Mapping[str, Any], where: str, factor_to_library: float
     assert u is not None
     if u < 0:
         raise InvalidInputError(f"{where}: u must be >= 0, got {u!r}", name=where)
-    return u / factor_to_library, cast(Distribution, distribution)
+    return u / factor_to_library, distribution
 
 
 def _common(entry: Mapping[str, Any], where: str) -> dict[str, Any]:
@@ -212,9 +218,23 @@ def parse_cli_input(text: str) -> tuple[str, dict[str, Any]]:
             from None
     entry: dict[str, Any] = {"half_width" if half else "u": number,
                              "source": f"--input {text}"}
-    if dist:
+    if _:
+        if not dist.strip():
+            raise InvalidInputError(f"--input {name}: a distribution after ':' (normal, "
+                                    "rectangular, triangular, u-shaped)", name="input")
         entry["distribution"] = dist.strip()
     return name, entry
+
+
+def cli_table(texts: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """The command line's ``--input`` options as a table, refusing a name given twice."""
+    table: dict[str, dict[str, Any]] = {}
+    for text in texts:
+        name, entry = parse_cli_input(text)
+        if name in table:
+            raise InvalidInputError(f"--input {name} given twice", name="input")
+        table[name] = entry
+    return table
 
 
 def device_budget(mech: PlanarMechanism,

@@ -28,33 +28,38 @@ def _outline(ax: object, ws: PlanarWorkspace) -> None:
 
 def uncertainty_map_figure(mech: PlanarMechanism, ws: PlanarWorkspace,
                            grid: NDArray[np.float64], result: GumResult,
-                           points: NDArray[np.float64] | None = None) -> Figure:
-    """U (k = 2) of the point in its least certain direction over the workspace."""
+                           points: NDArray[np.float64] | None = None, *,
+                           points_label: str = "campaign points") -> Figure:
+    """U of the point in its least certain direction over the workspace. The colour scale
+    stops at the 95th percentile (beyond it, near a singularity, the colour saturates: the
+    largest value is marked and written), so that the usable workspace is not one colour."""
     a, b = mech.output_names
-    fig = Figure(figsize=(7, 5.5), layout="constrained")
+    fig = Figure(figsize=(7.5, 5.5), layout="constrained")
     ax = fig.subplots()
     u = np.asarray(result.U_max)
+    finite = u[np.isfinite(u)]
+    top = float(np.percentile(finite, 95)) if finite.size else 1.0
     mesh = ax.pcolormesh(grid[..., 0], grid[..., 1], np.ma.masked_invalid(u), shading="auto",
-                         cmap="viridis")
-    fig.colorbar(mesh, ax=ax, label="U (k = 2), least certain direction (mm)")
+                         cmap="viridis", vmax=top)
+    fig.colorbar(mesh, ax=ax, extend="max" if finite.size and finite.max() > top else
+                 "neither", label="U, least certain direction (mm)")
     _outline(ax, ws)
     if points is not None and len(points):
         ax.plot(points[:, 0], points[:, 1], "s", mfc="none", mec="tab:red", ms=7,
-                label="campaign points")
-    finite = u[np.isfinite(u)]
+                label=points_label)
     if finite.size:
         k = np.unravel_index(int(np.nanargmax(np.where(np.isfinite(u), u, -np.inf))), u.shape)
-        ax.plot(*grid[k], "x", color="tab:red", ms=9,
-                label=f"largest U {finite.max():.3f} mm")
+        ax.plot(*grid[k], "x", color="tab:red", ms=9, clip_on=False,
+                label=f"largest U {finite.max():.3g} mm")
     ax.set_aspect("equal")
     ax.set_xlabel(f"{a} (mm, device frame)")
     ax.set_ylabel(f"{b} (mm, device frame)")
     ax.set_title("Expanded uncertainty of the point over the workspace")
-    ax.legend(fontsize=8, loc="best")
+    fig.legend(fontsize=8, loc="outside lower center", ncol=3)
     return fig
 
 
-def budget_figure(result: GumResult) -> Figure:
+def budget_figure(result: GumResult, point: str = "") -> Figure:
     """Pareto chart of one posture's budget: each input's share of the point's variance (both
     coordinates together), largest first, and the cumulative share."""
     contribution = np.asarray(result.contribution)       # (N, 2)
@@ -76,7 +81,8 @@ def budget_figure(result: GumResult) -> Figure:
     twin.set_ylim(0, 105)
     twin.set_ylabel("cumulative (%)")
     u = ", ".join(f"u({c}) = {v:.4f}" for c, v in zip(result.axes, result.u, strict=True))
-    ax.set_title(f"Uncertainty budget ({u} mm)")
+    where = f" at point {point}" if point and point != "point" else ""
+    ax.set_title(f"Uncertainty budget{where} ({u} mm)")
     ax.grid(alpha=0.3, axis="y")
     return fig
 
