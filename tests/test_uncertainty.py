@@ -77,11 +77,11 @@ def test_gum_is_exact_on_a_linear_model(cutter, q6):
 def test_sensitivities_are_the_models_derivatives(cutter, q6):
     """Every input kind: the GUM's c_i against central differences of the model the Monte
     Carlo evaluates (parameters, quantisation, temperature, instrument, scale, frame)."""
-    for mech, q in ((cutter, q6),
-                    (kv.load_mechanism(FIVE_BAR), np.radians([80.0, 100.0]))):
+    for mech, q, frame in ((cutter, q6, "home"),     # the scale pivots about "device"
+                           (kv.load_mechanism(FIVE_BAR), np.radians([80.0, 100.0]), "device")):
         b = _everything(mech)
-        g = gum(mech, b, q, frame="device")
-        plan = Plan(mech, b, q, "device")
+        g = gum(mech, b, q, frame=frame)
+        plan = Plan(mech, b, q, frame)
         values = np.array([i.value for i in b.inputs])
         for k, item in enumerate(b.inputs):
             h = max(item.u, 1e-9) * 1e-3
@@ -251,6 +251,43 @@ def test_the_device_files_uncertainty_table(tmp_path):
         mech.uncertainty_table
 
 
+def test_a_named_encoder_and_the_command_line_have_the_last_word(tmp_path):
+    """``encoders`` sets every encoder, one named on its own overrides it, in whatever order
+    the file lists them; the command line's entries override the file's."""
+    mech = kv.load_mechanism(None)
+    e1, e2 = mech.input_names
+    path = tmp_path / "d.toml"
+    path.write_text(kv.device_file_text(mech) + f"\n[uncertainty]\n{e1} = {{ u = 0.5 }}\n"
+                    "encoders = { u = 0.25 }\n")
+    mech = kv.load_mechanism(path)
+    by = {i.name: i for i in device_budget(mech).inputs}
+    assert (by[f"{e1} step"].u, by[f"{e2} step"].u) == (0.5, 0.25)
+    by = {i.name: i for i in device_budget(mech, {"encoders": {"u": 0.125}}).inputs}
+    assert (by[f"{e1} step"].u, by[f"{e2} step"].u) == (0.125, 0.125)
+
+
+def test_a_calibrations_correlation_is_checked(tmp_path, capsys):
+    """A [calibration] correlation edited into nonsense is refused, naming it; the six digits it
+    was written to are forgiven."""
+    out = tmp_path / "c.toml"
+    run_json(capsys, "calibrate", "examples/five_bar_calibration.csv", "--device", FIVE_BAR,
+             "--instrument-sigma", "0.02", "--out", out, "--date", "2026-12-14")
+    fb = kv.load_mechanism(out)
+    corr = np.array(fb.provenance["correlation"])
+    assert np.allclose(position_budget(fb).correlation[:len(corr), :len(corr)], corr,
+                       atol=1e-5)
+    bad = corr.copy()
+    bad[0, 1] = bad[1, 0] = 1.5
+    text = out.read_text()
+    line = next(x for x in text.splitlines() if x.startswith("correlation = "))
+    broken = tmp_path / "broken.toml"
+    broken.write_text(text.replace(line, f"correlation = {bad.tolist()}"))
+    with pytest.raises(InvalidInputError, match="not a correlation matrix"):
+        position_budget(kv.load_mechanism(broken))
+    code, _, err = run(capsys, "uncertainty", "--device", broken, "--at", "0,300")
+    assert code == 2 and "calibration.correlation" in err and "\n" not in err.strip()
+
+
 @pytest.mark.parametrize(("entry", "message"), [
     ("Rx = { u = 0.1 }", "unknown input"),
     ("R = { u = -0.1 }", "must be >= 0"),
@@ -395,7 +432,7 @@ def test_verify_reports_the_uncertainty(capsys, tmp_path):
     assert [p["point"] for p in un["points"]] == ["6", "7", "8", "9", "10"]
     assert all(p["U"] < p["error"] for p in un["points"])
     html = (tmp_path / "r" / "report.html").read_text()
-    assert '<section id="uncertainty">' in html and "position budget" in html
+    assert "<section id=\"uncertainty\">" in html and "position budget</h3>" in html
 
 
 def test_the_registrations_covariance_enters_with_frame_fit(capsys):
@@ -422,3 +459,112 @@ def test_the_registrations_covariance_enters_with_frame_fit(capsys):
     assert rows["frame ty"]["sensitivity"] == pytest.approx([0.0, 0.0])
     code, _, err = run(capsys, "uncertainty", "--frame-fit")
     assert code == 2 and "needs --campaign" in err
+
+
+@pytest.mark.parametrize(("points", "replicates", "trials"), [(400, 3, 5), (5, 2, 400)])
+def test_a_perfect_device_is_flagged_at_the_stated_rate(cutter, points, replicates, trials):
+    """No device error, isotropic normal noise of unknown sigma: each point's error is called
+    real 4.55 % of the time (the 95.45 % level), with many degrees of freedom (chi^2_3) and with
+    few (3 F(3, nu): the chi^2 point would flag about 8.5 % at nu = 15)."""
+    from kinverify.campaign.records import MeasurementSet
+    from kinverify.uncertainty.campaign import campaign_uncertainty, critical_mahalanobis2
+
+    rng = np.random.default_rng(2026)
+    flags = []
+    for _ in range(trials):
+        nominal = np.repeat(rng.uniform(-50, 50, (points, 3)), replicates, axis=0)
+        measured = nominal + rng.normal(0.0, 0.05, nominal.shape)
+        ids = np.repeat(np.arange(points), replicates)
+        m = MeasurementSet.from_arrays(ids, ["accuracy"] * len(ids), nominal, measured,
+                                       frame="device")
+        cu = campaign_uncertainty(m, cutter)
+        assert cu.instrument_dof == 3 * points * (replicates - 1)
+        flags += [p.exceeds for p in cu.points]
+    rate = np.mean(flags)
+    se = math.sqrt(0.0455 * 0.9545 / len(flags))
+    assert abs(rate - 0.0455) < 4 * se, rate
+    assert critical_mahalanobis2(math.inf) == pytest.approx(8.0249, abs=1e-3)
+    assert critical_mahalanobis2(15) > critical_mahalanobis2(1e6) > 8.02
+
+
+def test_the_decision_is_the_ellipsoid_not_the_length(cutter):
+    """U is the coverage ellipsoid's radius along the error: exceeds is exactly |e| > U, and a
+    long arm (the scale error) stretches U along the arm, not across it."""
+    from kinverify.campaign.records import MeasurementSet
+    from kinverify.uncertainty.campaign import campaign_uncertainty
+
+    gauge = load_gauge_study(example_path(GAUGE_FILE))
+    nominal = np.array([[400.0, 0.0, 0.0], [400.0, 0.0, 0.0]])
+    for shift, along in (([0.9, 0, 0], True), ([0, 0.9, 0], False)):
+        measured = nominal + np.array(shift)
+        m = MeasurementSet.from_arrays(["a", "a"], ["accuracy"] * 2, nominal, measured,
+                                       frame="device")
+        p = campaign_uncertainty(m, cutter, gauge=gauge).points[0]
+        assert p.exceeds is (p.error > p.U)
+        assert p.exceeds is (not along), p     # the scale's 0.49 % x 400 mm covers x only
+
+
+@pytest.mark.parametrize("args", [
+    ["examples/five_bar_campaign.csv"],                      # a campaign of another device
+    ["src/kinverify/data/paper_coordinate_measurements.csv", "--device",
+     "examples/five_bar.toml"],                              # a frame that is not the device's
+])
+def test_verify_without_a_position_budget_still_reports(capsys, tmp_path, args):
+    """When the campaign's points cannot be put in the device's frame there is no position
+    budget at them: the report says the measurement's part and leaves the budget out."""
+    code, _, err = run(capsys, "verify", *args, "--out", tmp_path / "r")
+    assert code == 0, err
+    html = (tmp_path / "r" / "report.html").read_text()
+    assert '<section id="uncertainty">' in html and "position budget</h3>" not in html
+
+
+def test_a_monte_carlo_too_small_to_judge_says_so(cutter, q6):
+    """A fixed 20,000 trials: the GUM is not judged (None, with the reason), whatever the
+    distances; the adaptive run at the same seed judges."""
+    b = position_budget(cutter)
+    g = gum(cutter, b, q6, frame="home")
+    small = validate(g, monte_carlo(cutter, b, q6, frame="home", seed=3, trials=20_000))
+    assert small.valid is None and "too few" in small.reason
+    full = validate(g, monte_carlo(cutter, b, q6, frame="home", seed=3))
+    assert full.valid is not None
+
+
+def test_the_convergence_test_is_jcgm_101_7_9(cutter):
+    """Block statistics whose averages scatter by less than half the numerical tolerance
+    converge; scatter ten times as large does not; the tolerance is that of the standard
+    uncertainty's leading digits."""
+    from kinverify.uncertainty.montecarlo import _converged
+
+    rng = np.random.default_rng(5)
+    base = np.array([300.0, 100.0, 0.0123, 0.0456, 299.97, 99.9, 300.03, 100.1])
+    delta = numerical_tolerance(0.0456, 2)
+    assert delta == pytest.approx(0.0005)
+    for scatter, expected in ((0.1, True), (10.0, False)):
+        h = 50
+        stats = base + rng.normal(0.0, scatter * numerical_tolerance(0.0123, 2) * math.sqrt(h),
+                                  (h, 8))
+        stats[:, 2:4] = [0.0123, 0.0456]
+        tol, ok = _converged(stats, 2)
+        assert tol == pytest.approx(delta) and ok is expected
+
+
+def test_threads_do_not_change_the_result(cutter, q6):
+    b = position_budget(cutter)
+    one = monte_carlo(cutter, b, q6, frame="home", seed=9, trials=60_000, workers=1)
+    two = monte_carlo(cutter, b, q6, frame="home", seed=9, trials=60_000, workers=2,
+                      batch_size=20_000)
+    assert np.array_equal(one.interval, two.interval) and np.array_equal(one.std, two.std)
+
+
+def test_a_posture_near_a_singularity_is_said_so(capsys):
+    """The five-bar close to a singularity: its inputs' Jacobian is ill-conditioned, and the
+    budget says the linearisation may not hold; the joint cutter's point 6 is far from it."""
+    far = run_json(capsys, "uncertainty", "--at", "24.987,25.354", "--frame", "home")
+    assert far["near_singular"] is False and far["condition_number"] < 3
+    fb = kv.load_mechanism(FIVE_BAR)
+    near = run_json(capsys, "uncertainty", "--device", FIVE_BAR, "--at", "46.26,-41.11")
+    assert near["near_singular"] is True and near["condition_number"] > 100
+    assert near["condition_number"] == pytest.approx(float(kv._linalg.condition_number(
+        fb.jacobian_inputs(fb.checked_inverse(np.array([46.26, -41.11]), "device")))))
+    code, out, _ = run(capsys, "uncertainty", "--device", FIVE_BAR, "--at", "46.26,-41.11")
+    assert code == 0 and "near a singularity" in out

@@ -186,6 +186,11 @@ def _print_point(doc: dict[str, Any], r: Any) -> None:
     inputs = ", ".join(f"{k} = {v:.6g}" for k, v in doc["inputs"].items())
     console.print(f"\n[bold]{doc['point_id']}[/bold]: ({a}, {b}) = ({p[0]:.4f}, {p[1]:.4f}) mm; "
                   f"{inputs}")
+    if doc["near_singular"]:
+        console.print(f"  [yellow]note[/yellow]: near a singularity (the inputs' Jacobian's "
+                      f"condition number {doc['condition_number']:.3g}): the linearisation may "
+                      "not hold"
+                      + ("" if "monte_carlo" in doc else "; check it with --monte-carlo"))
     nominal = doc["nominal_point"]
     if max(abs(p[0] - nominal[0]), abs(p[1] - nominal[1])) > 5e-5:
         console.print(f"  (the inputs' values move the point from ({nominal[0]:.4f}, "
@@ -235,9 +240,12 @@ def _print_point(doc: dict[str, Any], r: Any) -> None:
         v = doc["validation"]
         worst = ", ".join(f"{c} {max(v['d_low'][i], v['d_high'][i]):.2g} mm against "
                           f"{v['tolerance'][i]:.2g} mm" for i, c in enumerate(r.axes))
-        console.print(f"  GUM {'valid' if doc['gum_valid'] else 'NOT valid'} at {mc['ndig']} "
-                      f"significant digits (JCGM 101 8): its interval ends differ from the Monte "
-                      f"Carlo's by up to {worst}")
+        if doc["gum_valid"] is None:
+            console.print(f"  GUM not judged: {v['reason']}")
+        else:
+            console.print(f"  GUM {'valid' if doc['gum_valid'] else 'NOT valid'} at "
+                          f"{mc['ndig']} significant digits (JCGM 101 8): its interval ends "
+                          f"differ from the Monte Carlo's by up to {worst}")
 
 
 def _figures(mech: Any, budget: Any, frame: str, targets: Any, results: list[Any],

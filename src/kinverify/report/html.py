@@ -23,6 +23,8 @@ def _environment() -> Environment:
     env.filters["sentence"] = lambda t: t[:1].upper() + t[1:]
     env.filters["pct"] = formatting.percent
     env.filters["g"] = formatting.significant
+    # a budget's rows, largest share of the variance (on either coordinate) first
+    env.filters["by_share"] = lambda rows: sorted(rows, key=lambda r: -max(r["share"]))
     return env
 
 

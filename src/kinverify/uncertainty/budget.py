@@ -316,10 +316,25 @@ def _calibrated(mech: PlanarMechanism) -> tuple[list[str], Array, Array] | None:
     params = mech.parameters
     factors = [display_unit(params[n].unit)[1] for n in names]
     s = np.array(se, dtype=np.float64) / np.array(factors)
-    r = np.array(corr, dtype=np.float64)
+    try:
+        r = np.array(corr, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError("calibration.correlation: must be a square table of numbers",
+                                name="correlation") from None
+    if r.shape != (len(names), len(names)) or not np.isfinite(r).all() or not np.isfinite(
+            s).all() or (s < 0).any():
+        raise InvalidInputError(f"calibration: std_errors and correlation must be finite, "
+                                f"non-negative and {len(names)} x {len(names)}",
+                                name="correlation")
+    lam, vec = np.linalg.eigh(0.5 * (r + r.T))
+    worst = max(float(np.abs(r - r.T).max()), float(np.abs(np.diag(r) - 1.0).max()),
+                float(np.abs(r).max()) - 1.0, -float(lam.min()))
+    if worst > 1e-4:   # more than the 6 digits it was written to can explain
+        raise InvalidInputError(f"calibration.correlation is not a correlation matrix (off by "
+                                f"{worst:.2g}: symmetric, unit diagonal, |r| <= 1, positive "
+                                f"semi-definite)", name="correlation")
     # written to 6 digits, a near-singular correlation may have lost its semi-definiteness:
     # the nearest one with the same eigenvectors, its diagonal 1 again
-    lam, vec = np.linalg.eigh(0.5 * (r + r.T))
     r = (vec * np.clip(lam, 0.0, None)) @ vec.T
     d = np.sqrt(np.clip(np.diag(r), 1e-300, None))
     r = r / np.outer(d, d)

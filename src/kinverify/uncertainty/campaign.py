@@ -2,22 +2,33 @@
 within what the measurement cannot resolve?
 
 For each point, the mean error over its replicates, e = mean(measured) - nominal (3-D, mm, the
-campaign's frame), and the uncertainty of its length |e| from the **measurement** alone (the
+campaign's frame), and the covariance Sigma of that mean from the **measurement** alone (the
 device's tolerances are what make device errors, so they are not part of it):
 
 - the instrument's repeatability sigma per coordinate, on the mean of n replicates:
   sigma^2 / n on each axis; from a gauge study when given (pooled standard deviation of its
-  distances over sqrt(2)), else from the campaign's own replicates (the pooled within-point
-  standard deviation per coordinate, type A), else unknown;
-- the instrument's scale error s (a gauge study's bias), uncorrected: u_s^2 (m - o)(m - o)^T,
-  the same on every replicate (not divided by n);
+  distances over sqrt(2), nu = sum(n - 1) degrees of freedom), else from the campaign's own
+  replicates (the pooled within-point standard deviation, type A: it holds the instrument's
+  repeatability and the device's together, so it is an upper bound of the instrument's), else
+  unknown;
+- the instrument's scale error (a gauge study's slope through the origin, its standard
+  uncertainty u_s = sqrt(s^2 + se^2)), uncorrected: u_s^2 m m^T about the campaign frame's
+  origin, the same on every replicate (not divided by n).
 
-so that u(|e|)^2 = e_hat^T Sigma e_hat (the error's direction e_hat), U = 2 u(|e|). A point
-whose error exceeds its U has an error the measurement resolves: a real error, of the device
-or of the measuring frame it was measured in (the registration tells them apart), not noise.
-Beside it,
-the device's own position uncertainty there (its budget: tolerances, quantisation), U (k = 2)
-in its least certain direction, says what its tolerances allow.
+**The decision is a test of the whole vector**, not of its length against one standard
+uncertainty: the error is real when its squared Mahalanobis distance d^2 = e^T Sigma^-1 e
+exceeds the 95.45 % point (the level of k = 2) of its distribution under "no error": chi^2
+with 3 degrees of freedom (8.03) when sigma's degrees of freedom are infinite, else 3 F(3, nu)
+(sigma^2 estimated with nu degrees of freedom; the scale term, of infinite ones, is taken as
+known). A point with no device error is so flagged 4.55 % of the time, whatever the shape of
+Sigma. ``U`` is the coverage ellipsoid's radius along e's
+direction, sqrt(crit / (e_hat^T Sigma^-1 e_hat)), so that "exceeds" is exactly |e| > U; ``u``
+is the standard uncertainty along that direction, sqrt(e_hat^T Sigma e_hat).
+
+A point whose error exceeds its U has an error the measurement resolves: a real error, of the
+device or of the measuring frame it was measured in (the registration tells them apart), not
+noise. Beside it, the device's own position uncertainty there (its budget: tolerances,
+quantisation), U (k = 2) in its least certain direction, says what its tolerances allow.
 """
 
 from __future__ import annotations
@@ -32,10 +43,10 @@ from numpy.typing import NDArray
 from ..campaign.records import GaugeStudy, MeasurementSet
 from ..mechanism import PlanarMechanism
 from .budget import Budget, instrument_budget
-from .gum import GumResult, gum
+from .gum import COVERAGE, GumResult, gum
 from .table import device_budget
 
-__all__ = ["CampaignUncertainty", "PointError", "campaign_uncertainty"]
+__all__ = ["CampaignUncertainty", "PointError", "campaign_uncertainty", "critical_mahalanobis2"]
 
 Array = NDArray[np.float64]
 
@@ -52,6 +63,8 @@ class PointError:
     U: float | None
     exceeds: bool | None
     device_U: float | None
+    mahalanobis2: float | None = None
+    critical: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self) | {"error_vector": list(self.error_vector)}
@@ -80,6 +93,8 @@ class CampaignUncertainty:
     scale_u: float | None
     budget: Budget
     position: dict[str, GumResult]
+    instrument_dof: float = math.inf
+    critical: float | None = None
 
     @property
     def conclusion(self) -> str:
@@ -90,18 +105,29 @@ class CampaignUncertainty:
         judged = [p for p in self.points if p.exceeds is not None]
         beyond = [p.point for p in judged if p.exceeds]
         if not beyond:
-            return (f"no point's error exceeds its measurement uncertainty (U, k = 2): the "
+            return (f"no point's error exceeds its measurement uncertainty (95.45 %): the "
                     f"errors cannot be told from the measurement's ({self.instrument_from})")
         return (f"{len(beyond)} of {len(judged)} points' errors exceed their measurement "
-                f"uncertainty (U, k = 2): real errors, not measurement noise, at "
+                f"uncertainty (95.45 %): real errors, not measurement noise, at "
                 f"{', '.join(beyond)} (of the device or of its measuring frame: the "
                 f"registration tells them apart; {self.instrument_from})")
+
+    @property
+    def least_certain(self) -> str | None:
+        """The point where the device's position budget gives the largest U (None when the
+        campaign's frame is not the device's)."""
+        if not self.position:
+            return None
+        return max(self.position, key=lambda name: float(self.position[name].U_max))
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (the report's ``uncertainty``)."""
         return {
             "conclusion": self.conclusion, "instrument_sigma": self.instrument_sigma,
             "instrument_from": self.instrument_from, "scale_u": self.scale_u,
+            "instrument_dof": None if math.isinf(self.instrument_dof) else self.instrument_dof,
+            "coverage": COVERAGE, "critical_mahalanobis2": self.critical,
+            "least_certain": self.least_certain,
             "points": [p.as_dict() for p in self.points],
             "position_budget": {name: r.as_dict() for name, r in self.position.items()},
         }
@@ -127,18 +153,21 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
     ib: Budget | None = None
     sigma: float | None = None
     scale_u: float | None = None
+    dof = math.inf
     source = ""
     if gauge is not None:
         ib = instrument_budget(mech, gauge=gauge)
         by = {i.kind: i for i in ib.inputs}
         sigma = by["instrument"].u if "instrument" in by else None
+        dof = by["instrument"].dof if "instrument" in by else math.inf
         scale_u = by["scale"].u if "scale" in by else None
         source = "the gauge study's repeatability and scale error"
     else:
-        sigma, dof = _replicate_sigma(m)
+        sigma, n_dof = _replicate_sigma(m)
+        dof = float(n_dof) if n_dof else math.inf
         if sigma is not None:
             source = (f"the campaign's replicates: pooled standard deviation {sigma:.4g} mm per "
-                      f"coordinate, {dof} degrees of freedom")
+                      f"coordinate, {n_dof} degrees of freedom")
     origin = np.zeros(3)  # the campaign's frame's origin
     budget = device_budget(mech)
     position: dict[str, GumResult] = {}
@@ -149,25 +178,46 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
         for k, name in enumerate(names):
             if ok[k]:
                 position[name] = gum(mech, budget, q[k], frame=m.frame)
+    crit = None if sigma is None else critical_mahalanobis2(dof)
     points = []
     for name in m.points:
         idx = m.indices(name)
         mean = m.measured[idx].mean(axis=0)
         e = mean - m.nominal[idx[0]]
         length = float(np.linalg.norm(e))
-        u = big = exceeds = None
-        if sigma is not None:
+        u = big = exceeds = d2 = None
+        if sigma is not None and crit is not None:
             cov = np.eye(3) * sigma**2 / len(idx)
             if scale_u is not None:
                 arm = mean - origin
                 cov = cov + scale_u**2 * np.outer(arm, arm)
             direction = e / length if length > 0 else np.array([1.0, 0.0, 0.0])
             u = float(math.sqrt(direction @ cov @ direction))
-            big = 2.0 * u
-            exceeds = bool(length > big)
+            if sigma > 0:
+                inv = np.linalg.inv(cov)
+                d2 = float(e @ inv @ e)
+                big = float(math.sqrt(crit / float(direction @ inv @ direction)))
+                exceeds = bool(d2 > crit)
+            else:  # identical replicates: no scatter to resolve an error against
+                d2 = math.inf if length > 0 else 0.0
+                big = 0.0
+                exceeds = length > 0
         device = position.get(name)
         points.append(PointError(
             name, len(idx), length, (float(e[0]), float(e[1]), float(e[2])), u, big, exceeds,
-            float(device.U_max) if device is not None else None))
+            float(device.U_max) if device is not None else None, d2, crit))
     return CampaignUncertainty(tuple(points), sigma, source or "unknown", scale_u, budget,
-                               position)
+                               position, dof, crit)
+
+
+def critical_mahalanobis2(dof: float, dimension: int = 3, coverage: float = COVERAGE) -> float:
+    """The ``coverage`` point of d^2 = e^T Sigma^-1 e for a zero-mean normal vector e of
+    ``dimension`` coordinates whose covariance is sigma^2 times a known matrix, sigma estimated
+    with ``dof`` degrees of freedom: chi^2_p when ``dof`` is infinite, else p F(p, nu) (the
+    estimated sigma^2 is a chi^2_nu / nu multiple of the true one, independent of e)."""
+    from scipy import stats
+
+    p = dimension
+    if math.isinf(dof):
+        return float(stats.chi2.ppf(coverage, p))
+    return float(p * stats.f.ppf(coverage, p, dof))

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from .._linalg import condition_number
 from ..errors import InvalidInputError, UnreachableError
 from ..mechanism import PlanarMechanism, display_unit
 from .budget import Budget
@@ -74,6 +75,10 @@ class GumResult:
     ellipse_angle : ndarray, shape (...)
         Angle of the major axis from the first coordinate's axis, rad.
     valid : ndarray of bool, shape (...)
+    condition : ndarray, shape (...)
+        The 2-norm condition number of the inputs' Jacobian d(point)/d(inputs) there: above
+        :data:`ILL_CONDITIONED` the posture is near a singularity, where the linearisation
+        may not hold (the Monte Carlo is the check).
     """
 
     budget: Budget
@@ -92,6 +97,7 @@ class GumResult:
     ellipse_axes: Array
     ellipse_angle: Array
     valid: NDArray[np.bool_]
+    condition: Array | None = None
 
     @property
     def U_max(self) -> Array:
@@ -127,6 +133,11 @@ class GumResult:
             "u_combined": self.u.tolist(), "dof_eff": dof, "dof_reason": self.dof_reason,
             "coverage_probability": COVERAGE, "k": self.k.tolist(), "U": self.U.tolist(),
             "U_max": float(self.U_max),
+            "condition_number": (None if self.condition is None
+                                 or not math.isfinite(float(self.condition))
+                                 else float(self.condition)),
+            "near_singular": (None if self.condition is None
+                              else bool(float(self.condition) > ILL_CONDITIONED)),
             "ellipse": {"probability": ELLIPSE_PROBABILITY,
                         "semi_axes": self.ellipse_axes.tolist(),
                         "angle_deg": math.degrees(float(self.ellipse_angle)),
@@ -134,6 +145,9 @@ class GumResult:
 
 
 _CHI2_95 = float(stats.chi2.ppf(ELLIPSE_PROBABILITY, 2))   # 5.991
+#: The inputs' Jacobian's condition number above which a posture counts as near a singularity
+#: (the joint cutter stays below 3 over its whole workspace; the five-bar reaches thousands).
+ILL_CONDITIONED = 100.0
 
 
 def gum(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "device",
@@ -193,7 +207,16 @@ def gum(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "de
     return GumResult(budget=budget, axes=(a, b), frame=frame, point=y, sensitivity=c,
                      covariance=cov, contribution=contribution, share=share, u=u,
                      dof_eff=dof_eff, dof_reason=reason, k=np.asarray(k), U=np.asarray(k * u),
-                     ellipse_axes=axes_, ellipse_angle=np.asarray(angle), valid=valid)
+                     ellipse_axes=axes_, ellipse_angle=np.asarray(angle), valid=valid,
+                     condition=_condition(mech, q, valid))
+
+
+def _condition(mech: PlanarMechanism, q: ArrayLike, valid: NDArray[np.bool_]) -> Array:
+    """The inputs' Jacobian's condition number at each posture (NaN where invalid)."""
+    qa = np.asarray(q, dtype=np.float64)
+    with np.errstate(all="ignore"):
+        cond = condition_number(mech.jacobian_inputs(np.where(valid[..., None], qa, np.nan)))
+    return np.asarray(np.where(valid, cond, np.nan))
 
 
 def gum_map(mech: PlanarMechanism, budget: Budget, samples: int = 101, *,

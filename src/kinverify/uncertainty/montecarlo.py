@@ -306,21 +306,46 @@ class Validation:
     d_low: Array
     d_high: Array
     tolerance: Array
-    valid: bool
+    valid: bool | None
+    reason: str = ""
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
+        """JSON-ready (``valid`` null: not judged, ``reason`` says why)."""
         return {"d_low": self.d_low.tolist(), "d_high": self.d_high.tolist(),
-                "tolerance": self.tolerance.tolist(), "valid": self.valid}
+                "tolerance": self.tolerance.tolist(), "valid": self.valid,
+                "reason": self.reason}
+
+
+#: A fixed number of trials below this is too few to judge the GUM by (its own numerical
+#: error is then comparable to the tolerance); the adaptive procedure judges once converged.
+MIN_JUDGED_TRIALS = 100_000
+#: Above this share of trials out of reach the model's distribution is cut: not judged.
+MAX_INVALID_SHARE = 0.01
 
 
 def validate(g: GumResult, mc: MonteCarloResult) -> Validation:
     """Whether the GUM's y +/- U agrees with the Monte Carlo's coverage interval to the
-    numerical tolerance of the Monte Carlo's standard uncertainties (at ``mc.ndig``)."""
+    numerical tolerance of the Monte Carlo's standard uncertainties (at ``mc.ndig``).
+
+    Judged only on a Monte Carlo that can judge: adaptive and converged, or fixed with at least
+    :data:`MIN_JUDGED_TRIALS` trials, and at most :data:`MAX_INVALID_SHARE` of them out of
+    reach; else ``valid`` is None with the reason."""
     if g.point.ndim != 1:
         raise ValueError("validate compares one posture")
     low, high = g.point - g.U, g.point + g.U
     d_low = np.abs(low - mc.interval[:, 0])
     d_high = np.abs(high - mc.interval[:, 1])
     tol = np.array([numerical_tolerance(float(s), mc.ndig) for s in mc.std])
-    return Validation(d_low, d_high, tol, bool(np.all(d_low <= tol) and np.all(d_high <= tol)))
+    if mc.adaptive and not mc.converged:
+        return Validation(d_low, d_high, tol, None, "the adaptive Monte Carlo did not reach its "
+                          "tolerance: not judged")
+    if not mc.adaptive and mc.trials < MIN_JUDGED_TRIALS:
+        return Validation(d_low, d_high, tol, None, f"{mc.trials:,} trials are too few to judge "
+                          f"by (at least {MIN_JUDGED_TRIALS:,}, or the adaptive procedure)")
+    if mc.invalid > MAX_INVALID_SHARE * mc.trials:
+        return Validation(d_low, d_high, tol, None, f"{mc.invalid:,} of {mc.trials:,} trials "
+                          "left the workspace: the model's distribution is cut there, not judged")
+    ok = bool(np.all(d_low <= tol) and np.all(d_high <= tol))
+    return Validation(d_low, d_high, tol, ok, "JCGM 101 section 8: both ends within the "
+                      "tolerance" if ok else "JCGM 101 section 8: an end differs by more than "
+                      "the tolerance")

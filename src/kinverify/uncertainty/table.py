@@ -131,7 +131,9 @@ def apply_table(budget: Budget, mech: PlanarMechanism,
     known = (*params.names, *input_names, "encoders", "temperature")
     inputs = list(budget.inputs)
     correlation = budget.correlation
-    for name, entry in table.items():
+    # "encoders" first, so that an encoder named on its own has the last word over it
+    ordered = sorted(table.items(), key=lambda kv: kv[0] != "encoders")
+    for name, entry in ordered:
         where = f"uncertainty.{name}"
         if name not in known:
             raise InvalidInputError(f"{where}: unknown input (known: {', '.join(known)})",
@@ -242,5 +244,7 @@ def device_budget(mech: PlanarMechanism,
     """A device's position budget (:func:`.budget.position_budget`) with its device file's
     ``[uncertainty]`` table applied, then ``table`` (e.g. the command line's inputs)."""
     budget = position_budget(mech)
-    declared = mech.uncertainty_table | dict(table or {})
-    return apply_table(budget, mech, declared) if declared else budget
+    for declared in (mech.uncertainty_table, table or {}):   # the command line has the last word
+        if declared:
+            budget = apply_table(budget, mech, declared)
+    return budget
