@@ -177,6 +177,8 @@ def _print_summary(docs: list[dict[str, Any]], results: list[Any]) -> None:
 def _dof(v: float | None) -> str:
     if v is None:
         return "inf"
+    if float(v).is_integer() and v < 1e6:
+        return f"{int(v)}"
     return f"{v:.1f}" if v < 1000 else f"{v:.3g}"
 
 
