@@ -109,6 +109,9 @@ def test_a_cycle_would_be_found():
 
 def test_every_command_is_registered_explicitly():
     registered = set(app.cli.commands.values())
+    for command in list(registered):     # a group's commands are registered on the group
+        if isinstance(command, click.Group):
+            registered |= set(command.commands.values())
     defined = set()
     import pkgutil
 

@@ -50,6 +50,11 @@ EXAMPLES = {
     "CalibrationRefusedError": lambda: errors.CalibrationRefusedError(
         "held-out rms did not improve", reason="no gain"),
     "WriteError": lambda: errors.WriteError("out/report.html", "Permission denied"),
+    "StoreError": lambda: errors.StoreError("no campaign 7 in this store (campaigns: 1, 2)"),
+    "SchemaVersionError": lambda: errors.SchemaVersionError(
+        "s.db was written by a newer kinverify (schema revision 0042)"),
+    "CampaignBusyError": lambda: errors.CampaignBusyError(
+        "campaign 1 is being measured by another session now"),
 }
 
 
@@ -73,8 +78,8 @@ def test_pickle_round_trip(name):
 def test_no_exception_class_lives_outside_errors():
     outside = []
     for info in pkgutil.walk_packages(kinverify.__path__, "kinverify."):
-        if info.name.endswith("__main__"):
-            continue
+        if info.name.endswith("__main__") or ".migrations" in info.name:
+            continue   # Alembic's scripts run inside Alembic only
         module = importlib.import_module(info.name)
         for obj in vars(module).values():
             if (inspect.isclass(obj) and issubclass(obj, BaseException)

@@ -20,8 +20,8 @@ from .joint_cutter import device_file as joint_cutter_file
 from .joint_cutter.geometry import DEFAULT_DEVICE_FILE
 from .mechanism import PlanarMechanism
 
-__all__ = ["KINDS", "device_file_text", "load_mechanism", "mechanism_from_document",
-           "write_device_file"]
+__all__ = ["KINDS", "device_file_text", "device_source_text", "load_mechanism",
+           "mechanism_from_document", "mechanism_from_text", "write_device_file"]
 
 #: Mechanism kinds a device file may name, and the module that reads and writes each.
 KINDS: dict[str, Any] = {joint_cutter_file.KIND: joint_cutter_file,
@@ -81,6 +81,39 @@ def load_mechanism(path: str | Path | None = None) -> PlanarMechanism:
     """
     doc, source = _toml.read_document(path, DEFAULT_DEVICE_FILE)
     return mechanism_from_document(doc, source)
+
+
+def mechanism_from_text(text: str, source: str) -> PlanarMechanism:
+    """The mechanism of a device file's text (e.g. as a campaign store keeps it).
+
+    Raises
+    ------
+    DeviceFileError
+        Not TOML, or any fault of its sections; naming ``source``.
+    """
+    import tomllib
+
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise DeviceFileError(f"not a TOML file: {e}", key="", value=None,
+                              source=source) from None
+    return mechanism_from_document(doc, source)
+
+
+def device_source_text(path: str | Path | None) -> str:
+    """The text a device file holds as the user gave it (read as UTF-8), or, with no path,
+    the built-in device's; what a campaign store records and hashes."""
+    if path is None:
+        return device_file_text(load_mechanism(None))
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise DeviceFileError(f"not UTF-8 text (byte {e.start})", key="", value=None,
+                              source=str(path)) from None
+    except OSError as e:
+        raise DeviceFileError(f"cannot read it: {e.strerror or e}", key="", value=None,
+                              source=str(path)) from None
 
 
 def device_file_text(mechanism: PlanarMechanism, *, header: str = "") -> str:

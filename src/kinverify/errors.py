@@ -17,6 +17,7 @@ from typing import Any
 
 __all__ = [
     "CalibrationRefusedError",
+    "CampaignBusyError",
     "DatasetError",
     "DegenerateFrameError",
     "DegenerateRegistrationError",
@@ -30,7 +31,9 @@ __all__ = [
     "PathOutsideWorkspaceError",
     "PdfError",
     "RapidSyntaxError",
+    "SchemaVersionError",
     "SingularPostureError",
+    "StoreError",
     "StrokeLimitError",
     "UnreachableError",
     "WriteError",
@@ -327,3 +330,18 @@ class WriteError(KinverifyError, OSError):
 # ------------------------------------------------------------------ the report
 class PdfError(KinverifyError, RuntimeError):
     """The report could not be printed to PDF: no Chromium on PATH, or Chromium failed."""
+
+
+# ------------------------------------------------------------------ the campaign store
+class StoreError(KinverifyError, ValueError):
+    """A campaign store refuses: an unknown campaign or observation, a measurement that
+    exists already (correct it instead), a device file that changed since the campaign
+    started, a database that cannot be opened."""
+
+
+class SchemaVersionError(StoreError):
+    """A store written by a newer kinverify (a schema revision this one does not know)."""
+
+
+class CampaignBusyError(StoreError):
+    """Another session is measuring the campaign now."""

@@ -45,15 +45,15 @@ from ..errors import DatasetError
 from ..mechanism import Coordinate
 from .records import _REQUIRED, _ROLE_ALIASES, AXES, ROLES, GaugeStudy, MeasurementSet, Plan
 
-__all__ = ["DEFAULT_INPUTS", "load_gauge_study", "load_measurements", "write_plan"]
+__all__ = ["DEFAULT_INPUTS", "input_cell", "load_gauge_study", "load_measurements", "write_plan"]
 
 
 #: The commanded inputs a campaign file carries by default: the joint cutter's encoder counts.
 DEFAULT_INPUTS = (Coordinate("e1", "count"), Coordinate("e2", "count"))
 
 
-def load_measurements(path: str | Path, *,
-                      inputs: Sequence[Coordinate] | None = None) -> MeasurementSet:
+def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None = None,
+                      unmeasured: bool = False) -> MeasurementSet:
     """Read and validate a measurement CSV (schema in this module's docstring).
 
     Parameters
@@ -63,6 +63,9 @@ def load_measurements(path: str | Path, *,
         The mechanism's commanded inputs (``mechanism.inputs``), read from the columns of their
         names in their units at the user's edge (degrees for angles); default ``e1, e2``
         (counts). A file without those columns has no commanded inputs.
+    unmeasured : bool
+        Read a plan: a row whose three measured cells are all empty is read with NaN there
+        (a row with some of them filled is still refused).
 
     Raises
     ------
@@ -116,8 +119,11 @@ def load_measurements(path: str | Path, *,
         first_seen[p, rep] = lineno
         nom = [_number(cell(f"nominal_{a}"), path=src, line=lineno, column=f"nominal_{a}")
                for a in AXES]
-        mea = [_number(cell(f"measured_{a}"), path=src, line=lineno, column=f"measured_{a}")
-               for a in AXES]
+        if unmeasured and all(cell(f"measured_{a}") == "" for a in AXES):
+            mea = [math.nan] * 3
+        else:
+            mea = [_number(cell(f"measured_{a}"), path=src, line=lineno,
+                           column=f"measured_{a}") for a in AXES]
         if p in nominal_of:
             first_line, first_nom = nominal_of[p]
             for a, u, v in zip(AXES, first_nom, nom, strict=True):
@@ -223,7 +229,7 @@ def write_plan(plan: Plan, path: str | Path, *, measured: NDArray[np.float64] | 
                   "measured_y", "measured_z", "frame", "description"])
     for k in range(len(plan.point)):
         n = plan.nominal[k]
-        cells = [_input_cell(c, plan.inputs[k, i]) for i, c in enumerate(plan.input_columns)]
+        cells = [input_cell(c, plan.inputs[k, i]) for i, c in enumerate(plan.input_columns)]
         got = ["", "", ""] if measured is None else [f"{v:.4f}" for v in measured[k]]
         out.writerow([plan.run_order[k], plan.point[k], plan.role[k], plan.replicate[k],
                       f"{n[0]:.4f}", f"{n[1]:.4f}", f"{n[2]:.4f}", *cells, *got, plan.frame,
@@ -236,7 +242,7 @@ def _unit_words(c: Coordinate) -> str:
             "degrees" if c.display_unit == "deg" else c.display_unit)
 
 
-def _input_cell(c: Coordinate, value: float) -> str:
+def input_cell(c: Coordinate, value: float) -> str:
     """A commanded input in its unit at the user's edge: a whole count as an integer, anything
     else to 12 significant digits (degrees read back to within 1e-16 of the radians)."""
     shown = float(c.to_display(value))

@@ -13,7 +13,16 @@ import click
 
 from .._version import __version__
 from ..errors import KinverifyError
-from . import calibration, kinematics, metrology, motion, statistics, uncertainty, verify
+from . import (
+    calibration,
+    campaign,
+    kinematics,
+    metrology,
+    motion,
+    statistics,
+    uncertainty,
+    verify,
+)
 from ._common import fail
 
 __all__ = ["cli", "main"]
@@ -35,7 +44,7 @@ for _command in (kinematics.device, kinematics.fk, kinematics.ik, kinematics.wor
                  verify.verify, statistics.gauge, statistics.analyze, metrology.tcp,
                  metrology.frame, metrology.frame_check_cmd, metrology.repeatability_cmd,
                  motion.plan, motion.simulate, motion.design, calibration.calibrate,
-                 uncertainty.uncertainty):
+                 uncertainty.uncertainty, campaign.campaign):
     cli.add_command(_command)
 
 

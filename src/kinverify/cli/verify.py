@@ -42,16 +42,24 @@ from ._common import (
                    "(default: from the gauge study, else estimated).")
 @names_option("--fix", "With --calibrate: parameters to hold, comma-separated.")
 @names_option("--free", "With --calibrate: parameters to estimate regardless, comma-separated.")
+@click.option("--db", default=None, metavar="FILE|URL",
+              help="Instead of DATA: a campaign store (with --campaign ID); its device "
+                   "version unless --device.")
+@click.option("--campaign", "campaign_id", type=click.IntRange(min=1), default=None,
+              metavar="ID", help="With --db: the campaign to verify.")
 @json_option
 def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None, out: Path,
            alpha: float, pdf: bool, with_calibration: bool, instrument_sigma: float | None,
-           fix: tuple[str, ...], free: tuple[str, ...], as_json: bool) -> None:
+           fix: tuple[str, ...], free: tuple[str, ...], db: str | None,
+           campaign_id: int | None, as_json: bool) -> None:
     """The main job: verify the kinematics against a measurement campaign, write the report.
 
     With no DATA it runs on the embedded example: the paper's gauge study and coordinate
     measurements, and the default device. --device takes a device file of any mechanism.
 
     Example: kinverify verify examples/five_bar_campaign.csv --device examples/five_bar.toml
+
+    Example: kinverify verify --db line3.db --campaign 1
     """
     from rich.progress import Progress, SpinnerColumn, TextColumn
 
@@ -59,17 +67,36 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     from ..report import build_report
     from ..report.pdf import print_pdf
 
-    mech = load_mechanism(device_file)
-    data_path = data or example_path(COORDINATES_FILE)
-    gauge_path = gauge_file or (example_path(GAUGE_FILE) if data is None else None)
-    m = load_measurements(data_path, inputs=mech.inputs)
+    if (db is None) != (campaign_id is None):
+        raise click.UsageError("--db and --campaign go together")
+    if db is not None and data is not None:
+        raise click.UsageError("give DATA or --db with --campaign, not both")
+    if db is not None and campaign_id is not None:
+        from ..campaign import store
+        from ..device_file import mechanism_from_text
+
+        with store.connect(db) as engine:
+            info = store.campaign_info(engine, campaign_id)
+            m = store.measurement_set(engine, campaign_id)
+        mech = (load_mechanism(device_file) if device_file is not None else
+                mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device"))
+        data_label = (f"campaign {campaign_id} of {db}, {info.measured} of {info.planned} "
+                      "planned observations measured")
+        gauge_path = gauge_file
+    else:
+        mech = load_mechanism(device_file)
+        data_path = data or example_path(COORDINATES_FILE)
+        gauge_path = gauge_file or (example_path(GAUGE_FILE) if data is None else None)
+        m = load_measurements(data_path, inputs=mech.inputs)
+        data_label = (str(data) if data else
+                      f"embedded example: {COORDINATES_FILE} (paper Table 3)")
     gauge = load_gauge_study(gauge_path) if gauge_path else None
     labels: dict[str, Any] = {
-        "data_label": (str(data) if data else
-                       f"embedded example: {COORDINATES_FILE} (paper Table 3)"),
+        "data_label": data_label,
         "gauge_label": (str(gauge_file) if gauge_file else
                         f"embedded example: {GAUGE_FILE} (paper Table 1)" if gauge_path else None),
-        "device_label": f"{mech.name}" + (f" ({device_file})" if device_file else " (built-in)"),
+        "device_label": f"{mech.name}" + (f" ({device_file})" if device_file else
+                                          " (the campaign's version)" if db else " (built-in)"),
     }
     err = Console(stderr=True)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), console=err,

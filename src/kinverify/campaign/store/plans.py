@@ -1,0 +1,66 @@
+"""A plan for the store, from a plan file: every planned point reachable, its commanded inputs
+known (the file's, or the inverse kinematics of its nominal point)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import DatasetError, UnreachableError
+from ...mechanism import PlanarMechanism
+from ..files import load_measurements
+from ..records import Plan
+
+__all__ = ["load_plan"]
+
+
+def load_plan(path: str | Path, mech: PlanarMechanism) -> Plan:
+    """Read a plan CSV (the measurement schema, measured cells empty; ``kinverify design``
+    writes one) for ``mech``.
+
+    The commanded inputs are the file's columns (``e1, e2`` / ``q1, q2``) when present, else
+    the inverse kinematics of the nominal points (mm, the file's frame) with the nominal
+    parameters.
+
+    Raises
+    ------
+    DatasetError
+        A malformed file, a row already measured, a frame the device does not have, or a
+        point (or commanded input) out of the device's workspace, naming the line.
+    """
+    m = load_measurements(path, inputs=mech.inputs, unmeasured=True)
+    done = np.isfinite(m.measured).all(axis=1)
+    if done.any():
+        k = int(np.argmax(done))
+        raise DatasetError("a plan's measured cells are empty: this row is measured already "
+                           "(verify or calibrate a measured file directly)", path=m.source,
+                           line=m.lines[k] if m.lines else None, column="measured_x")
+    if m.frame not in mech.frames:
+        raise DatasetError(f"frame {m.frame!r} is not one of the device's "
+                           f"({', '.join(mech.frames)})", path=m.source, column="frame")
+    if m.inputs is not None and np.isfinite(m.inputs).all():
+        q = np.asarray(m.inputs, dtype=np.float64)
+        _, ok = mech.forward(q)
+        bad = ~ok
+    else:
+        q, ok = mech.inverse(mech.to_device(mech.project(m.nominal), m.frame))
+        bad = ~ok
+    if bad.any():
+        k = int(np.argmax(bad))
+        try:
+            if m.inputs is not None and np.isfinite(m.inputs).all():
+                mech.checked_forward(q[k])
+            else:
+                mech.checked_inverse(mech.project(m.nominal[k]), m.frame)
+            detail = "the linkage cannot be assembled there"
+        except UnreachableError as e:
+            detail = str(e)
+        raise DatasetError(f"point {m.point[k]} is out of the device's workspace: {detail}",
+                           path=m.source, line=m.lines[k] if m.lines else None,
+                           column="nominal_x")
+    levels: dict[str, tuple[float, float]] = {}
+    return Plan(run_order=m.order, point=m.point, role=m.role, description=m.description,
+                replicate=m.replicate, nominal=m.nominal, inputs=q,
+                input_columns=tuple(mech.inputs), levels=levels, frame=m.frame,
+                seed=None, kind=f"plan file {Path(path).name}")

@@ -1,0 +1,394 @@
+"""kinverify campaign ...: a measuring campaign in a store (SQLite file or PostgreSQL), from
+plan to export; kinverify history: a device's campaigns over time."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any, TextIO
+
+import click
+
+from ._common import console, device_option, emit_json, json_option
+
+db_option = click.option(
+    "--db", required=True, metavar="FILE|URL",
+    help="The campaign store: a SQLite file, or postgresql://user@host/dbname.")
+campaign_option = click.option("--campaign", "campaign_id", type=click.IntRange(min=1),
+                               required=True, metavar="ID", help="The campaign's id.")
+who_options = [
+    click.option("--operator", default=None, help="Who measures (recorded with each "
+                                                  "observation)."),
+    click.option("--instrument", default=None, help="The measuring instrument's name."),
+    click.option("--serial", default="", help="With --instrument: its serial number."),
+    click.option("--certificate", default="", help="With --instrument: its calibration "
+                                                   "certificate."),
+    click.option("--instrument-u", type=float, default=None, metavar="MM",
+                 help="With --instrument: its standard uncertainty per coordinate, mm."),
+]
+
+
+def _with(options: list[Any]) -> Any:
+    def wrap(f: Any) -> Any:
+        for option in reversed(options):
+            f = option(f)
+        return f
+    return wrap
+
+
+@click.group()
+def campaign() -> None:
+    """A measuring campaign in a store: plan it, measure it (resumable), correct, export.
+
+    Example: kinverify campaign new --db line3.db --design factorial --seed 1
+    """
+
+
+@campaign.command("new")
+@db_option
+@device_option
+@click.option("--plan", "plan_file", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="A plan CSV (kinverify design writes one).")
+@click.option("--design", type=click.Choice(["factorial", "optimal"]), default=None,
+              help="Or design it now: the randomized 2^2 factorial with centre points, or "
+                   "the optimal calibration postures (--postures N).")
+@click.option("--replicates", type=click.IntRange(min=2), default=5, show_default=True,
+              help="--design factorial: runs per corner.")
+@click.option("--center", type=click.IntRange(min=0), default=None,
+              help="--design factorial: runs at the centre (default: as many as --replicates).")
+@click.option("--postures", type=click.IntRange(min=1), default=30, show_default=True,
+              help="--design optimal: how many postures.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the design's randomized run order.")
+@click.option("--temperature", type=float, default=None, metavar="DEGC",
+              help="The temperature at the device, degC (recorded).")
+@click.option("--notes", default="", help="Free text recorded with the campaign.")
+@json_option
+def new(db: str, device_file: Path | None, plan_file: Path | None, design: str | None,
+        replicates: int, center: int | None, postures: int, seed: int,
+        temperature: float | None, notes: str, as_json: bool) -> None:
+    """Start a campaign in the store (created if missing): its device version, its plan.
+
+    Example: kinverify campaign new --db line3.db --plan plan.csv --temperature 21.5
+    """
+    import dataclasses
+
+    import numpy as np
+
+    from ..campaign import store
+    from ..device_file import device_source_text, mechanism_from_text
+
+    if (plan_file is None) == (design is None):
+        raise click.UsageError("give --plan PLAN.csv or --design factorial|optimal (one)")
+    text = device_source_text(device_file)
+    mech = mechanism_from_text(text, str(device_file or "<built-in device>"))
+    if plan_file is not None:
+        plan = store.load_plan(plan_file, mech)
+        source = str(plan_file)
+    elif design == "factorial":
+        from ..campaign.design import design_campaign
+
+        plan = dataclasses.replace(design_campaign(
+            mech, replicates=replicates, center=center, rng=np.random.default_rng(seed)),
+            seed=seed)
+        source = f"kinverify campaign new --design factorial --replicates {replicates}"
+    else:
+        from ..calibration.design import design_calibration
+
+        plan = dataclasses.replace(design_calibration(
+            mech, postures, rng=np.random.default_rng(seed)).plan, seed=seed)
+        source = f"kinverify campaign new --design optimal --postures {postures}"
+    with store.connect(db, create=True) as engine:
+        cid = store.new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
+                                 device_text=text, plan_source=source,
+                                 temperature_c=temperature, notes=notes)
+        info = store.campaign_info(engine, cid)
+    if as_json:
+        emit_json({"db": str(db)} | info.as_dict())
+        return
+    console.print(f"[bold]campaign {cid}[/bold]: {info.planned} planned observations "
+                  f"({info.design}); device {mech.name} (version {info.device_sha256[:12]})",
+                  markup=True, highlight=False)
+    console.print(f"  measure it: kinverify campaign measure --db {db} --campaign {cid}",
+                  markup=False)
+
+
+def _lines(source: Path | None) -> tuple[TextIO | None, bool]:
+    """Where readings come from, and whether a person types them at a prompt."""
+    if source is None:
+        return (None, True) if sys.stdin.isatty() else (sys.stdin, False)
+    if str(source) == "-":
+        return sys.stdin, False
+    try:
+        return source.open(encoding="utf-8"), False
+    except OSError as e:
+        raise click.ClickException(f"cannot read {source}: {e.strerror or e}") from None
+
+
+def _measure(db: str, campaign_id: int, device_file: Path | None, source: Path | None,
+             gross: float, repeat: float, who: dict[str, Any], resuming: bool) -> None:
+    from rich.progress_bar import ProgressBar
+    from rich.table import Table
+
+    from ..campaign import store
+    from ..device_file import device_source_text, mechanism_from_text
+    from ..errors import StoreError
+    from .campaign_io import readings
+
+    with store.connect(db) as engine:
+        info = store.campaign_info(engine, campaign_id)
+        if device_file is not None:
+            given = store.ledger.device_sha256(device_source_text(device_file))
+            if given != info.device_sha256:
+                raise StoreError(f"{device_file} is not the device version campaign "
+                                 f"{campaign_id} started with (sha256 {given[:12]} against "
+                                 f"{info.device_sha256[:12]}): a changed device is a new "
+                                 "campaign (kinverify campaign new); never mixed")
+        mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
+        with engine.begin() as conn:   # the instrument's record, once, before the first reading
+            store.ledger.instrument_id(conn, who["instrument"], serial=who["serial"],
+                                       certificate=who["certificate"], u=who["instrument_u"])
+        with store.campaign_lock(engine, campaign_id):
+            session = store.MeasuringSession(engine, campaign_id, operator=who["operator"],
+                                             instrument=who["instrument"], gross_mm=gross,
+                                             repeat_mm=repeat)
+            if session.current is None:
+                console.print(f"campaign {campaign_id}: all {info.planned} planned "
+                              "observations are measured; nothing to do")
+                return
+            done = info.measured
+            if resuming or done:
+                console.print(f"campaign {campaign_id}: resuming at observation "
+                              f"{session.current.run_order} ({done} of {info.planned} "
+                              "measured)")
+            stream, interactive = _lines(source)
+            committed = 0
+            try:
+                for text in readings(stream, interactive,
+                                     lambda: _prompt(session, mech, info.planned, info.frame)):
+                    out = session.offer(text)
+                    if out.kind == "committed":
+                        committed += 1
+                        done += 1
+                        grid = Table.grid(padding=(0, 1))
+                        grid.add_row(f"  {out.message}", ProgressBar(
+                            total=info.planned, completed=done, width=20),
+                            f"{done}/{info.planned}")
+                        console.print(grid)
+                        if session.current is None:
+                            break
+                    elif out.kind == "gross":
+                        console.print(f"  [yellow]not committed[/yellow]: {out.message}")
+                    else:
+                        if not interactive:
+                            raise StoreError(f"{out.message}; the session stops here "
+                                             f"({committed} committed)")
+                        console.print(f"  [red]not a reading[/red]: {out.message}",
+                                      highlight=False)
+            except KeyboardInterrupt:
+                console.print(f"\nsession ended: {committed} observation(s) committed this "
+                              "session, nothing half-written")
+            if session.current is None:
+                console.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
+                              f" Verify it: kinverify verify --db {db} --campaign "
+                              f"{campaign_id}", markup=False)
+            else:
+                left = info.planned - done
+                console.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
+                              f"kinverify campaign resume --db {db} --campaign {campaign_id}",
+                              markup=False)
+
+
+def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
+    """What the operator sees before each reading: the next planned observation and the
+    inputs to command."""
+    from ..campaign.files import input_cell
+
+    p = session.current
+    cmd = ", ".join(f"{c.name} = {input_cell(c, p.inputs[i])}"
+                    + ("" if c.unit == "count" else f" {c.display_unit}")
+                    for i, c in enumerate(mech.inputs))
+    n = p.nominal
+    again = " (the repeat)" if session.awaiting_repeat else ""
+    return (f"[{p.run_order}/{planned}] point {p.point}, replicate {p.replicate}: command "
+            f"{cmd}; expect ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f}) mm ({frame} frame). "
+            f"Measured x y z{again}")
+
+
+@campaign.command("measure")
+@db_option
+@campaign_option
+@_with(who_options)
+@device_option
+@click.option("--from", "source", type=click.Path(dir_okay=False, allow_dash=True,
+                                                  path_type=Path), default=None,
+              help="Readings, one 'x y z' line each, from a file or - (stdin), for an "
+                   "automated instrument (default: typed at a prompt).")
+@click.option("--gross", type=click.FloatRange(min=0, min_open=True), default=5.0,
+              show_default=True, metavar="MM",
+              help="A reading farther than this from the prediction asks for a repeat.")
+@click.option("--repeat", type=click.FloatRange(min=0, min_open=True), default=0.5,
+              show_default=True, metavar="MM",
+              help="A repeat within this of a gross reading confirms it.")
+def measure(db: str, campaign_id: int, operator: str | None, instrument: str | None,
+            serial: str, certificate: str, instrument_u: float | None,
+            device_file: Path | None, source: Path | None, gross: float,
+            repeat: float) -> None:
+    """The guided session: the next planned observation, its commanded inputs, the reading;
+    each checked and committed at once. Ctrl-C ends it; resume goes on.
+
+    Example: kinverify campaign measure --db line3.db --campaign 1 --operator ann
+    """
+    _measure(db, campaign_id, device_file, source, gross, repeat,
+             {"operator": operator, "instrument": instrument, "serial": serial,
+              "certificate": certificate, "instrument_u": instrument_u}, resuming=False)
+
+
+@campaign.command("resume")
+@db_option
+@campaign_option
+@_with(who_options)
+@device_option
+@click.option("--from", "source", type=click.Path(dir_okay=False, allow_dash=True,
+                                                  path_type=Path), default=None,
+              help="Readings from a file or - (stdin) (default: typed at a prompt).")
+@click.option("--gross", type=click.FloatRange(min=0, min_open=True), default=5.0,
+              show_default=True, metavar="MM", help="As for measure.")
+@click.option("--repeat", type=click.FloatRange(min=0, min_open=True), default=0.5,
+              show_default=True, metavar="MM", help="As for measure.")
+def resume(db: str, campaign_id: int, operator: str | None, instrument: str | None,
+           serial: str, certificate: str, instrument_u: float | None,
+           device_file: Path | None, source: Path | None, gross: float,
+           repeat: float) -> None:
+    """Go on measuring at the first unmeasured planned observation.
+
+    Example: kinverify campaign resume --db line3.db --campaign 1 --operator ann
+    """
+    _measure(db, campaign_id, device_file, source, gross, repeat,
+             {"operator": operator, "instrument": instrument, "serial": serial,
+              "certificate": certificate, "instrument_u": instrument_u}, resuming=True)
+
+
+@campaign.command("status")
+@db_option
+@campaign_option
+@json_option
+def status(db: str, campaign_id: int, as_json: bool) -> None:
+    """What is measured and what is left, per point.
+
+    Example: kinverify campaign status --db line3.db --campaign 1
+    """
+    from rich.table import Table
+
+    from ..campaign import store
+
+    with store.connect(db) as engine:
+        info = store.campaign_info(engine, campaign_id)
+        rows = store.planned_observations(engine, campaign_id)
+        current = store.current_observations(engine, campaign_id)
+        nxt = store.next_unmeasured(engine, campaign_id)
+    per: dict[str, list[int]] = {}
+    corrected = 0
+    for r in rows:
+        per.setdefault(r.point, [0, 0])
+        per[r.point][0] += 1
+        if r.id in current:
+            per[r.point][1] += 1
+            corrected += current[r.id].supersedes_id is not None
+    doc = info.as_dict() | {"corrected": corrected,
+                            "next_run_order": None if nxt is None else nxt.run_order,
+                            "points": [{"point": p, "planned": a, "measured": b}
+                                       for p, (a, b) in per.items()]}
+    if as_json:
+        emit_json(doc)
+        return
+    console.print(f"[bold]campaign {campaign_id}[/bold]: {info.measured} of {info.planned} "
+                  f"measured, {info.planned - info.measured} left"
+                  + (f", next: observation {nxt.run_order}" if nxt else ", complete")
+                  + f"; {corrected} corrected; device {info.device_name}; started "
+                  f"{info.created_at}", highlight=False)
+    t = Table(title="Per point", title_justify="left")
+    for col in ("point", "planned", "measured", "left"):
+        t.add_column(col, justify="right")
+    for p, (a, b) in per.items():
+        t.add_row(p, str(a), str(b), str(a - b))
+    console.print(t)
+
+
+@campaign.command("correct")
+@db_option
+@campaign_option
+@click.option("--run", "run_order", type=int, required=True, metavar="N",
+              help="The observation's run order.")
+@click.option("--measured", required=True, metavar="X,Y,Z",
+              help="The corrected reading, mm (the campaign's frame).")
+@click.option("--reason", required=True, help="Why the earlier value is superseded.")
+@click.option("--operator", default=None, help="Who corrects.")
+@click.option("--instrument", default=None, help="With which instrument.")
+def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason: str,
+                operator: str | None, instrument: str | None) -> None:
+    """Supersede an observation's value with a new one, saying why (the old one stays).
+
+    Example: kinverify campaign correct --db line3.db --campaign 1 --run 7 --measured
+    25.01,0.2,25.3 --reason "typed 52.01 for 25.01"
+    """
+    from ..campaign import store
+
+    xyz = store.parse_reading(measured)
+    with store.connect(db) as engine:
+        oid = store.correct(engine, campaign_id, run_order, xyz, reason=reason,
+                            operator=operator, instrument=instrument)
+    console.print(f"campaign {campaign_id}: observation {run_order} corrected (record {oid}); "
+                  "the earlier value stays in the store", highlight=False)
+
+
+@campaign.command("list")
+@db_option
+@json_option
+def list_cmd(db: str, as_json: bool) -> None:
+    """Every campaign in the store.
+
+    Example: kinverify campaign list --db line3.db
+    """
+    from rich.table import Table
+
+    from ..campaign import store
+
+    with store.connect(db) as engine:
+        infos = store.list_campaigns(engine)
+    if as_json:
+        emit_json({"campaigns": [i.as_dict() for i in infos]})
+        return
+    t = Table(title=f"Campaigns in {db}", title_justify="left")
+    for col in ("id", "device", "version", "design", "measured", "planned", "started"):
+        t.add_column(col, justify="right" if col in ("id", "measured", "planned") else "left")
+    for i in infos:
+        t.add_row(str(i.id), i.device_name, i.device_sha256[:12], i.design, str(i.measured),
+                  str(i.planned), i.created_at[:19])
+    console.print(t)
+
+
+@campaign.command("export")
+@db_option
+@campaign_option
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="The CSV to write (refused if it exists, unless --force).")
+@click.option("--force", is_flag=True, help="Overwrite an existing file.")
+def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
+    """The campaign as the measurement CSV (docs/measurements.md), corrections applied.
+
+    Example: kinverify campaign export --db line3.db --campaign 1 --out campaign1.csv
+    """
+    from .._io import atomic_write_text
+    from ..campaign import store
+    from ..device_file import mechanism_from_text
+
+    if out.exists() and not force:
+        raise click.ClickException(f"{out} exists: choose another --out, or pass --force")
+    with store.connect(db) as engine:
+        info = store.campaign_info(engine, campaign_id)
+        mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
+        text, n, left = store.export_csv(engine, campaign_id, mech)
+    atomic_write_text(out, text)
+    console.print(f"wrote {out}: {n} observation(s) of campaign {campaign_id}"
+                  + (f"; {left} not measured yet" if left else ""), highlight=False)

@@ -1,0 +1,387 @@
+"""The campaign store, on SQLite and on a real PostgreSQL server (never a mock): a campaign
+from plan to export, append-only, corrections, schema versions, one session at a time, bad
+readings, and no measurement lost when a session is killed."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sqlalchemy import text
+from sqlalchemy.exc import DBAPIError
+
+import kinverify as kv
+from clitools import run, run_json
+from kinverify.campaign.design import design_campaign
+from kinverify.campaign.files import load_measurements
+from kinverify.campaign.store import (
+    MeasuringSession,
+    campaign_info,
+    campaign_lock,
+    connect,
+    correct,
+    current_observations,
+    export_csv,
+    measurement_set,
+    new_campaign,
+    planned_observations,
+    record,
+)
+from kinverify.device_file import device_source_text
+from kinverify.errors import CampaignBusyError, SchemaVersionError, StoreError
+from pgserver import Server
+
+KINVERIFY = str(Path(sys.executable).with_name("kinverify"))
+
+
+@pytest.fixture(scope="session")
+def postgres():
+    server = Server()
+    yield server
+    server.stop()
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def db(request, tmp_path, postgres):
+    """A store's --db: a SQLite file, or a fresh database on the PostgreSQL server."""
+    if request.param == "sqlite":
+        return str(tmp_path / "store.db")
+    if postgres.url is None:
+        pytest.skip(postgres.reason)
+    return postgres.new_database()
+
+
+def _plan(replicates=2, center=2, seed=3):
+    mech = kv.load_mechanism(None)
+    p = design_campaign(mech, replicates=replicates, center=center,
+                        rng=np.random.default_rng(seed))
+    return mech, dataclasses.replace(p, seed=seed)
+
+
+def _new(db, **kw):
+    mech, plan = _plan(**kw)
+    with connect(db, create=True) as engine:
+        cid = new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
+                           device_text=device_source_text(None), plan_source="test")
+    return mech, plan, cid
+
+
+def _reading(nominal, k):
+    """The reading of the k-th observation: distinct per run order, 0.3 mm off its nominal."""
+    return (nominal[0] + 0.3, nominal[1] + 0.001 * k, nominal[2] - 0.2)
+
+
+def test_a_campaign_from_plan_to_export(db):
+    mech, plan, cid = _new(db)
+    with connect(db) as engine:
+        session = MeasuringSession(engine, cid, operator="ann", instrument="ABB IRB 140")
+        k = 0
+        while session.current is not None:
+            k += 1
+            out = session.offer(" ".join(repr(v) for v in _reading(session.current.nominal,
+                                                                     session.current.run_order)))
+            assert out.kind == "committed"
+        info = campaign_info(engine, cid)
+        assert (info.planned, info.measured) == (len(plan.point), len(plan.point)) == (k, k)
+        first, n, left = export_csv(engine, cid, mech)
+        again, _, _ = export_csv(engine, cid, mech)
+        m = measurement_set(engine, cid)
+    assert first == again and (n, left) == (k, 0)
+    path = Path(str(db).replace("postgresql://", "").replace("/", "_") + ".csv").name
+    out = Path(os.environ.get("TMPDIR", "/tmp")) / path
+    out.write_text(first)
+    back = load_measurements(out, inputs=mech.inputs)
+    assert back.point == m.point and np.array_equal(back.measured, m.measured)
+    assert np.array_equal(back.nominal, m.nominal) and np.array_equal(back.inputs, m.inputs)
+    for j, r in enumerate(m.order):
+        assert tuple(m.measured[j]) == _reading(m.nominal[j], int(r))   # exact, every digit
+
+
+def test_nothing_is_updated_or_deleted(db):
+    _, _, cid = _new(db)
+    with connect(db) as engine:
+        p = planned_observations(engine, cid)[0]
+        record(engine, p.id, (1.0, 2.0, 3.0))
+        for sql in ("UPDATE observations SET measured_x = 0", "DELETE FROM observations",
+                    "DELETE FROM planned_observations", "UPDATE campaigns SET notes = 'x'"):
+            with pytest.raises(DBAPIError, match="append-only"), engine.begin() as conn:
+                conn.execute(text(sql))
+        assert current_observations(engine, cid)[p.id].measured == (1.0, 2.0, 3.0)
+
+
+def test_a_second_measurement_is_a_correction(db):
+    _, _, cid = _new(db)
+    with connect(db) as engine:
+        p = planned_observations(engine, cid)[2]
+        first = record(engine, p.id, (1.0, 2.0, 3.0), operator="ann")
+        with pytest.raises(StoreError, match="measured already"):
+            record(engine, p.id, (1.0, 2.0, 3.5))
+        with pytest.raises(StoreError, match="reason"):
+            correct(engine, cid, p.run_order, (1.0, 2.0, 3.5), reason=" ")
+        second = correct(engine, cid, p.run_order, (1.0, 2.0, 3.25), reason="typo: 3.52",
+                         operator="bob")
+        third = correct(engine, cid, p.run_order, (1.0, 2.0, 3.5), reason="remeasured")
+        now = current_observations(engine, cid)[p.id]
+        assert (now.id, now.supersedes_id, now.reason) == (third, second, "remeasured")
+        with engine.connect() as conn:
+            chain = conn.execute(text("SELECT id, supersedes_id, measured_z FROM observations "
+                                      "ORDER BY id")).all()
+        assert [tuple(r) for r in chain] == [(first, None, 3.0), (second, first, 3.25),
+                                             (third, second, 3.5)]
+        with pytest.raises(StoreError, match="not measured yet"):
+            correct(engine, cid, planned_observations(engine, cid)[0].run_order, (0, 0, 0),
+                    reason="x")
+        with pytest.raises(StoreError, match="no campaign 99"):
+            campaign_info(engine, 99)
+
+
+def test_a_newer_schema_is_refused_and_left_alone(db):
+    _new(db)
+    with connect(db) as engine, engine.begin() as conn:
+        conn.execute(text("DROP TABLE alembic_version"))
+        conn.execute(text("CREATE TABLE alembic_version (version_num VARCHAR(32) NOT NULL)"))
+        conn.execute(text("INSERT INTO alembic_version VALUES ('0042')"))
+    with pytest.raises(SchemaVersionError, match=r"newer kinverify .*0042"), connect(db):
+        pass
+
+
+def test_one_session_per_campaign(db):
+    _, _, cid = _new(db)
+    with connect(db) as a, connect(db) as b, campaign_lock(a, cid):
+        with pytest.raises(CampaignBusyError, match="another session"), campaign_lock(b, cid):
+            pass
+        with campaign_lock(b, cid + 1):   # another campaign is free
+            pass
+    with connect(db) as b, campaign_lock(b, cid):   # released
+        pass
+
+
+def test_readings_are_checked_before_they_are_committed(db):
+    _, _, cid = _new(db)
+    with connect(db) as engine:
+        s = MeasuringSession(engine, cid, gross_mm=5.0, repeat_mm=0.5)
+        n = s.current.nominal
+        for bad, why in (("1 2", "three numbers"), ("1 2 x", "not a number"),
+                         ("1 nan 2", "not a finite"), ("1e300 0 0", "out of range")):
+            out = s.offer(bad)
+            assert out.kind == "invalid" and why in out.message
+        far = f"{n[0] + 9} {n[1]} {n[2]}"
+        assert s.offer(far).kind == "gross" and s.awaiting_repeat
+        other = f"{n[0] + 8} {n[1]} {n[2]}"          # disagrees with the first: asked again
+        assert s.offer(other).kind == "gross"
+        out = s.offer(f"{n[0] + 8.2} {n[1]} {n[2]}")  # agrees within 0.5 mm: confirmed
+        assert out.kind == "committed" and "confirmed by a repeat" in out.message
+        assert campaign_info(engine, cid).measured == 1
+
+
+def test_a_plan_file_is_checked_against_the_device(tmp_path, capsys):
+    plan = tmp_path / "plan.csv"
+    run(capsys, "design", "--out", plan, "--replicates", "2", "--center", "1")
+    lines = plan.read_text().splitlines()
+    header = lines[2].split(",")
+    row = lines[3].split(",")
+    row[header.index("nominal_x")] = "900"
+    row[header.index("point")] = "far"
+    row[header.index("e1")] = ""
+    row[header.index("e2")] = ""
+    far = tmp_path / "far.csv"
+    far.write_text("\n".join([*lines[:3], ",".join(row), *lines[4:]]) + "\n")
+    code, _, err = run(capsys, "campaign", "new", "--db", tmp_path / "s.db", "--plan", far)
+    assert code == 2 and "out of the device's workspace" in err and "line 4" in err
+    assert not (tmp_path / "s.db").exists()            # nothing half-written
+    doc = run_json(capsys, "campaign", "new", "--db", tmp_path / "s.db", "--plan", plan)
+    assert doc["planned"] == 9 and doc["measured"] == 0      # 4 corners x 2 + 1 centre
+
+
+def _cli(*args, stdin=None, timeout=120):
+    return subprocess.run([KINVERIFY, *map(str, args)], input=stdin, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def _readings_for(db, cid):
+    with connect(db) as engine:
+        return {p.run_order: _reading(p.nominal, p.run_order)
+                for p in planned_observations(engine, cid)}
+
+
+def test_the_whole_campaign_through_the_cli(tmp_path, capsys):
+    db = tmp_path / "line3.db"
+    doc = run_json(capsys, "campaign", "new", "--db", db, "--design", "factorial",
+                   "--replicates", "2", "--center", "2", "--seed", "4")
+    cid = doc["id"]
+    readings = _readings_for(db, cid)
+    feed = "\n".join(" ".join(map(repr, readings[k])) for k in sorted(readings)[:6]) + "\n"
+    r = _cli("campaign", "measure", "--db", db, "--campaign", cid, "--from", "-",
+             "--operator", "ann", stdin=feed)
+    assert r.returncode == 0, r.stderr
+    assert "4 observation(s) left" in r.stdout
+    st = run_json(capsys, "campaign", "status", "--db", db, "--campaign", cid)
+    assert (st["measured"], st["left"], st["next_run_order"]) == (6, 4, 7)
+    rest = "\n".join(" ".join(map(repr, readings[k])) for k in sorted(readings)[6:]) + "\n"
+    r = _cli("campaign", "resume", "--db", db, "--campaign", cid, "--from", "-", stdin=rest)
+    assert r.returncode == 0 and "resuming at observation 7" in r.stdout
+    assert "complete (10 observations)" in r.stdout
+    code, _, err = run(capsys, "campaign", "correct", "--db", db, "--campaign", cid, "--run",
+                       "3", "--measured", "1,2,3", "--reason", "wrong point measured")
+    assert code == 0, err
+    out1, out2 = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert run(capsys, "campaign", "export", "--db", db, "--campaign", cid, "--out", out1)[0] \
+        == 0
+    run(capsys, "campaign", "export", "--db", db, "--campaign", cid, "--out", out2)
+    assert out1.read_bytes() == out2.read_bytes()
+    assert "1 correction(s) applied" in out1.read_text()
+    rep_db, rep_csv = tmp_path / "r1", tmp_path / "r2"
+    assert run(capsys, "verify", "--db", db, "--campaign", cid, "--out", rep_db)[0] == 0
+    assert run(capsys, "verify", out1, "--out", rep_csv)[0] == 0
+    a = json.loads((rep_db / "results.json").read_text())["analysis"]
+    b = json.loads((rep_csv / "results.json").read_text())["analysis"]
+    assert a["error"] == b["error"] and a["regression"] == b["regression"]
+    listed = run_json(capsys, "campaign", "list", "--db", db)["campaigns"]
+    assert [c["id"] for c in listed] == [cid] and listed[0]["measured"] == 10
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["campaign", "status", "--db", "{tmp}/none.db", "--campaign", "1"], "no campaign store"),
+    (["campaign", "status", "--db", "{db}", "--campaign", "7"], "no campaign 7"),
+    (["campaign", "list", "--db", "{tmp}/plain.txt"], "not a database"),
+    (["campaign", "list", "--db", "mysql://x/y"], "not mysql://"),
+    (["campaign", "new", "--db", "{db}"], "--plan PLAN.csv or --design"),
+    (["campaign", "correct", "--db", "{db}", "--campaign", "1", "--run", "1", "--measured",
+      "1,2,inf", "--reason", "x"], "not a finite number"),
+    (["campaign", "measure", "--db", "{db}", "--campaign", "1", "--device",
+      "examples/five_bar.toml", "--from", "-"], "not the device version"),
+    (["verify", "--db", "{db}"], "--db and --campaign go together"),
+    (["verify", "--db", "{db}", "--campaign", "1"], "no measurement yet"),
+])
+def test_bad_store_input_is_one_line(tmp_path, capsys, args, message):
+    db = tmp_path / "s.db"
+    run(capsys, "campaign", "new", "--db", db, "--design", "factorial", "--replicates", "2")
+    (tmp_path / "plain.txt").write_text("not a database, just text\n" * 100)
+    code, _, err = run(capsys, *[a.format(tmp=tmp_path, db=db) for a in args])
+    assert code == 2 and message in err and err.count("\n") == 1, err
+
+
+def test_a_bad_line_from_an_instrument_stops_the_session_keeping_the_rest(tmp_path, capsys):
+    db = tmp_path / "s.db"
+    cid = run_json(capsys, "campaign", "new", "--db", db, "--design", "factorial",
+                   "--replicates", "2")["id"]
+    readings = _readings_for(db, cid)
+    feed = " ".join(map(repr, readings[1])) + "\n1.0 oops 2.0\n" + " ".join(
+        map(repr, readings[2])) + "\n"
+    r = _cli("campaign", "measure", "--db", db, "--campaign", cid, "--from", "-", stdin=feed)
+    assert r.returncode == 2 and "'oops' is not a number" in r.stderr
+    assert "Traceback" not in r.stderr and "1 committed" in r.stderr
+    assert run_json(capsys, "campaign", "status", "--db", db, "--campaign", cid)["measured"] == 1
+
+
+def _kill_campaign(db, kills, seed):
+    """Sessions fed the campaign's readings, each killed (SIGKILL) at a random moment; after
+    each, the store holds exactly a prefix of the run order, every value the one fed, none
+    twice, and every observation a session reported committed."""
+    mech, plan = _plan(replicates=1000, center=1000, seed=5)
+    with connect(db, create=True) as engine:
+        cid = new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
+                           device_text=device_source_text(None), plan_source="kill test")
+    readings = _readings_for(db, cid)
+    order = sorted(readings)
+    rng = np.random.default_rng(seed)
+    landed = 0
+    measured = 0
+    for _ in range(kills):
+        feed = [" ".join(map(repr, readings[k])) + "\n" for k in order[measured:]]
+        proc = subprocess.Popen([KINVERIFY, "campaign", "resume", "--db", str(db),
+                                 "--campaign", str(cid), "--from", "-"],
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL, text=True)
+        assert proc.stdin is not None and proc.stdout is not None
+        stdin = proc.stdin
+
+        def trickle(lines: list[str] = feed, stdin=stdin) -> None:
+            """An instrument: a reading every 5 ms, until the session is gone."""
+            try:
+                for line in lines:
+                    stdin.write(line)
+                    stdin.flush()
+                    time.sleep(0.005)
+            except (BrokenPipeError, ValueError, OSError):
+                pass
+
+        printed: list[str] = []
+        reader = threading.Thread(target=lambda out=proc.stdout, got=printed:
+                                  got.append(out.read()), daemon=True)  # never blocks on it
+        feeder = threading.Thread(target=trickle, daemon=True)
+        reader.start()
+        feeder.start()
+        time.sleep(float(rng.uniform(0.3, 2.5)))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=60)
+        feeder.join(timeout=10)
+        reader.join(timeout=10)
+        for pipe in (proc.stdin, proc.stdout):
+            with contextlib.suppress(OSError):
+                pipe.close()
+        out = "".join(printed)
+        said = {int(line.split()[1]) for line in out.splitlines()
+                if line.strip().startswith("observation ") and "committed" in line}
+        with connect(db) as engine:
+            now = current_observations(engine, cid)
+            rows = planned_observations(engine, cid)
+            with engine.connect() as conn:
+                total = conn.execute(text("SELECT count(*) FROM observations")).scalar_one()
+                if engine.dialect.name == "sqlite":
+                    assert conn.execute(text("PRAGMA integrity_check")).scalar() == "ok"
+        by_id = {r.id: r.run_order for r in rows}
+        done = sorted(by_id[pid] for pid in now)
+        assert total == len(now)                               # none twice
+        assert done == order[:len(done)]                       # a prefix: nothing skipped
+        assert said <= set(done)                               # nothing reported is lost
+        for pid, o in now.items():
+            assert o.measured == readings[by_id[pid]]          # each the value fed for it
+        assert len(done) >= measured
+        landed += len(done) < len(order)        # the kill came before the campaign's end
+        measured = len(done)
+    return landed, measured, len(order)
+
+
+def test_no_measurement_is_lost_when_a_session_is_killed(tmp_path):
+    """50 sessions killed with SIGKILL at random moments (during start-up, between readings,
+    in a commit)."""
+    landed, measured, total = _kill_campaign(tmp_path / "kill.db", 50, seed=2026)
+    assert landed >= 45 and measured > 0, (landed, measured, total)   # kills mid-campaign
+
+
+def test_no_measurement_is_lost_on_postgresql_either(postgres):
+    if postgres.url is None:
+        pytest.skip(postgres.reason)
+    _kill_campaign(postgres.new_database(), 8, seed=7)
+
+
+def test_ctrl_c_ends_a_session_cleanly(tmp_path, capsys):
+    db = tmp_path / "s.db"
+    cid = run_json(capsys, "campaign", "new", "--db", db, "--design", "factorial",
+                   "--replicates", "2")["id"]
+    readings = _readings_for(db, cid)
+    proc = subprocess.Popen([KINVERIFY, "campaign", "measure", "--db", str(db), "--campaign",
+                             str(cid), "--from", "-"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdin is not None
+    proc.stdin.write(" ".join(map(repr, readings[1])) + "\n")
+    proc.stdin.flush()
+    deadline = time.time() + 60
+    while run_json(capsys, "campaign", "status", "--db", db, "--campaign", cid)["measured"] < 1:
+        assert time.time() < deadline
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0 and "session ended: 1 observation(s) committed" in out, err
+    assert "Traceback" not in err
