@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -385,10 +386,41 @@ def test_uncertainty_over_a_campaign_with_the_gauge(capsys, tmp_path):
     (["--monte-carlo", "--trials", "100"], "10000"),
     (["--at", "1,2", "--campaign", "x.csv"], "not both"),
     (["--instrument-sigma", "0"], "positive length"),
+    (["--input", "R=1e308"], "within +/- 1e+09"),
+    (["--input", "Rc=1e300"], "within +/- 1e+09"),
+    (["--instrument-sigma", "1e308"], "within +/- 1e+09"),
+    (["--input", "temperature=1e4"], "temperature deviation"),
+    (["--monte-carlo", "--trials", "99999999999999"], "10000000"),
+    (["--figures", ""], "--figures is empty"),
+    (["--campaign", "{one}", "--frame-fit"], "coincide"),
+    (["--gauge", "{gauge0}"], "a gauge distance is a length in (0, 10000] mm"),
+    (["--device", "{hot}"], "temperature deviation from 20 degC"),
+    (["--device", "{badcal}"], "calibration.std_errors must be 3 numbers"),
 ])
-def test_bad_input_is_one_line(capsys, args, message):
-    code, _, err = run(capsys, "uncertainty", *args)
+def test_bad_input_is_one_line(capsys, tmp_path, args, message):
+    """Each one line, exit 2: no traceback, no numpy warning, no NaN printed with exit 0."""
+    one = tmp_path / "one.csv"
+    lines = Path("src/kinverify/data/paper_coordinate_measurements.csv").read_text().splitlines()
+    body = [x for x in lines if not x.startswith("#")]
+    one.write_text("\n".join(body[:2]) + "\n")
+    gauge = Path(example_path(GAUGE_FILE)).read_text().splitlines()
+    k = next(i for i, x in enumerate(gauge) if x.startswith("actual"))
+    cells = gauge[k].split(",")
+    gauge[k] = ",".join([*cells[:2], "0", *cells[3:]])      # P1_P2 = 0 mm
+    (tmp_path / "g0.csv").write_text("\n".join(gauge) + "\n")
+    default = kv.device_file_text(kv.load_mechanism(None))
+    (tmp_path / "hot.toml").write_text(default + "\n[uncertainty]\ntemperature = { value = "
+                                       "1e6, half_width = 2.0 }\n")
+    cal = tmp_path / "cal.toml"
+    run(capsys, "calibrate", "examples/joint_cutter_calibration.csv", "--instrument-sigma",
+        "0.01", "--out", cal, "--date", "2026-12-14")
+    (tmp_path / "badcal.toml").write_text(cal.read_text().replace("std_errors = [",
+                                                                  'std_errors = ["a", '))
+    paths = {"one": one, "gauge0": tmp_path / "g0.csv", "hot": tmp_path / "hot.toml",
+             "badcal": tmp_path / "badcal.toml"}
+    code, out, err = run(capsys, "uncertainty", *[a.format(**paths) for a in args])
     assert code == 2 and message in err and err.count("\n") == 1, err
+    assert "nan" not in out
 
 
 # ------------------------------------------------------------------ a campaign's errors

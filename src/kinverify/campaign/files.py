@@ -50,6 +50,8 @@ __all__ = ["DEFAULT_INPUTS", "input_cell", "load_gauge_study", "load_measurement
 
 #: The commanded inputs a campaign file carries by default: the joint cutter's encoder counts.
 DEFAULT_INPUTS = (Coordinate("e1", "count"), Coordinate("e2", "count"))
+#: The longest gauge distance read, mm (10 m: no deboning line's gauge is longer).
+MAX_GAUGE_DISTANCE = 1e4
 
 
 def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None = None,
@@ -187,6 +189,11 @@ def load_gauge_study(path: str | Path) -> GaugeStudy:
         kind = cells[header.index("kind")].lower()
         values = [_number(cells[header.index(n)], path=src, line=lineno, column=n)
                   for n in names]
+        for n, v in zip(names, values, strict=True):
+            if not 0.0 < v <= MAX_GAUGE_DISTANCE:
+                raise DatasetError(f"a gauge distance is a length in (0, "
+                                   f"{MAX_GAUGE_DISTANCE:g}] mm, got {v:g}", path=src,
+                                   line=lineno, column=n)
         if kind == "actual":
             if actual is not None:
                 raise DatasetError("a second 'actual' row", path=src, line=lineno,

@@ -27,6 +27,7 @@ __all__ = [
     "fail",
     "json_option",
     "names_option",
+    "nonempty_path",
     "split_names",
 ]
 
@@ -39,6 +40,14 @@ device_option = click.option(
          "Default: the illustrative joint cutter that ships inside.")
 json_option = click.option("--json", "as_json", is_flag=True,
                            help="Print one JSON document instead of tables.")
+
+
+def nonempty_path(value: str, flag: str) -> Path:
+    """A path option's value, refused when empty (pathlib would read "" as the current
+    folder)."""
+    if not str(value).strip():
+        raise click.BadParameter(f"{flag} is empty: name a file or folder")
+    return Path(value)
 
 
 def split_names(value: tuple[str, ...]) -> tuple[str, ...]:

@@ -8,7 +8,15 @@ from typing import Any
 import click
 from rich.table import Table
 
-from ._common import Pair, console, device_note, device_option, emit_json, json_option
+from ._common import (
+    Pair,
+    console,
+    device_note,
+    device_option,
+    emit_json,
+    json_option,
+    nonempty_path,
+)
 
 __all__ = ["uncertainty"]
 
@@ -42,13 +50,15 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
                    "ones and add the measuring frame's covariance (six correlated inputs).")
 @click.option("--monte-carlo", "with_mc", is_flag=True,
               help="Also propagate by Monte Carlo (JCGM 101) and validate the GUM against it.")
-@click.option("--trials", type=click.IntRange(min=10_000), default=None,
-              help="With --monte-carlo: a fixed number of trials (default: adaptive).")
+@click.option("--trials", type=click.IntRange(min=10_000, max=10_000_000), default=None,
+              help="With --monte-carlo: a fixed number of trials, 10,000 to 10,000,000 "
+                   "(default: adaptive).")
 @click.option("--ndig", type=click.IntRange(1, 4), default=2, show_default=True,
               help="With --monte-carlo: significant digits the adaptive procedure aims at.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="With --monte-carlo: the seed of its random draws.")
-@click.option("--figures", type=click.Path(file_okay=False, path_type=Path), default=None,
+@click.option("--figures", type=click.Path(file_okay=False), default=None,
+              callback=lambda _c, _p, v: None if v is None else nonempty_path(v, "--figures"),
               help="Folder for the figures: the U map over the workspace, the budget (Pareto), "
                    "the ellipses at the points.")
 @device_option
@@ -145,7 +155,8 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
             doc |= {"monte_carlo": mc.as_dict(), "gum_valid": v.valid,
                     "validation": v.as_dict()}
         docs.append(doc)
-    written = _figures(mech, budget, frame, targets, results, names, figures) if figures else {}
+    written = (_figures(mech, budget, frame, targets, results, names, figures)
+               if figures is not None else {})
     if as_json:
         out = docs[0] if m is None else {"points": docs}
         emit_json(out | {"device": device_note(mech, device_file), "figures": written})

@@ -66,10 +66,16 @@ STEEL_ALPHA = 11.5e-6
 _FRAME_UNITS = {"rx": "rad", "ry": "rad", "rz": "rad", "tx": "mm", "ty": "mm", "tz": "mm"}
 
 
+#: The largest |value| or standard uncertainty an input may have, in its unit: beyond it the
+#: propagation overflows (a mm, a count, a radian or a relative scale of 1e9 is no tolerance).
+MAX_U = 1e9
+#: A temperature input's deviation from 20 degC, K: from -80 degC to +220 degC.
+TEMPERATURE_RANGE = (-100.0, 200.0)
+
 #: Other names of the distributions (any case).
 ALIASES = {"gaussian": "normal", "gauss": "normal", "rect": "rectangular",
            "rect.": "rectangular", "uniform": "rectangular", "triang": "triangular",
-           "triang.": "triangular", "u": "u-shaped", "ushaped": "u-shaped",
+           "triang.": "triangular", "tri": "triangular", "u": "u-shaped", "ushaped": "u-shaped",
            "u_shaped": "u-shaped", "arcsine": "u-shaped"}
 
 
@@ -151,6 +157,16 @@ class Input:
         if self.u < 0:
             raise InvalidInputError(f"{self.name}: a standard uncertainty must be >= 0, got "
                                     f"{self.u!r}", name=self.name)
+        if self.u > MAX_U or abs(self.value) > MAX_U:
+            raise InvalidInputError(f"{self.name}: value {self.value:.6g} and standard "
+                                    f"uncertainty {self.u:.6g} must be within +/- {MAX_U:g} "
+                                    f"(in {self.unit})", name=self.name)
+        low, high = TEMPERATURE_RANGE
+        if self.kind == "temperature" and not (low <= self.value <= high and self.u <= high):
+            raise InvalidInputError(f"{self.name}: a temperature deviation from 20 degC must lie "
+                                    f"in [{TEMPERATURE_RANGE[0]:g}, {TEMPERATURE_RANGE[1]:g}] K "
+                                    f"and its u below {TEMPERATURE_RANGE[1]:g} K, got value "
+                                    f"{self.value:g} K, u {self.u:g} K", name=self.name)
         if self.type not in ("A", "B"):
             raise InvalidInputError(f"{self.name}: type must be A or B, got {self.type!r}",
                                     name=self.name)
@@ -258,7 +274,8 @@ class Budget:
     def covariance(self) -> Array:
         """The inputs' covariance, (N, N), in their units."""
         u = self.u
-        return np.asarray(self.correlation * np.outer(u, u))
+        with np.errstate(all="ignore"):
+            return np.asarray(self.correlation * np.outer(u, u))
 
     @property
     def correlated(self) -> bool:
@@ -309,12 +326,26 @@ def _calibrated(mech: PlanarMechanism) -> tuple[list[str], Array, Array] | None:
     the device file's ``[calibration]`` table, when a calibration wrote them."""
     prov = mech.provenance
     names, se, corr = prov.get("estimated"), prov.get("std_errors"), prov.get("correlation")
-    if not (isinstance(names, list) and isinstance(se, list) and isinstance(corr, list)):
-        return None
-    if not names or len(se) != len(names) or len(corr) != len(names):
-        return None
+    if se is None and corr is None:
+        return None         # a calibration that wrote no covariance: the tolerances stand
     params = mech.parameters
-    factors = [display_unit(params[n].unit)[1] for n in names]
+    n = len(names) if isinstance(names, list) else 0
+    if not (isinstance(names, list) and names and all(
+            isinstance(x, str) and x in params.names for x in names)):
+        raise InvalidInputError(f"calibration.estimated must list the estimated parameters by "
+                                f"name (of {', '.join(params.names)}), got {names!r}",
+                                name="estimated")
+    if not (isinstance(se, list) and len(se) == n and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in se)):
+        raise InvalidInputError(f"calibration.std_errors must be {n} numbers, one per estimated "
+                                f"parameter, got {se!r}", name="std_errors")
+    if not (isinstance(corr, list) and len(corr) == n and all(
+            isinstance(row, list) and len(row) == n and all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in row)
+            for row in corr)):
+        raise InvalidInputError(f"calibration.correlation must be a {n} x {n} table of numbers",
+                                name="correlation")
+    factors = [display_unit(params[x].unit)[1] for x in names]
     s = np.array(se, dtype=np.float64) / np.array(factors)
     try:
         r = np.array(corr, dtype=np.float64)

@@ -199,6 +199,13 @@ def gum(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "de
         angle = np.arctan2(major[..., 1], major[..., 0])
         angle = np.where(angle > math.pi / 2, angle - math.pi,
                          np.where(angle <= -math.pi / 2, angle + math.pi, angle))
+    overflowed = valid & ~np.isfinite(cov).all(axis=(-2, -1))
+    if overflowed.any():
+        worst = int(np.argmax(budget.u))
+        raise InvalidInputError(f"the budget propagates to a non-finite covariance of the point: "
+                                f"an input is too large for the model (largest u: "
+                                f"{budget.inputs[worst].name} = {budget.u[worst]:.3g} "
+                                f"{budget.inputs[worst].unit})", name="budget")
     bad = ~valid
     if bad.any():
         axes_ = np.where(bad[..., None], np.nan, axes_)

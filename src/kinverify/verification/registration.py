@@ -177,6 +177,8 @@ def register(nominal: ArrayLike, measured: ArrayLike, *, scale: bool = False,
     locked = tuple(d for d in DOF if d in lock or (d == "scale" and not scale))
     free = [d for d in DOF if d not in locked]
     sv = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
+    if len(sv) < 2:   # one point: no direction at all
+        sv = np.zeros(2)
     if any(d in free for d in ("rx", "ry", "rz")) and (sv[0] == 0 or sv[1] < 1e-9 * sv[0]):
         what = "coincide" if sv[0] == 0 else "are collinear"
         raise DegenerateRegistrationError(
