@@ -77,8 +77,9 @@ def _new(db, **kw):
 
 
 def _reading(nominal, k):
-    """The reading of the k-th observation: distinct per run order, 0.3 mm off its nominal."""
-    return (nominal[0] + 0.3, nominal[1] + 0.001 * k, nominal[2] - 0.2)
+    """The reading of the k-th observation: distinct per run order, about 0.36 mm off its
+    nominal (never a gross error)."""
+    return (nominal[0] + 0.3, nominal[1] + 1e-6 * k, nominal[2] - 0.2)
 
 
 def test_a_campaign_from_plan_to_export(db):
@@ -307,12 +308,12 @@ def _kill_campaign(db, kills, seed):
         stdin = proc.stdin
 
         def trickle(lines: list[str] = feed, stdin=stdin) -> None:
-            """An instrument: a reading every 5 ms, until the session is gone."""
+            """An instrument: a reading every 10 ms, until the session is gone."""
             try:
                 for line in lines:
                     stdin.write(line)
                     stdin.flush()
-                    time.sleep(0.005)
+                    time.sleep(0.010)
             except (BrokenPipeError, ValueError, OSError):
                 pass
 
@@ -385,3 +386,68 @@ def test_ctrl_c_ends_a_session_cleanly(tmp_path, capsys):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0 and "session ended: 1 observation(s) committed" in out, err
     assert "Traceback" not in err
+
+
+def _measured_campaign(db, seed, offset, noise=0.02):
+    """A factorial campaign measured on a device whose every point is ``offset`` mm off in x."""
+    _, _, cid = _new(db, seed=seed)
+    rng = np.random.default_rng(seed)
+    with connect(db) as engine:
+        s = MeasuringSession(engine, cid)
+        while s.current is not None:
+            n = np.add(s.current.nominal, [offset, 0.0, 0.0]) + rng.normal(0.0, noise, 3)
+            assert s.offer(" ".join(map(repr, n.tolist()))).kind == "committed"
+    return cid
+
+
+def test_history_finds_the_drift_where_it_is(db):
+    """Five campaigns of a device 0.3 mm off, then one 0.6 mm off: in control through the
+    fifth, drifted at the sixth; the EWMA and its limits as Montgomery writes them."""
+    from kinverify.campaign.store.history import device_history
+
+    ids = [_measured_campaign(db, seed, 0.3) for seed in range(1, 6)]
+    with connect(db) as engine:
+        name = campaign_info(engine, ids[0]).device_name
+        h = device_history(engine, name)
+        assert h.drifted_at is None and "in control over 5 campaigns" in h.conclusion
+    ids.append(_measured_campaign(db, 9, 0.6))
+    with connect(db) as engine:
+        h = device_history(engine, name)
+        with pytest.raises(StoreError, match="no campaign of a device named 'nope'"):
+            device_history(engine, "nope")
+    assert h.drifted_at is not None and h.drifted_at.campaign == ids[-1]
+    x = np.array([c.mean_error for c in h.campaigns])
+    assert x[:5] == pytest.approx(0.3, abs=0.02) and x[5] == pytest.approx(0.6, abs=0.02)
+    mu, sd = x[:3].mean(), x[:3].std(ddof=1)
+    z = mu
+    for i, xi in enumerate(x, start=1):
+        z = 0.2 * xi + 0.8 * z
+        half = 3 * sd * np.sqrt(0.2 / 1.8 * (1 - 0.8 ** (2 * i)))
+        assert h.ewma[i - 1] == pytest.approx(z) and h.upper[i - 1] == pytest.approx(mu + half)
+    assert h.campaigns[0].rp is not None and h.campaigns[0].ap == pytest.approx(0.3, abs=0.03)
+
+
+def test_history_through_the_cli(tmp_path, capsys):
+    db = tmp_path / "s.db"
+    for seed in range(1, 4):
+        _measured_campaign(db, seed, 0.3)
+    name = kv.load_mechanism(None).name
+    doc = run_json(capsys, "history", "--db", db, "--device", name, "--out", tmp_path / "h")
+    assert len(doc["campaigns"]) == 3 and doc["drifted_at"] is None
+    assert (tmp_path / "h" / "history_ewma.png").stat().st_size > 1000
+    code, _, err = run(capsys, "history", "--db", db, "--device", "x", "--out", tmp_path / "h")
+    assert code == 2 and "no campaign of a device named 'x'" in err
+
+
+def test_the_migrations_build_exactly_the_declared_schema(db):
+    """Alembic's comparison of the migrated store against schema.py finds nothing to add or
+    drop (indexes included), on either database."""
+    from alembic.autogenerate import compare_metadata
+    from alembic.runtime.migration import MigrationContext
+
+    from kinverify.campaign.store.schema import metadata
+
+    _new(db)
+    with connect(db) as engine, engine.connect() as conn:
+        diff = compare_metadata(MigrationContext.configure(conn), metadata)
+    assert diff == []

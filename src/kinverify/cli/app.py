@@ -44,7 +44,7 @@ for _command in (kinematics.device, kinematics.fk, kinematics.ik, kinematics.wor
                  verify.verify, statistics.gauge, statistics.analyze, metrology.tcp,
                  metrology.frame, metrology.frame_check_cmd, metrology.repeatability_cmd,
                  motion.plan, motion.simulate, motion.design, calibration.calibrate,
-                 uncertainty.uncertainty, campaign.campaign):
+                 uncertainty.uncertainty, campaign.campaign, campaign.history):
     cli.add_command(_command)
 
 

@@ -9,7 +9,7 @@ from typing import Any, TextIO
 
 import click
 
-from ._common import console, device_option, emit_json, json_option
+from ._common import console, device_option, emit_json, json_option, nonempty_path
 
 db_option = click.option(
     "--db", required=True, metavar="FILE|URL",
@@ -392,3 +392,60 @@ def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
     atomic_write_text(out, text)
     console.print(f"wrote {out}: {n} observation(s) of campaign {campaign_id}"
                   + (f"; {left} not measured yet" if left else ""), highlight=False)
+
+
+@click.command()
+@db_option
+@click.option("--device", "device_name", required=True, metavar="NAME",
+              help="The device's name (its device file's name = ...); every version counts.")
+@click.option("--out", type=click.Path(file_okay=False), default="kinverify-history",
+              show_default=True, callback=lambda _c, _p, v: nonempty_path(v, "--out"),
+              help="Folder for the control chart (history_ewma.png).")
+@click.option("--lambda", "lam", type=click.FloatRange(0, 1, min_open=True), default=0.2,
+              show_default=True, help="The EWMA's weight of the newest campaign.")
+@click.option("--limit", "width", type=click.FloatRange(0, 10, min_open=True), default=3.0,
+              show_default=True, metavar="L", help="The control limits' width, in sigmas.")
+@click.option("--baseline", type=click.IntRange(min=2), default=3, show_default=True,
+              help="Campaigns that set the centre line and sigma (the first ones).")
+@json_option
+def history(db: str, device_name: str, out: Path, lam: float, width: float, baseline: int,
+            as_json: bool) -> None:
+    """A device's campaigns over time: mean and largest error, AP/RP, calibrated parameters,
+    and an EWMA control chart that says when it drifted.
+
+    Example: kinverify history --db line3.db --device "line 3 cutter"
+    """
+    from rich.table import Table
+
+    from ..campaign import store
+    from ..campaign.store.history import device_history
+    from ..report.figures import save_figure
+    from ..report.figures.history import ewma_figure
+
+    with store.connect(db) as engine:
+        h = device_history(engine, device_name, lam=lam, width=width, baseline=baseline)
+    out.mkdir(parents=True, exist_ok=True)
+    chart = save_figure(ewma_figure(h), out / "history_ewma.png")
+    if as_json:
+        emit_json(h.as_dict() | {"figure": str(chart)})
+        return
+    t = Table(title=f"{device_name}: campaigns", title_justify="left")
+    for col in ("campaign", "started", "version", "measured", "mean mm", "max mm", "AP mm",
+                "RP mm", "EWMA mm", "limits mm", "calibrated"):
+        t.add_column(col, justify="left" if col in ("started", "version", "calibrated")
+                     else "right")
+    z = dict(zip([c.campaign for c in h.charted], zip(h.ewma, h.lower, h.upper, strict=True),
+                 strict=False))
+
+    def f(v: float | None) -> str:
+        return "-" if v is None else f"{v:.3f}"
+
+    for c in h.campaigns:
+        e = z.get(c.campaign)
+        t.add_row(str(c.campaign), c.started[:10], c.device_sha256[:8],
+                  f"{c.observations}/{c.planned}", f(c.mean_error), f(c.max_error), f(c.ap),
+                  f(c.rp), f(e[0]) if e else "-", f"{e[1]:.3f}-{e[2]:.3f}" if e else "-",
+                  ", ".join(f"{k} {v:.6g}" for k, v in c.calibrated.items()))
+    console.print(t)
+    console.print(f"  {h.conclusion}", highlight=False, markup=False)
+    console.print(f"  wrote {chart}", markup=False, highlight=False)

@@ -99,6 +99,7 @@ planned = Table(
     Column("input_2", Double, nullable=False),
     UniqueConstraint("campaign_id", "run_order", name="uq_planned_run_order"),
     UniqueConstraint("campaign_id", "point", "replicate", name="uq_planned_point_replicate"),
+    Index("ix_planned_observations_campaign_id", "campaign_id"),
 )
 
 #: What was measured, when, by whom, with what. ``supersedes_id`` and ``reason`` make a
@@ -117,6 +118,7 @@ observations = Table(
     Column("supersedes_id", ForeignKey("observations.id"), nullable=True, unique=True),
     Column("reason", Text, nullable=True),
     Column("note", Text, nullable=False, server_default=""),
+    Index("ix_observations_planned_id", "planned_id"),
     Index("uq_observations_first", "planned_id", unique=True,
           sqlite_where=text("supersedes_id IS NULL"),
           postgresql_where=text("supersedes_id IS NULL")),

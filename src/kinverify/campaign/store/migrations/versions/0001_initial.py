@@ -111,6 +111,7 @@ def upgrade() -> None:
                     postgresql_where=sa.text("supersedes_id IS NULL"))
     op.create_index("ix_planned_observations_campaign_id", "planned_observations",
                     ["campaign_id"])
+    op.create_index("ix_observations_planned_id", "observations", ["planned_id"])
     _append_only()
 
 
