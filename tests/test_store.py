@@ -261,6 +261,8 @@ def test_the_whole_campaign_through_the_cli(tmp_path, capsys):
       "1,2,inf", "--reason", "x"], "not a finite number"),
     (["campaign", "measure", "--db", "{db}", "--campaign", "1", "--device",
       "examples/five_bar.toml", "--from", "-"], "not the device version"),
+    (["campaign", "correct", "--db", "{db}", "--campaign", "1", "--run", "1", "--measured",
+      "900,0,0", "--reason", "x"], "the wrong run?"),
     (["verify", "--db", "{db}"], "--db and --campaign go together"),
     (["verify", "--db", "{db}", "--campaign", "1"], "no measurement yet"),
 ])
@@ -451,3 +453,37 @@ def test_the_migrations_build_exactly_the_declared_schema(db):
     with connect(db) as engine, engine.connect() as conn:
         diff = compare_metadata(MigrationContext.configure(conn), metadata)
     assert diff == []
+
+
+def test_a_person_types_the_readings_at_a_prompt(tmp_path, capsys):
+    """At a terminal the session prompts for each reading; an empty line ends it."""
+    import pty
+
+    db = tmp_path / "s.db"
+    cid = run_json(capsys, "campaign", "new", "--db", db, "--design", "factorial",
+                   "--replicates", "2")["id"]
+    first = " ".join(map(repr, _readings_for(db, cid)[1]))
+    pid, fd = pty.fork()
+    if pid == 0:   # the child: the session, on the pseudo-terminal
+        os.execv(KINVERIFY, [KINVERIFY, "campaign", "measure", "--db", str(db), "--campaign",
+                             str(cid), "--operator", "ann"])
+    seen = b""
+    sent = 0
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        try:
+            chunk = os.read(fd, 4096)
+        except OSError:
+            break
+        if not chunk:
+            break
+        seen += chunk
+        if seen.count(b"measured x y z, mm") > sent:
+            os.write(fd, (first if sent == 0 else "").encode() + b"\r")
+            sent += 1
+    os.waitpid(pid, 0)
+    os.close(fd)
+    text_seen = seen.decode(errors="replace")
+    assert "[1/10] point" in text_seen and "observation 1 committed" in text_seen
+    assert "9 observation(s) left" in text_seen
+    assert run_json(capsys, "campaign", "status", "--db", db, "--campaign", cid)["measured"] == 1

@@ -209,10 +209,9 @@ def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
                     + ("" if c.unit == "count" else f" {c.display_unit}")
                     for i, c in enumerate(mech.inputs))
     n = p.nominal
-    again = " (the repeat)" if session.awaiting_repeat else ""
-    return (f"[{p.run_order}/{planned}] point {p.point}, replicate {p.replicate}: command "
-            f"{cmd}; expect ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f}) mm ({frame} frame). "
-            f"Measured x y z{again}")
+    again = ", the repeat" if session.awaiting_repeat else ""
+    return (f"[{p.run_order}/{planned}] point {p.point}, replicate {p.replicate}{again}: "
+            f"command {cmd}; expect ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f}) mm, {frame} frame")
 
 
 @campaign.command("measure")
@@ -305,8 +304,7 @@ def status(db: str, campaign_id: int, as_json: bool) -> None:
     console.print(f"[bold]campaign {campaign_id}[/bold]: {info.measured} of {info.planned} "
                   f"measured, {info.planned - info.measured} left"
                   + (f", next: observation {nxt.run_order}" if nxt else ", complete")
-                  + f"; {corrected} corrected; device {info.device_name}; started "
-                  f"{info.created_at}", highlight=False)
+                  + f"; {corrected} corrected; device {info.device_name}", highlight=False)
     t = Table(title="Per point", title_justify="left")
     for col in ("point", "planned", "measured", "left"):
         t.add_column(col, justify="right")
@@ -325,8 +323,12 @@ def status(db: str, campaign_id: int, as_json: bool) -> None:
 @click.option("--reason", required=True, help="Why the earlier value is superseded.")
 @click.option("--operator", default=None, help="Who corrects.")
 @click.option("--instrument", default=None, help="With which instrument.")
+@click.option("--gross", type=click.FloatRange(min=0, min_open=True), default=5.0,
+              show_default=True, metavar="MM",
+              help="A corrected value farther than this from the prediction is refused (a "
+                   "wrong run number?); raise it to accept a real large error.")
 def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason: str,
-                operator: str | None, instrument: str | None) -> None:
+                operator: str | None, instrument: str | None, gross: float) -> None:
     """Supersede an observation's value with a new one, saying why (the old one stays).
 
     Example: kinverify campaign correct --db line3.db --campaign 1 --run 7 --measured
@@ -337,7 +339,7 @@ def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason
     xyz = store.parse_reading(measured)
     with store.connect(db) as engine:
         oid = store.correct(engine, campaign_id, run_order, xyz, reason=reason,
-                            operator=operator, instrument=instrument)
+                            operator=operator, instrument=instrument, gross_mm=gross)
     console.print(f"campaign {campaign_id}: observation {run_order} corrected (record {oid}); "
                   "the earlier value stays in the store", highlight=False)
 

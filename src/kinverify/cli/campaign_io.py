@@ -18,7 +18,7 @@ def readings(stream: TextIO | None, interactive: bool,
         while True:
             console.print(prompt(), highlight=False, markup=False)
             try:
-                text = console.input("> ")
+                text = console.input("measured x y z, mm (empty line: end) > ")
             except EOFError:
                 return
             if text.strip().lower() in ("", "q", "quit"):

@@ -300,14 +300,16 @@ def record(engine: Engine, planned_id: int, measured: Sequence[float], *,
 
 
 def correct(engine: Engine, campaign_id: int, run_order: int, measured: Sequence[float], *,
-            reason: str, operator: str | None = None, instrument: str | None = None) -> int:
+            reason: str, operator: str | None = None, instrument: str | None = None,
+            gross_mm: float = math.inf) -> int:
     """Supersede the current measurement of the campaign's observation ``run_order`` with a
     new one, saying why; its id.
 
     Raises
     ------
     StoreError
-        No such observation, not measured yet, or no reason given.
+        No such observation, not measured yet, no reason given, or a value farther than
+        ``gross_mm`` from the planned nominal point (a wrong run number?).
     """
     xyz = _check_xyz(measured)
     if not reason.strip():
@@ -319,6 +321,13 @@ def correct(engine: Engine, campaign_id: int, run_order: int, measured: Sequence
                            ).scalar()
     if pid is None:
         raise StoreError(f"campaign {campaign_id} has no observation with run order {run_order}")
+    nominal = next(p.nominal for p in planned_observations(engine, campaign_id)
+                   if p.id == int(pid))
+    off = math.dist(xyz, nominal)
+    if off > gross_mm:
+        raise StoreError(f"the corrected value is {off:.3f} mm from observation {run_order}'s "
+                         f"prediction ({nominal[0]:.3f}, {nominal[1]:.3f}, {nominal[2]:.3f}), "
+                         f"more than {gross_mm:g} mm: the wrong run? (--gross to accept it)")
     current = current_observations(engine, campaign_id).get(int(pid))
     if current is None:
         raise StoreError(f"observation {run_order} of campaign {campaign_id} is not measured "
