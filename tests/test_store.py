@@ -232,8 +232,10 @@ def test_the_whole_campaign_through_the_cli(tmp_path, capsys):
     r = _cli("campaign", "resume", "--db", db, "--campaign", cid, "--from", "-", stdin=rest)
     assert r.returncode == 0 and "resuming at observation 7" in r.stdout
     assert "complete (10 observations)" in r.stdout
+    fixed = np.add(readings[3], [0.05, 0.0, 0.0])
     code, _, err = run(capsys, "campaign", "correct", "--db", db, "--campaign", cid, "--run",
-                       "3", "--measured", "1,2,3", "--reason", "wrong point measured")
+                       "3", "--measured", ",".join(map(repr, fixed.tolist())), "--reason",
+                       "wrong point measured")
     assert code == 0, err
     out1, out2 = tmp_path / "a.csv", tmp_path / "b.csv"
     assert run(capsys, "campaign", "export", "--db", db, "--campaign", cid, "--out", out1)[0] \
