@@ -17,8 +17,20 @@ __all__ = ["atomic_write_bytes", "atomic_write_text"]
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
+
+    Only a regular file (or nothing) is replaced: a device (``/dev/null``), a FIFO, a socket or
+    a folder at ``path`` is refused, never swapped for a file.
+    """
     path = Path(path)
+    if str(path).strip() == "" or str(path) == ".":
+        raise WriteError(str(path), "an empty path names no file")
+    if path.exists() or path.is_symlink():
+        target = path.resolve() if path.is_symlink() else path
+        if target.exists() and not target.is_file():
+            kind = ("a folder" if target.is_dir() else
+                    "not a regular file (a device, FIFO or socket)")
+            raise WriteError(str(path), f"it is {kind}; kinverify writes regular files only")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)

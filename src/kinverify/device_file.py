@@ -45,7 +45,27 @@ def mechanism_from_document(doc: dict[str, Any], source: str) -> PlanarMechanism
     if "uncertainty" in doc:
         mechanism = mechanism.with_uncertainty_table(_uncertainty_table(doc["uncertainty"],
                                                                         mechanism, source))
+    if "acceptance" in doc:
+        mechanism = mechanism.with_acceptance_table(_acceptance_table(doc["acceptance"], source))
     return mechanism
+
+
+def _acceptance_table(value: Any, source: str) -> dict[str, Any]:
+    """The ``[acceptance]`` table, checked."""
+    from .verification.acceptance import Acceptance
+
+    if not isinstance(value, dict):
+        raise DeviceFileError("must be a table, e.g. max_position_error_mm = 2.5",
+                              key="acceptance", value=value, source=source)
+    try:
+        Acceptance.from_table(value, source)
+    except InvalidInputError as e:
+        text = str(e)
+        key, _, detail = text.partition(": ") if text.startswith("acceptance") else (
+            "acceptance", "", text)
+        raise DeviceFileError(detail, key=key, value=value.get(key.split(".", 1)[-1]),
+                              source=source) from None
+    return dict(value)
 
 
 def _uncertainty_table(value: Any, mechanism: PlanarMechanism,
@@ -123,6 +143,10 @@ def device_file_text(mechanism: PlanarMechanism, *, header: str = "") -> str:
         raise DeviceFileError(f"no device file format for kind {mechanism.kind!r}", key="",
                               value=None, source=repr(mechanism))
     doc, comments = module.to_document(mechanism)
+    if mechanism.acceptance_table:
+        doc["acceptance"] = mechanism.acceptance_table
+        comments["acceptance"] = ("the limits kinverify verify judges the device by, mm "
+                                  "(max_position_error_mm; optional ap_mm, rp_mm per point)")
     if mechanism.uncertainty_table:
         doc["uncertainty"] = mechanism.uncertainty_table
         comments["uncertainty"] = ("inputs of the uncertainty budget beyond the tolerances "

@@ -774,6 +774,29 @@ class PlanarMechanism(abc.ABC):
         twin._uncertainty = MappingProxyType({k: dict(v) for k, v in table.items()})
         return twin
 
+    _acceptance: Mapping[str, Any] = MappingProxyType({})
+
+    @property
+    def acceptance_table(self) -> dict[str, Any]:
+        """The device file's ``[acceptance]`` table: the limits its verification is judged by
+        ({} when none; see :mod:`kinverify.verification.acceptance`). Kept by
+        :meth:`with_parameters`."""
+        return dict(self._acceptance)
+
+    def with_acceptance_table(self, table: Mapping[str, Any]) -> Self:
+        """A copy carrying ``table`` as its :attr:`acceptance_table`."""
+        twin = copy.copy(self)
+        twin._acceptance = MappingProxyType(dict(table))
+        return twin
+
+    def _keeping_tables(self, twin: Self) -> Self:
+        """``twin`` with this mechanism's [uncertainty] and [acceptance] tables."""
+        if self._uncertainty:
+            twin = twin.with_uncertainty_table(self._uncertainty)
+        if self._acceptance:
+            twin = twin.with_acceptance_table(self._acceptance)
+        return twin
+
     def calibration_gauge(self) -> dict[str, str]:
         """Parameters a calibration holds to make its problem well posed, with the reason.
 

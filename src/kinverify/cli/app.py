@@ -52,7 +52,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; map every bad input to one line on stderr and exit code 2."""
     args = list(sys.argv[1:] if argv is None else argv)
     try:
-        cli.main(args=args, prog_name="kinverify", standalone_mode=False)
+        code = cli.main(args=args, prog_name="kinverify", standalone_mode=False)
+        if isinstance(code, int) and code:   # a command's own exit code (--fail-on-reject)
+            return code
     except click.exceptions.Exit as e:
         return int(e.exit_code)
     except click.exceptions.Abort:

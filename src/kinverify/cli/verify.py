@@ -42,6 +42,13 @@ from ._common import (
                    "(default: from the gauge study, else estimated).")
 @names_option("--fix", "With --calibrate: parameters to hold, comma-separated.")
 @names_option("--free", "With --calibrate: parameters to estimate regardless, comma-separated.")
+@click.option("--tolerance", type=click.FloatRange(0, 1e4, min_open=True), default=None,
+              metavar="MM", help="The largest position error the device may have, mm: the "
+                                 "report opens with the verdict (default: the device file's "
+                                 "[acceptance] table, if any).")
+@click.option("--fail-on-reject", is_flag=True,
+              help="Exit 1 when the verdict is FAIL (for scripted acceptance; a completed "
+                   "report exits 0 otherwise).")
 @click.option("--db", default=None, metavar="FILE|URL",
               help="Instead of DATA: a campaign store (with --campaign ID); its device "
                    "version unless --device.")
@@ -50,8 +57,9 @@ from ._common import (
 @json_option
 def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None, out: Path,
            alpha: float, pdf: bool, with_calibration: bool, instrument_sigma: float | None,
-           fix: tuple[str, ...], free: tuple[str, ...], db: str | None,
-           campaign_id: int | None, as_json: bool) -> None:
+           fix: tuple[str, ...], free: tuple[str, ...], tolerance: float | None,
+           fail_on_reject: bool, db: str | None, campaign_id: int | None,
+           as_json: bool) -> None:
     """The main job: verify the kinematics against a measurement campaign, write the report.
 
     With no DATA it runs on the embedded example: the paper's gauge study and coordinate
@@ -91,6 +99,10 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
         data_label = (str(data) if data else
                       f"embedded example: {COORDINATES_FILE} (paper Table 3)")
     gauge = load_gauge_study(gauge_path) if gauge_path else None
+    acceptance = _acceptance(mech, tolerance, device_file)
+    if fail_on_reject and acceptance is None:
+        raise click.UsageError("--fail-on-reject needs a tolerance (--tolerance MM or the "
+                               "device file's [acceptance] table)")
     labels: dict[str, Any] = {
         "data_label": data_label,
         "gauge_label": (str(gauge_file) if gauge_file else
@@ -113,13 +125,15 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
             raise click.UsageError("--instrument-sigma, --fix and --free need --calibrate")
         report = build_report(m, mech, out, gauge=gauge, alpha=alpha,
                               progress=lambda s: bar.update(task, description=f"verify: {s}"),
-                              calibration=cal, **labels)
+                              calibration=cal, acceptance=acceptance, **labels)
         pdf_path = None
         if pdf:
             bar.update(task, description="verify: printing to PDF")
             pdf_path = print_pdf(report.html, out / "report.pdf")
     s = report.document["summary"]
     notes = report.document["device_notes"]
+    verdict = report.document["verdict"]
+    rejected = fail_on_reject and verdict is not None and verdict["outcome"] == "FAIL"
     if as_json:
         emit_json({"out": str(out), "report": str(report.html), "results": str(report.results),
                     "pdf": str(pdf_path) if pdf_path else None,
@@ -128,11 +142,18 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                     "uncertainty": (report.document["uncertainty"]["conclusion"]
                                     if report.document["uncertainty"] else None),
                     "calibration": ({"verdict": cal.verdict, "gain": cal.gain,
-                                     "estimated": list(cal.estimated)} if cal else None)})
+                                     "estimated": list(cal.estimated)} if cal else None),
+                    "verdict": verdict})
+        if rejected:
+            raise click.exceptions.Exit(1)
         return
     le = s["largest_error"]
     console.print(f"[bold]kinverify verify[/bold]: {len(m)} observations of {len(m.points)} points "
                f"({labels['data_label']}); device: {labels['device_label']}")
+    if verdict is not None:
+        colour = {"PASS": "green", "FAIL": "red"}.get(verdict["outcome"], "yellow")
+        console.print(f"  verdict: [bold {colour}]{verdict['outcome']}[/bold {colour}]"
+                      f"{verdict['sentence'][len(verdict['outcome']):]}")
     console.print(f"  largest error {le['error']:.3f} mm at point {le['point']} (replicate "
                f"{le['replicate']}); mean {s['mean_error']:.3f} mm")
     console.print(f"  significant at alpha = {alpha:g}: "
@@ -153,3 +174,17 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
         console.print(f"  note: {note}")
     console.print(f"  wrote {report.html}, {report.results}, {len(report.figures)} figures in "
                f"{out / 'figures'}" + (f", {pdf_path}" if pdf_path else ""))
+    if rejected:
+        raise click.exceptions.Exit(1)
+
+
+def _acceptance(mech: Any, tolerance: float | None, device_file: Path | None) -> Any:
+    """The limits to judge by: --tolerance, else the device file's [acceptance] (None)."""
+    from ..verification.acceptance import Acceptance
+
+    table = mech.acceptance_table
+    if tolerance is not None:
+        return Acceptance(tolerance, table.get("ap_mm"), table.get("rp_mm"), "--tolerance")
+    if table:
+        return Acceptance.from_table(table, f"{device_file or 'the device file'} [acceptance]")
+    return None

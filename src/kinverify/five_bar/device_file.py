@@ -48,7 +48,7 @@ __all__ = ["KIND", "PARAMETER_KEYS", "from_document", "to_document"]
 
 KIND = "five_bar"
 _SECTIONS = ("mechanism", "geometry", "encoders", "stroke", "frames", "parameters", "limits",
-             "calibration", "uncertainty")
+             "calibration", "uncertainty", "acceptance")
 _TOP_LEVEL = ("name", "description")
 #: The key of the device file that holds each kinematic parameter (pairs hold two).
 PARAMETER_KEYS = {"a1x": "geometry.a1", "a1y": "geometry.a1", "a2x": "geometry.a2",

@@ -606,7 +606,7 @@ class FiveBar(PlanarMechanism):
                        frames={k: v for k, v in self._frames.items() if k != "device"},
                        name=self.name, description=self.description,
                        source=self.source)
-        return twin.with_uncertainty_table(self._uncertainty) if self._uncertainty else twin
+        return self._keeping_tables(twin)
 
 
 def _first_bad(ok: Mask) -> tuple[int, ...]:

@@ -80,7 +80,7 @@ KIND = "joint_cutter"
 _GEOMETRY = ("R", "L", "L2", "R1", "r1_home", "Rc")
 _ENCODERS = ("kappa1", "kappa2", "e1_offset", "e2_offset")
 _SECTIONS = ("mechanism", "geometry", "encoders", "stroke", "frames", "parameters", "limits",
-             "calibration", "uncertainty",
+             "calibration", "uncertainty", "acceptance",
              "servo")
 _TOP_LEVEL = ("name", "description")
 #: The key of the device file that holds each kinematic parameter.

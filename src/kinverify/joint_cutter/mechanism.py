@@ -446,8 +446,7 @@ class JointCutter(PlanarMechanism):
         twin = JointCutter(fields["geometry"], limits=fields["limits"], servo=fields["servo"],
                            parameters=fields["parameters"], description=fields["description"],
                            source=fields["source"], servo_shared=fields["servo_shared"])
-        if self._uncertainty:
-            twin = twin.with_uncertainty_table(self._uncertainty)
+        twin = self._keeping_tables(twin)
         if self.provenance and "geometry" not in changes and "parameters" not in changes:
             return twin.with_provenance(self.provenance)  # the values it describes stay
         return twin
@@ -462,4 +461,4 @@ class JointCutter(PlanarMechanism):
                            parameters=self._parameters.with_vector(values),
                            description=self.description, source=self.source,
                            servo_shared=self.servo_shared)
-        return twin.with_uncertainty_table(self._uncertainty) if self._uncertainty else twin
+        return self._keeping_tables(twin)

@@ -28,7 +28,8 @@ from ..calibration import Calibration
 from ..campaign.prediction import predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..mechanism import PlanarMechanism, PlanarWorkspace
-from ..uncertainty.campaign import CampaignUncertainty, campaign_uncertainty
+from ..uncertainty.campaign import CampaignUncertainty, campaign_uncertainty, observation_U
+from ..verification.acceptance import Acceptance, Verdict, decide
 from ..verification.analysis import Analysis, analyze
 from ..verification.stats.gauge import gauge_study
 from .document import first_observations, results_document
@@ -148,10 +149,20 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
     return out
 
 
+def verdict_of(m: MeasurementSet, a: Analysis, unc: CampaignUncertainty,
+               acceptance: Acceptance) -> Verdict:
+    """The verdict on a campaign's errors (the analysis's) with their measurement U."""
+    U = observation_U(unc, m.measured, m.nominal)
+    ap = {p.point: (p.error, p.U) for p in unc.points}
+    rp = {p: s.rp for p, s in a.iso.items()} if a.iso else None
+    return decide(m.point, a.error, U, acceptance, ap=ap, rp=rp)
+
+
 def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  gauge: GaugeStudy | None = None, data_label: str, gauge_label: str | None,
                  device_label: str, alpha: float = 0.01, progress: Progress | None = None,
-                 calibration: Calibration | None = None) -> Report:
+                 calibration: Calibration | None = None,
+                 acceptance: Acceptance | None = None) -> Report:
     """Analyse a campaign and write the report folder.
 
     Parameters
@@ -170,6 +181,9 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         Called with the name of each step as it starts.
     calibration : Calibration, optional
         A calibration of the device on this campaign: the report gains its section.
+    acceptance : Acceptance, optional
+        The tolerance (and AP/RP limits) to judge the device by: the report opens with the
+        verdict (:mod:`kinverify.verification.acceptance`).
     """
     step = progress or (lambda _s: None)
     out = Path(out)
@@ -185,6 +199,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     doc = results_document(a, mech, ws, gres, data_label=data_label, gauge_label=gauge_label,
                            device_label=device_label, prediction=prediction,
                            calibration=calibration, uncertainty=unc)
+    doc["verdict"] = (None if acceptance is None else
+                      verdict_of(prediction.campaign, a, unc, acceptance).as_dict())
     from .figures._save import figure_bytes
 
     figs = {}

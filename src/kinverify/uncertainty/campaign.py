@@ -46,7 +46,8 @@ from .budget import Budget, instrument_budget
 from .gum import COVERAGE, GumResult, gum
 from .table import device_budget
 
-__all__ = ["CampaignUncertainty", "PointError", "campaign_uncertainty", "critical_mahalanobis2"]
+__all__ = ["CampaignUncertainty", "PointError", "campaign_uncertainty", "critical_mahalanobis2",
+           "observation_U"]
 
 Array = NDArray[np.float64]
 
@@ -208,6 +209,33 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
             float(device.U_max) if device is not None else None, d2, crit))
     return CampaignUncertainty(tuple(points), sigma, source or "unknown", scale_u, budget,
                                position, dof, crit)
+
+
+def observation_U(unc: CampaignUncertainty, measured: Array, nominal: Array) -> Array | None:
+    """The expanded uncertainty of each single observation's position error, mm (None when
+    the measurement's uncertainty is unknown): the coverage ellipsoid's radius along the
+    error, Sigma = sigma^2 I + u_s^2 m m^T (not divided by any n), at the campaign's level.
+
+    Parameters
+    ----------
+    measured, nominal : ndarray, shape (n, 3)
+        mm, the campaign's frame.
+    """
+    if unc.instrument_sigma is None or unc.critical is None:
+        return None
+    sigma = unc.instrument_sigma
+    m = np.asarray(measured, dtype=np.float64)
+    e = m - np.asarray(nominal, dtype=np.float64)
+    length = np.linalg.norm(e, axis=1)
+    if sigma <= 0:
+        return np.zeros(len(m))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        d = np.where(length[:, None] > 0, e / np.where(length > 0, length, 1.0)[:, None],
+                     np.array([1.0, 0.0, 0.0]))
+    s2 = 0.0 if unc.scale_u is None else unc.scale_u**2
+    dm = np.einsum("ij,ij->i", d, m)
+    q = (1.0 - s2 * dm**2 / (sigma**2 + s2 * np.einsum("ij,ij->i", m, m))) / sigma**2
+    return np.asarray(np.sqrt(unc.critical / q))
 
 
 def critical_mahalanobis2(dof: float, dimension: int = 3, coverage: float = COVERAGE) -> float:

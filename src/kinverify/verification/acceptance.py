@@ -1,0 +1,207 @@
+"""The verdict: is the device accurate enough? Each observation's position error against a
+tolerance, decided as ISO 14253-1 decides conformance when the measurement's uncertainty is
+known.
+
+The tolerance ``max_position_error`` (mm) bounds every observation's position error |measured
+- nominal| (mm). With U, the expanded uncertainty of that error from the measurement alone
+(:mod:`kinverify.uncertainty.campaign`: the instrument's repeatability and scale, or the
+campaign's replicate scatter; the coverage ellipsoid's radius along the error, 95.45 %):
+
+- conformance is proven when error + U <= tolerance;
+- non-conformance is proven when error - U > tolerance;
+- otherwise the observation is **not decided**: the measurement cannot tell.
+
+Without U (no gauge study and no replicates) the errors are judged as measured and the verdict
+says that the uncertainty was not accounted for. Optional limits per point, ISO 9283's AP (the
+distance of the point's barycentre from its nominal: its mean error) and RP, are judged the same
+way (AP with the U of the point's mean error; RP as measured). The device **passes** when every
+judgement is proven conformance, **fails** when any is proven non-conformance, and is otherwise
+**not decided**.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InvalidInputError
+
+__all__ = ["ACCEPTANCE_KEYS", "Acceptance", "PointVerdict", "Verdict", "decide"]
+
+Decision = Literal["conforms", "does not conform", "not decided"]
+#: The keys of a device file's [acceptance] table, mm.
+ACCEPTANCE_KEYS = ("max_position_error_mm", "ap_mm", "rp_mm")
+
+
+def _limit(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            math.isfinite(value) and 0 < value <= 1e4):
+        raise InvalidInputError(f"{name} must be a length in (0, 10000] mm, got {value!r}",
+                                name=name)
+    return float(value)
+
+
+@dataclasses.dataclass(frozen=True)
+class Acceptance:
+    """The limits a verification is judged by, mm."""
+
+    max_position_error: float
+    ap: float | None = None
+    rp: float | None = None
+    source: str = "--tolerance"
+
+    def __post_init__(self) -> None:
+        _limit(self.max_position_error, "tolerance")
+        for name in ("ap", "rp"):
+            v = getattr(self, name)
+            if v is not None:
+                _limit(v, f"{name}_mm")
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], source: str) -> Acceptance:
+        """From a device file's ``[acceptance]`` table.
+
+        Raises
+        ------
+        InvalidInputError
+            An unknown key, a missing ``max_position_error_mm``, a limit that is not a
+            positive length.
+        """
+        for key in table:
+            if key not in ACCEPTANCE_KEYS:
+                raise InvalidInputError(f"acceptance.{key}: unknown key (keys: "
+                                        f"{', '.join(ACCEPTANCE_KEYS)})", name=key)
+        if "max_position_error_mm" not in table:
+            raise InvalidInputError("acceptance: max_position_error_mm is required (the "
+                                    "tolerance of every position error, mm)",
+                                    name="max_position_error_mm")
+        return cls(_limit(table["max_position_error_mm"], "acceptance.max_position_error_mm"),
+                   None if "ap_mm" not in table else _limit(table["ap_mm"], "acceptance.ap_mm"),
+                   None if "rp_mm" not in table else _limit(table["rp_mm"], "acceptance.rp_mm"),
+                   source)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"max_position_error_mm": self.max_position_error, "ap_mm": self.ap,
+                "rp_mm": self.rp, "source": self.source}
+
+
+def _decide(value: float, u: float | None, limit: float) -> Decision:
+    big = 0.0 if u is None else u
+    if value + big <= limit:
+        return "conforms"
+    if value - big > limit:
+        return "does not conform"
+    return "not decided"
+
+
+_RANK = {"conforms": 0, "not decided": 1, "does not conform": 2}
+
+
+@dataclasses.dataclass(frozen=True)
+class PointVerdict:
+    """One point: its worst observation, AP and RP, each judged."""
+
+    point: str
+    observations: int
+    max_error: float
+    U: float | None
+    decision: Decision
+    ap: float
+    ap_U: float | None
+    ap_decision: Decision | None
+    rp: float | None
+    rp_decision: Decision | None
+
+    @property
+    def worst(self) -> Decision:
+        found = [d for d in (self.decision, self.ap_decision, self.rp_decision) if d]
+        return max(found, key=_RANK.__getitem__)
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self) | {"worst": self.worst}
+
+
+@dataclasses.dataclass(frozen=True)
+class Verdict:
+    """PASS, FAIL or NOT DECIDED, with the counts and the per-point table."""
+
+    acceptance: Acceptance
+    points: tuple[PointVerdict, ...]
+    conforming: int
+    nonconforming: int
+    undecided: int
+    with_uncertainty: bool
+
+    @property
+    def outcome(self) -> Literal["PASS", "FAIL", "NOT DECIDED"]:
+        worst = max((p.worst for p in self.points), key=_RANK.__getitem__)
+        return {"conforms": "PASS", "does not conform": "FAIL",
+                "not decided": "NOT DECIDED"}[worst]  # type: ignore[return-value]
+
+    @property
+    def sentence(self) -> str:
+        n = self.conforming + self.nonconforming + self.undecided
+        tol = self.acceptance.max_position_error
+        how = ("ISO 14253-1: proven within when error + U <= tolerance, proven beyond when "
+               "error - U > tolerance" if self.with_uncertainty else
+               "the measurement's uncertainty is unknown (no gauge study, no replicates): "
+               "errors judged as measured")
+        extra = "".join(f"; {name} limit {v:g} mm per point" for name, v in
+                        (("AP", self.acceptance.ap), ("RP", self.acceptance.rp)) if v)
+        return (f"{self.outcome}: of {n} observations, {self.conforming} within the tolerance "
+                f"of {tol:g} mm, {self.nonconforming} beyond it, {self.undecided} not decided "
+                f"({how}){extra}; tolerance from {self.acceptance.source}")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"outcome": self.outcome, "sentence": self.sentence,
+                "acceptance": self.acceptance.as_dict(),
+                "observations": {"conforming": self.conforming,
+                                 "nonconforming": self.nonconforming,
+                                 "undecided": self.undecided},
+                "with_uncertainty": self.with_uncertainty,
+                "points": [p.as_dict() for p in self.points]}
+
+
+def decide(point: tuple[str, ...], errors: NDArray[np.float64], U: NDArray[np.float64] | None,
+           acceptance: Acceptance, *, ap: Mapping[str, tuple[float, float | None]],
+           rp: Mapping[str, float] | None = None) -> Verdict:
+    """Judge every observation and point.
+
+    Parameters
+    ----------
+    point : tuple of str, length n
+        Each observation's point id.
+    errors : ndarray, shape (n,)
+        Position errors, mm.
+    U : ndarray, shape (n,), or None
+        Each error's expanded uncertainty from the measurement, mm (None: unknown).
+    acceptance : Acceptance
+    ap : mapping
+        Point id -> (AP, its U or None), mm.
+    rp : mapping, optional
+        Point id -> RP, mm (points with replicates).
+    """
+    e = np.asarray(errors, dtype=np.float64)
+    decisions = [_decide(float(e[k]), None if U is None else float(U[k]),
+                         acceptance.max_position_error) for k in range(len(e))]
+    groups: dict[str, list[int]] = {}
+    for k, q in enumerate(point):
+        groups.setdefault(q, []).append(k)
+    rows = []
+    for p, idx in groups.items():
+        worst = max(idx, key=lambda k: (_RANK[decisions[k]], e[k]))
+        a, a_u = ap[p]
+        r = None if rp is None else rp.get(p)
+        rows.append(PointVerdict(
+            p, len(idx), float(e[idx].max()), None if U is None else float(U[worst]),
+            max((decisions[k] for k in idx), key=_RANK.__getitem__), a, a_u,
+            None if acceptance.ap is None else _decide(a, a_u, acceptance.ap), r,
+            None if acceptance.rp is None or r is None else _decide(r, None, acceptance.rp)))
+    return Verdict(acceptance, tuple(rows), decisions.count("conforms"),
+                   decisions.count("does not conform"), decisions.count("not decided"),
+                   U is not None)

@@ -1,0 +1,121 @@
+"""The verdict: ISO 14253-1's decision rules at their boundaries, each observation's U against
+the matrix it stands for, the tolerance from --tolerance or [acceptance], PASS/FAIL/NOT
+DECIDED in the terminal, the report and results.json, and --fail-on-reject."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import kinverify as kv
+from clitools import run, run_json
+from kinverify.errors import InvalidInputError
+from kinverify.uncertainty.campaign import CampaignUncertainty, observation_U
+from kinverify.verification.acceptance import Acceptance, decide
+
+
+def test_iso_14253_decides_at_its_boundaries():
+    """error + U <= T conforms; error - U > T does not; between, not decided; without U the
+    error alone decides."""
+    acc = Acceptance(1.0)
+    point = ("a", "a", "b", "c")
+    e = np.array([0.7, 0.69, 1.25, 1.05])
+    U = np.array([0.3, 0.3, 0.25, 0.1])
+    v = decide(point, e, U, acc, ap={"a": (0.1, 0.05), "b": (1.25, 0.25), "c": (1.05, 0.1)})
+    by = {p.point: p for p in v.points}
+    assert by["a"].decision == "conforms"            # 0.7 + 0.3 = 1.0 <= 1.0
+    assert by["b"].decision == "not decided"          # 1.25 - 0.25 = 1.0, not > 1.0
+    assert by["c"].decision == "not decided"
+    assert (v.conforming, v.nonconforming, v.undecided) == (2, 0, 2)
+    assert v.outcome == "NOT DECIDED"
+    v2 = decide(point, e, U * 0.5, acc, ap={"a": (0.1, 0.05), "b": (1.25, 0.1), "c": (1.0, 0.1)})
+    assert v2.outcome == "FAIL" and {p.point: p.decision for p in v2.points}["b"] == \
+        "does not conform"
+    v3 = decide(point, e, None, acc, ap={"a": (0.1, None), "b": (0.1, None), "c": (0.1, None)})
+    assert (v3.conforming, v3.nonconforming) == (2, 2) and not v3.with_uncertainty
+    assert "uncertainty is unknown" in v3.sentence
+    ok = decide(("a",), np.array([0.5]), np.array([0.2]), acc, ap={"a": (0.5, 0.2)})
+    assert ok.outcome == "PASS" and ok.sentence.startswith("PASS: of 1 observations")
+
+
+def test_ap_and_rp_limits_are_judged_per_point():
+    acc = Acceptance(5.0, ap=0.5, rp=0.2)
+    v = decide(("a", "b"), np.array([0.3, 0.4]), np.array([0.05, 0.05]), acc,
+               ap={"a": (0.3, 0.1), "b": (0.7, 0.1)}, rp={"a": 0.1, "b": 0.3})
+    by = {p.point: p for p in v.points}
+    assert by["a"].ap_decision == "conforms" and by["a"].rp_decision == "conforms"
+    assert by["b"].ap_decision == "does not conform" and by["b"].rp_decision == \
+        "does not conform"
+    assert by["b"].decision == "conforms" and by["b"].worst == "does not conform"
+    assert v.outcome == "FAIL"
+
+
+def test_each_observations_u_is_its_ellipsoids_radius():
+    """Sherman-Morrison's closed form against the matrix: sigma^2 I + u_s^2 m m^T."""
+    rng = np.random.default_rng(3)
+    m = rng.uniform(-400, 400, (50, 3))
+    nominal = m - rng.normal(0, 0.5, (50, 3))
+    unc = CampaignUncertainty((), 0.115, "gauge", 0.0049, None, {}, 12.0, 9.5)  # type: ignore[arg-type]
+    got = observation_U(unc, m, nominal)
+    for k in range(50):
+        e = m[k] - nominal[k]
+        d = e / np.linalg.norm(e)
+        cov = 0.115**2 * np.eye(3) + 0.0049**2 * np.outer(m[k], m[k])
+        assert got[k] == pytest.approx(math.sqrt(9.5 / (d @ np.linalg.inv(cov) @ d)), rel=1e-10)
+    assert observation_U(CampaignUncertainty((), None, "", None, None, {}), m, nominal) is None
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, 2e4])
+def test_a_tolerance_is_a_positive_length(bad):
+    with pytest.raises(InvalidInputError, match="length in"):
+        Acceptance(bad)
+
+
+def test_the_verdict_on_the_paper_data(capsys, tmp_path):
+    """The paper's campaign (largest error 2.315 mm) with its gauge study: 3.5 mm passes,
+    2.5 mm cannot be decided for the two largest errors, 1 mm fails; --fail-on-reject exits 1
+    on FAIL only; the verdict opens the report and is in results.json."""
+    doc = run_json(capsys, "verify", "--tolerance", "3.5", "--out", tmp_path / "a")
+    assert doc["verdict"]["outcome"] == "PASS"
+    mid = run_json(capsys, "verify", "--tolerance", "2.5", "--out", tmp_path / "b")["verdict"]
+    assert mid["outcome"] == "NOT DECIDED" and mid["observations"]["undecided"] == 2
+    code, out, _ = run(capsys, "verify", "--tolerance", "1", "--fail-on-reject", "--out",
+                       tmp_path / "c")
+    assert code == 1 and "verdict: FAIL" in out
+    assert run(capsys, "verify", "--tolerance", "3.5", "--fail-on-reject", "--out",
+               tmp_path / "d")[0] == 0
+    html = (tmp_path / "c" / "report.html").read_text()
+    assert html.index('id="verdict"') < html.index('id="summary"') and ">FAIL<" in html
+    results = json.loads((tmp_path / "c" / "results.json").read_text())
+    assert results["verdict"]["outcome"] == "FAIL"
+    worst = max(results["verdict"]["points"], key=lambda p: p["max_error"])
+    assert worst["point"] == "8" and worst["max_error"] == pytest.approx(2.315, abs=5e-4)
+    code, _, err = run(capsys, "verify", "--fail-on-reject", "--out", tmp_path / "e")
+    assert code == 2 and "needs a tolerance" in err
+
+
+def test_the_device_files_acceptance_table(tmp_path, capsys):
+    text = kv.device_file_text(kv.load_mechanism(None))
+    good = tmp_path / "d.toml"
+    good.write_text(text + "\n[acceptance]\nmax_position_error_mm = 3.5\nrp_mm = 0.5\n")
+    mech = kv.load_mechanism(good)
+    assert mech.acceptance_table == {"max_position_error_mm": 3.5, "rp_mm": 0.5}
+    again = tmp_path / "e.toml"
+    again.write_text(kv.device_file_text(mech))
+    assert kv.load_mechanism(again).acceptance_table == mech.acceptance_table
+    assert mech.with_parameters(mech.parameters.to_vector()).acceptance_table == \
+        mech.acceptance_table
+    v = run_json(capsys, "verify", "--device", good, "--out", tmp_path / "r")["verdict"]
+    assert v["acceptance"]["source"].endswith("[acceptance]") and v["acceptance"]["rp_mm"] == 0.5
+    v = run_json(capsys, "verify", "--device", good, "--tolerance", "1", "--out",
+                 tmp_path / "r2")["verdict"]
+    assert v["acceptance"]["max_position_error_mm"] == 1.0 and v["outcome"] == "FAIL"
+    for body, message in (("max_position_error_mm = -1", "length in"),
+                          ("max_error = 2", "unknown key"), ("ap_mm = 1", "is required")):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text + f"\n[acceptance]\n{body}\n")
+        code, _, err = run(capsys, "verify", "--device", bad, "--out", tmp_path / "x")
+        assert code == 2 and message in err and err.count("\n") == 1, err
