@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -119,3 +120,16 @@ def test_the_device_files_acceptance_table(tmp_path, capsys):
         bad.write_text(text + f"\n[acceptance]\n{body}\n")
         code, _, err = run(capsys, "verify", "--device", bad, "--out", tmp_path / "x")
         assert code == 2 and message in err and err.count("\n") == 1, err
+
+
+def test_a_campaign_of_one_point_still_gets_its_report(tmp_path, capsys):
+    """ISO 9283's basic test is one pose, repeated: no coordinate varies, so the regression
+    and the factorial say why they are absent, and the rest (and the verdict) is there."""
+    text = Path("src/kinverify/data/paper_coordinate_measurements.csv").read_text()
+    rows = [x for x in text.splitlines() if not x.startswith("#")]
+    one = tmp_path / "one.csv"
+    one.write_text("\n".join([rows[0], *[r for r in rows[1:] if r.split(",")[0] == "6"]]) + "\n")
+    doc = run_json(capsys, "verify", one, "--tolerance", "3", "--out", tmp_path / "r")
+    assert doc["verdict"]["outcome"] == "PASS"
+    results = json.loads((tmp_path / "r" / "results.json").read_text())
+    assert "nothing to regress" in results["analysis"]["notes"]["regression"]

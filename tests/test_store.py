@@ -265,6 +265,24 @@ def test_the_whole_campaign_through_the_cli(tmp_path, capsys):
       "examples/five_bar.toml", "--from", "-"], "not the device version"),
     (["campaign", "correct", "--db", "{db}", "--campaign", "1", "--run", "1", "--measured",
       "900,0,0", "--reason", "x"], "the wrong run?"),
+    (["campaign", "export", "--db", "{db}", "--campaign", "1", "--out", "{db}", "--force"],
+     "the store itself"),
+    (["campaign", "status", "--db", "{tmp}/link.db", "--campaign", "1"], "2 hard links"),
+    (["campaign", "new", "--db", "sqlite://", "--design", "factorial"], "in-memory"),
+    (["campaign", "new", "--db", "sqlite:///:memory:", "--design", "factorial"], "in-memory"),
+    (["campaign", "new", "--db", "/dev/null", "--design", "factorial"], "not a regular file"),
+    (["campaign", "status", "--db", "{db}", "--campaign", "99999999999999999999"],
+     "2147483647"),
+    (["campaign", "new", "--db", "{db}", "--design", "factorial", "--replicates",
+      "100000000"], "10000"),
+    (["campaign", "new", "--db", "{tmp}/fresh.db", "--design", "factorial", "--notes",
+      "a\udce9b"], "--notes is not UTF-8"),
+    (["campaign", "correct", "--db", "{db}", "--campaign", "1", "--run", "1", "--measured",
+      "1,2,3", "--reason", "x", "--gross", "nan"], "'nan' is not a number"),
+    (["campaign", "measure", "--db", "{db}", "--campaign", "1", "--serial", "4711", "--from",
+      "-"], "name it"),
+    (["verify", "--db", "{db}", "--campaign", "1", "--device", "examples/five_bar.toml"],
+     "is a five_bar"),
     (["verify", "--db", "{db}"], "--db and --campaign go together"),
     (["verify", "--db", "{db}", "--campaign", "1"], "no measurement yet"),
 ])
@@ -272,8 +290,11 @@ def test_bad_store_input_is_one_line(tmp_path, capsys, args, message):
     db = tmp_path / "s.db"
     run(capsys, "campaign", "new", "--db", db, "--design", "factorial", "--replicates", "2")
     (tmp_path / "plain.txt").write_text("not a database, just text\n" * 100)
+    os.link(db, tmp_path / "link.db") if "link.db" in " ".join(args) else None
+    before = sorted(p.name for p in tmp_path.iterdir())
     code, _, err = run(capsys, *[a.format(tmp=tmp_path, db=db) for a in args])
     assert code == 2 and message in err and err.count("\n") == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before      # no stray file
 
 
 def test_a_bad_line_from_an_instrument_stops_the_session_keeping_the_rest(tmp_path, capsys):
@@ -489,3 +510,45 @@ def test_a_person_types_the_readings_at_a_prompt(tmp_path, capsys):
     assert "[1/10] point" in text_seen and "observation 1 committed" in text_seen
     assert "9 observation(s) left" in text_seen
     assert run_json(capsys, "campaign", "status", "--db", db, "--campaign", cid)["measured"] == 1
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ("nominal", "from where its commanded inputs put it"),
+    ("run_order", "a whole number >= 1"),
+    ("count", "whole counts"),
+])
+def test_a_plan_inconsistent_with_its_device_is_refused(tmp_path, capsys, change, message):
+    plan = tmp_path / "plan.csv"
+    run(capsys, "design", "--out", plan, "--replicates", "2", "--center", "1")
+    lines = plan.read_text().splitlines()
+    header = lines[2].split(",")
+    row = lines[3].split(",")
+    if change == "nominal":
+        row[header.index("nominal_x")] = str(float(row[header.index("nominal_x")]) + 300)
+        row[header.index("point")] = "moved"
+    elif change == "run_order":
+        row[header.index("run_order")] = "-3"
+    else:
+        row[header.index("e1")] = row[header.index("e1")] + ".5"
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join([*lines[:3], ",".join(row), *lines[4:]]) + "\n")
+    code, _, err = run(capsys, "campaign", "new", "--db", tmp_path / "s.db", "--plan", bad)
+    assert code == 2 and message in err and "line 4" in err, err
+    assert not (tmp_path / "s.db").exists()
+
+
+def test_a_session_leaves_no_lock_file(tmp_path, capsys):
+    db = tmp_path / "s.db"
+    cid = run_json(capsys, "campaign", "new", "--db", db, "--design", "factorial",
+                   "--replicates", "2")["id"]
+    r = _cli("campaign", "measure", "--db", db, "--campaign", cid, "--from", "-",
+             stdin=" ".join(map(repr, _readings_for(db, cid)[1])) + "\n")
+    assert r.returncode == 0, r.stderr
+    assert not list(tmp_path.glob("*.lock"))
+
+
+def test_identical_baselines_draw_no_limits(tmp_path):
+    from kinverify.campaign.store.history import DeviceHistory
+
+    h = DeviceHistory("d", (), 0.2, 3.0, 3, 0.3, None, (), (), ())
+    assert "no spread" in h.conclusion

@@ -18,6 +18,7 @@ from rich.console import Console
 from ..mechanism import PlanarMechanism
 
 __all__ = [
+    "FloatRange",
     "Pair",
     "Triple",
     "console",
@@ -40,6 +41,17 @@ device_option = click.option(
          "Default: the illustrative joint cutter that ships inside.")
 json_option = click.option("--json", "as_json", is_flag=True,
                            help="Print one JSON document instead of tables.")
+
+
+class FloatRange(click.FloatRange):
+    """click's FloatRange that also refuses NaN (which compares false with every bound)."""
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> Any:
+        v = super().convert(value, param, ctx)
+        if v != v:   # NaN
+            self.fail(f"{value!r} is not a number", param, ctx)
+        return v
 
 
 def nonempty_path(value: str, flag: str) -> Path:

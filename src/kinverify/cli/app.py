@@ -60,7 +60,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except click.exceptions.Abort:
         return fail("aborted")
     except click.UsageError as e:
-        hint = f" (try 'kinverify {e.ctx.info_name} --help')" if e.ctx and e.ctx.parent else ""
+        hint = f" (try '{e.ctx.command_path} --help')" if e.ctx and e.ctx.parent else ""
         return fail(f"{e.format_message()}{hint}")
     except click.ClickException as e:
         return fail(e.format_message())

@@ -9,12 +9,13 @@ from typing import Any, TextIO
 
 import click
 
-from ._common import console, device_option, emit_json, json_option, nonempty_path
+from ._common import FloatRange, console, device_option, emit_json, json_option, nonempty_path
 
 db_option = click.option(
     "--db", required=True, metavar="FILE|URL",
     help="The campaign store: a SQLite file, or postgresql://user@host/dbname.")
-campaign_option = click.option("--campaign", "campaign_id", type=click.IntRange(min=1),
+MAX_ID = 2**31 - 1
+campaign_option = click.option("--campaign", "campaign_id", type=click.IntRange(1, MAX_ID),
                                required=True, metavar="ID", help="The campaign's id.")
 who_options = [
     click.option("--operator", default=None, help="Who measures (recorded with each "
@@ -26,6 +27,19 @@ who_options = [
     click.option("--instrument-u", type=float, default=None, metavar="MM",
                  help="With --instrument: its standard uncertainty per coordinate, mm."),
 ]
+
+
+def _text(value: str | None, flag: str) -> str | None:
+    """A text option, refused when it is not UTF-8 (a shell passes bytes through)."""
+    if value is None:
+        return None
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        raise click.BadParameter(f"{flag} is not UTF-8 text") from None
+    if len(value) > 10_000:
+        raise click.BadParameter(f"{flag} is {len(value):,} characters long (at most 10,000)")
+    return value
 
 
 def _with(options: list[Any]) -> Any:
@@ -52,15 +66,15 @@ def campaign() -> None:
 @click.option("--design", type=click.Choice(["factorial", "optimal"]), default=None,
               help="Or design it now: the randomized 2^2 factorial with centre points, or "
                    "the optimal calibration postures (--postures N).")
-@click.option("--replicates", type=click.IntRange(min=2), default=5, show_default=True,
+@click.option("--replicates", type=click.IntRange(2, 10_000), default=5, show_default=True,
               help="--design factorial: runs per corner.")
-@click.option("--center", type=click.IntRange(min=0), default=None,
+@click.option("--center", type=click.IntRange(0, 10_000), default=None,
               help="--design factorial: runs at the centre (default: as many as --replicates).")
-@click.option("--postures", type=click.IntRange(min=1), default=30, show_default=True,
+@click.option("--postures", type=click.IntRange(1, 10_000), default=30, show_default=True,
               help="--design optimal: how many postures.")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+@click.option("--seed", type=click.IntRange(0, MAX_ID), default=0, show_default=True,
               help="Seed of the design's randomized run order.")
-@click.option("--temperature", type=float, default=None, metavar="DEGC",
+@click.option("--temperature", type=FloatRange(-50, 150), default=None, metavar="DEGC",
               help="The temperature at the device, degC (recorded).")
 @click.option("--notes", default="", help="Free text recorded with the campaign.")
 @json_option
@@ -80,6 +94,7 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
 
     if (plan_file is None) == (design is None):
         raise click.UsageError("give --plan PLAN.csv or --design factorial|optimal (one)")
+    notes = _text(notes, "--notes") or ""
     text = device_source_text(device_file)
     mech = mechanism_from_text(text, str(device_file or "<built-in device>"))
     if plan_file is not None:
@@ -98,11 +113,18 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
         plan = dataclasses.replace(design_calibration(
             mech, postures, rng=np.random.default_rng(seed)).plan, seed=seed)
         source = f"kinverify campaign new --design optimal --postures {postures}"
-    with store.connect(db, create=True) as engine:
-        cid = store.new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
-                                 device_text=text, plan_source=source,
-                                 temperature_c=temperature, notes=notes)
-        info = store.campaign_info(engine, cid)
+    fresh = store.new_sqlite_file(db)
+    try:
+        with store.connect(db, create=True) as engine:
+            cid = store.new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
+                                     device_text=text, plan_source=source,
+                                     temperature_c=temperature, notes=notes)
+            info = store.campaign_info(engine, cid)
+    except BaseException:
+        if fresh is not None:   # a store this command created and could not fill: gone again
+            for suffix in ("", "-wal", "-shm", "-journal"):
+                Path(f"{fresh}{suffix}").unlink(missing_ok=True)
+        raise
     if as_json:
         emit_json({"db": str(db)} | info.as_dict())
         return
@@ -127,6 +149,26 @@ def _lines(source: Path | None) -> tuple[TextIO | None, bool]:
 
 def _measure(db: str, campaign_id: int, device_file: Path | None, source: Path | None,
              gross: float, repeat: float, who: dict[str, Any], resuming: bool) -> None:
+    """Check the session's options, open its feed, run it, close the feed."""
+    for key, flag in (("operator", "--operator"), ("instrument", "--instrument"),
+                      ("serial", "--serial"), ("certificate", "--certificate")):
+        who[key] = _text(who[key], flag)
+    if who["instrument"] is None and (who["serial"] or who["certificate"] or
+                                      who["instrument_u"] is not None):
+        raise click.UsageError("--serial, --certificate and --instrument-u describe an "
+                               "--instrument: name it")
+    stream, interactive = _lines(source)
+    try:
+        _session(db, campaign_id, device_file, stream, interactive, gross, repeat, who,
+                 resuming)
+    finally:
+        if stream is not None and stream is not sys.stdin:
+            stream.close()
+
+
+def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO | None,
+             interactive: bool, gross: float, repeat: float, who: dict[str, Any],
+             resuming: bool) -> None:
     from rich.progress_bar import ProgressBar
     from rich.table import Table
 
@@ -161,7 +203,6 @@ def _measure(db: str, campaign_id: int, device_file: Path | None, source: Path |
                 console.print(f"campaign {campaign_id}: resuming at observation "
                               f"{session.current.run_order} ({done} of {info.planned} "
                               "measured)")
-            stream, interactive = _lines(source)
             committed = 0
             try:
                 for text in readings(stream, interactive,
@@ -223,10 +264,10 @@ def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
                                                   path_type=Path), default=None,
               help="Readings, one 'x y z' line each, from a file or - (stdin), for an "
                    "automated instrument (default: typed at a prompt).")
-@click.option("--gross", type=click.FloatRange(min=0, min_open=True), default=5.0,
+@click.option("--gross", type=FloatRange(0, 1e4, min_open=True), default=5.0,
               show_default=True, metavar="MM",
               help="A reading farther than this from the prediction asks for a repeat.")
-@click.option("--repeat", type=click.FloatRange(min=0, min_open=True), default=0.5,
+@click.option("--repeat", type=FloatRange(0, 1e4, min_open=True), default=0.5,
               show_default=True, metavar="MM",
               help="A repeat within this of a gross reading confirms it.")
 def measure(db: str, campaign_id: int, operator: str | None, instrument: str | None,
@@ -251,9 +292,9 @@ def measure(db: str, campaign_id: int, operator: str | None, instrument: str | N
 @click.option("--from", "source", type=click.Path(dir_okay=False, allow_dash=True,
                                                   path_type=Path), default=None,
               help="Readings from a file or - (stdin) (default: typed at a prompt).")
-@click.option("--gross", type=click.FloatRange(min=0, min_open=True), default=5.0,
+@click.option("--gross", type=FloatRange(0, 1e4, min_open=True), default=5.0,
               show_default=True, metavar="MM", help="As for measure.")
-@click.option("--repeat", type=click.FloatRange(min=0, min_open=True), default=0.5,
+@click.option("--repeat", type=FloatRange(0, 1e4, min_open=True), default=0.5,
               show_default=True, metavar="MM", help="As for measure.")
 def resume(db: str, campaign_id: int, operator: str | None, instrument: str | None,
            serial: str, certificate: str, instrument_u: float | None,
@@ -316,14 +357,14 @@ def status(db: str, campaign_id: int, as_json: bool) -> None:
 @campaign.command("correct")
 @db_option
 @campaign_option
-@click.option("--run", "run_order", type=int, required=True, metavar="N",
+@click.option("--run", "run_order", type=click.IntRange(1, MAX_ID), required=True, metavar="N",
               help="The observation's run order.")
 @click.option("--measured", required=True, metavar="X,Y,Z",
               help="The corrected reading, mm (the campaign's frame).")
 @click.option("--reason", required=True, help="Why the earlier value is superseded.")
 @click.option("--operator", default=None, help="Who corrects.")
 @click.option("--instrument", default=None, help="With which instrument.")
-@click.option("--gross", type=click.FloatRange(min=0, min_open=True), default=5.0,
+@click.option("--gross", type=FloatRange(0, 1e4, min_open=True), default=5.0,
               show_default=True, metavar="MM",
               help="A corrected value farther than this from the prediction is refused (a "
                    "wrong run number?); raise it to accept a real large error.")
@@ -337,6 +378,9 @@ def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason
     from ..campaign import store
 
     xyz = store.parse_reading(measured)
+    reason = _text(reason, "--reason") or ""
+    operator = _text(operator, "--operator")
+    instrument = _text(instrument, "--instrument")
     with store.connect(db) as engine:
         oid = store.correct(engine, campaign_id, run_order, xyz, reason=reason,
                             operator=operator, instrument=instrument, gross_mm=gross)
@@ -373,8 +417,9 @@ def list_cmd(db: str, as_json: bool) -> None:
 @campaign.command("export")
 @db_option
 @campaign_option
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="The CSV to write (refused if it exists, unless --force).")
+@click.option("--out", type=click.Path(dir_okay=False, allow_dash=True), required=True,
+              callback=lambda _c, _p, v: nonempty_path(v, "--out"),
+              help="The CSV to write (refused if it exists, unless --force); - for stdout.")
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
 def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
     """The campaign as the measurement CSV (docs/measurements.md), corrections applied.
@@ -385,12 +430,19 @@ def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
     from ..campaign import store
     from ..device_file import mechanism_from_text
 
-    if out.exists() and not force:
+    to_stdout = str(out) == "-"
+    if not to_stdout and store.is_store_file(db, out):
+        raise click.ClickException(f"--out {out} is the store itself (or its journal): the "
+                                   "export would overwrite it")
+    if not to_stdout and out.exists() and not force:
         raise click.ClickException(f"{out} exists: choose another --out, or pass --force")
     with store.connect(db) as engine:
         info = store.campaign_info(engine, campaign_id)
         mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
         text, n, left = store.export_csv(engine, campaign_id, mech)
+    if to_stdout:
+        click.echo(text, nl=False)
+        return
     atomic_write_text(out, text)
     console.print(f"wrote {out}: {n} observation(s) of campaign {campaign_id}"
                   + (f"; {left} not measured yet" if left else ""), highlight=False)
@@ -403,9 +455,9 @@ def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
 @click.option("--out", type=click.Path(file_okay=False), default="kinverify-history",
               show_default=True, callback=lambda _c, _p, v: nonempty_path(v, "--out"),
               help="Folder for the control chart (history_ewma.png).")
-@click.option("--lambda", "lam", type=click.FloatRange(0, 1, min_open=True), default=0.2,
+@click.option("--lambda", "lam", type=FloatRange(0, 1, min_open=True), default=0.2,
               show_default=True, help="The EWMA's weight of the newest campaign.")
-@click.option("--limit", "width", type=click.FloatRange(0, 10, min_open=True), default=3.0,
+@click.option("--limit", "width", type=FloatRange(0, 10, min_open=True), default=3.0,
               show_default=True, metavar="L", help="The control limits' width, in sigmas.")
 @click.option("--baseline", type=click.IntRange(min=2), default=3, show_default=True,
               help="Campaigns that set the centre line and sigma (the first ones).")

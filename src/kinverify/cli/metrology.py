@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from ._common import Triple, console, emit_json, json_option
+from ._common import FloatRange, Triple, console, emit_json, json_option
 
 _rapid_out_option = click.option(
     "--rapid-out", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -21,7 +21,7 @@ def _vec3(v: Any, digits: int = 4) -> str:
 @click.command()
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--name", default="tPointer", show_default=True, help="Name of the tooldata.")
-@click.option("--mass", type=click.FloatRange(min=0, min_open=True), default=1.0,
+@click.option("--mass", type=FloatRange(min=0, min_open=True), default=1.0,
               show_default=True, help="Tool mass for the tooldata's load, kg (not measured).")
 @_rapid_out_option
 @json_option
@@ -103,11 +103,11 @@ def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Pa
 
 @click.command(name="frame-check")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--long", "long_side", type=click.FloatRange(min=0, min_open=True),
+@click.option("--long", "long_side", type=FloatRange(min=0, min_open=True),
               default=152.4, show_default=True, help="Gauge side |P1P2|, mm.")
-@click.option("--short", "short_side", type=click.FloatRange(min=0, min_open=True),
+@click.option("--short", "short_side", type=FloatRange(min=0, min_open=True),
               default=41.275, show_default=True, help="Gauge side |P1P3|, mm.")
-@click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+@click.option("--confidence", type=FloatRange(0, 1, min_open=True, max_open=True),
               default=0.99, show_default=True, help="Confidence of the bounds.")
 @json_option
 def frame_check_cmd(file: Path, long_side: float, short_side: float, confidence: float,
@@ -137,7 +137,7 @@ def frame_check_cmd(file: Path, long_side: float, short_side: float, confidence:
 
 @click.command(name="repeatability")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--threshold", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--threshold", type=FloatRange(min=0, min_open=True), default=None,
               help="Pass if RP <= this, mm (the paper claims 0.05).")
 @json_option
 def repeatability_cmd(file: Path, threshold: float | None, as_json: bool) -> None:

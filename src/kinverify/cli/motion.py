@@ -9,6 +9,7 @@ import click
 
 from ..examples import JOINT_CUT_FILE, example_path
 from ._common import (
+    FloatRange,
     Pair,
     console,
     device_note,
@@ -27,20 +28,20 @@ from ._common import (
 @click.option("--joint", type=Pair(), default=None, metavar="A,B",
               help="Joint location from the vision station, mm, in the path's frame (adapts a "
                    "template).")
-@click.option("--scale", type=click.FloatRange(min=0, min_open=True), default=1.0,
+@click.option("--scale", type=FloatRange(min=0, min_open=True), default=1.0,
               show_default=True, help="Size scale of the bird (adapts a template).")
 @click.option("--frame", default=None,
               help="Frame of a CSV path's coordinates (default: home where the device has one, "
                    "else device).")
 @click.option("--profile", type=click.Choice(["s-curve", "trapezoid"]), default="s-curve",
               show_default=True, help="Speed profile along the path.")
-@click.option("--speed", type=click.FloatRange(min=0, min_open=True), default=40.0,
+@click.option("--speed", type=FloatRange(min=0, min_open=True), default=40.0,
               show_default=True, help="Speed limit along the path, mm/s.")
-@click.option("--accel", type=click.FloatRange(min=0, min_open=True), default=400.0,
+@click.option("--accel", type=FloatRange(min=0, min_open=True), default=400.0,
               show_default=True, help="Acceleration limit along the path, mm/s^2.")
-@click.option("--jerk", type=click.FloatRange(min=0, min_open=True), default=4000.0,
+@click.option("--jerk", type=FloatRange(min=0, min_open=True), default=4000.0,
               show_default=True, help="Jerk limit (S-curve), mm/s^3.")
-@click.option("--rate", type=click.FloatRange(min=0, min_open=True), default=1000.0,
+@click.option("--rate", type=FloatRange(min=0, min_open=True), default=1000.0,
               show_default=True, help="Control rate, Hz.")
 @device_option
 @json_option
@@ -110,7 +111,7 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("kinverify-servo"), show_default=True,
               help="Folder for servo.csv and the figures.")
-@click.option("--hold", type=click.FloatRange(min=0), default=0.2, show_default=True,
+@click.option("--hold", type=FloatRange(min=0), default=0.2, show_default=True,
               help="Seconds to hold the last setpoint (to see the settling).")
 @click.option("--device", "device_file", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="Joint-cutter device file with a [servo] section (the servo "
@@ -160,7 +161,7 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
               help="Runs at the centre (default: as many as --replicates).")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of the randomized run order.")
-@click.option("--margin", type=click.FloatRange(min=0), default=5.0, show_default=True,
+@click.option("--margin", type=FloatRange(min=0), default=5.0, show_default=True,
               help="Kept free at every limit when levels are chosen: mm of actuator stroke "
                    "(joint cutter), degrees from the strokes and singular alignments "
                    "(five-bar).")
@@ -178,7 +179,7 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
 @click.option("--criterion", type=click.Choice(["D", "A", "E"]), default="D", show_default=True,
               help="With --optimal: D (det), A (trace of the inverse) or E (smallest "
                    "eigenvalue) of the information matrix.")
-@click.option("--instrument-sigma", type=click.FloatRange(min=0, min_open=True), default=0.01,
+@click.option("--instrument-sigma", type=FloatRange(min=0, min_open=True), default=0.01,
               show_default=True, metavar="MM",
               help="With --optimal: the instrument's standard uncertainty per coordinate, mm "
                    "(for the predicted sigmas).")

@@ -10,7 +10,7 @@ from rich.table import Table
 
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ..formatting import number, p_value
-from ._common import console, device_note, device_option, emit_json, json_option
+from ._common import FloatRange, console, device_note, device_option, emit_json, json_option
 
 _data_argument = click.argument("data", required=False, default=None,
                                 type=click.Path(dir_okay=False, path_type=Path))
@@ -18,7 +18,7 @@ _data_argument = click.argument("data", required=False, default=None,
 
 @click.command()
 @_data_argument
-@click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+@click.option("--confidence", type=FloatRange(0, 1, min_open=True, max_open=True),
               default=0.99, show_default=True, help="Level of the confidence row and verdict.")
 @json_option
 def gauge(data: Path | None, confidence: float, as_json: bool) -> None:
@@ -52,11 +52,11 @@ def gauge(data: Path | None, confidence: float, as_json: bool) -> None:
 
 @click.command()
 @_data_argument
-@click.option("--alpha", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+@click.option("--alpha", type=FloatRange(0, 1, min_open=True, max_open=True),
               default=0.01, show_default=True, help="Significance level of the tests.")
-@click.option("--coverage", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+@click.option("--coverage", type=FloatRange(0, 1, min_open=True, max_open=True),
               default=0.99, show_default=True, help="Coverage of the tolerance bound.")
-@click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+@click.option("--confidence", type=FloatRange(0, 1, min_open=True, max_open=True),
               default=0.95, show_default=True, help="Confidence of the tolerance bound.")
 @click.option("--lock", default="", metavar="DOFS",
               help="Registration DOFs held at zero, comma-separated (rx,ry,rz,tx,ty,tz).")

@@ -11,6 +11,7 @@ from rich.console import Console
 from ..device_file import load_mechanism
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
+    FloatRange,
     console,
     device_option,
     emit_json,
@@ -30,7 +31,7 @@ from ._common import (
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("kinverify-report"), show_default=True,
               help="Folder for report.html, results.json and figures/.")
-@click.option("--alpha", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+@click.option("--alpha", type=FloatRange(0, 1, min_open=True, max_open=True),
               default=0.01, show_default=True, help="Significance level of the tests.")
 @click.option("--pdf", is_flag=True, help="Also print the report to report.pdf (headless "
                                           "Chromium).")
@@ -42,7 +43,7 @@ from ._common import (
                    "(default: from the gauge study, else estimated).")
 @names_option("--fix", "With --calibrate: parameters to hold, comma-separated.")
 @names_option("--free", "With --calibrate: parameters to estimate regardless, comma-separated.")
-@click.option("--tolerance", type=click.FloatRange(0, 1e4, min_open=True), default=None,
+@click.option("--tolerance", type=FloatRange(0, 1e4, min_open=True), default=None,
               metavar="MM", help="The largest position error the device may have, mm: the "
                                  "report opens with the verdict (default: the device file's "
                                  "[acceptance] table, if any).")
@@ -85,9 +86,12 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
 
         with store.connect(db) as engine:
             info = store.campaign_info(engine, campaign_id)
+            mech = (load_mechanism(device_file) if device_file is not None else
+                    mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device"))
+            if mech.kind != info.device_kind:
+                raise click.ClickException(f"--device {device_file} is a {mech.kind}, campaign "
+                                           f"{campaign_id} measured a {info.device_kind}")
             m = store.measurement_set(engine, campaign_id)
-        mech = (load_mechanism(device_file) if device_file is not None else
-                mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device"))
         data_label = (f"campaign {campaign_id} of {db}, {info.measured} of {info.planned} "
                       "planned observations measured")
         gauge_path = gauge_file

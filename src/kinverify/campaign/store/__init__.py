@@ -14,7 +14,7 @@ traceable).
 
 from __future__ import annotations
 
-from .database import connect, engine_url, head_revision
+from .database import connect, engine_url, head_revision, is_store_file, new_sqlite_file
 from .export import export_csv
 from .ledger import (
     CampaignInfo,
@@ -36,6 +36,6 @@ from .session import MeasuringSession, Outcome, parse_reading
 
 __all__ = ["CampaignInfo", "MeasuringSession", "Observation", "Outcome", "PlannedObservation",
            "campaign_info", "campaign_lock", "connect", "correct", "current_observations",
-           "engine_url", "export_csv", "head_revision", "list_campaigns", "load_plan",
-           "measurement_set", "new_campaign", "next_unmeasured", "parse_reading",
-           "planned_observations", "record"]
+           "engine_url", "export_csv", "head_revision", "is_store_file", "list_campaigns",
+           "load_plan", "measurement_set", "new_campaign", "new_sqlite_file", "next_unmeasured",
+           "parse_reading", "planned_observations", "record"]

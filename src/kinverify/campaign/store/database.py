@@ -21,8 +21,8 @@ from sqlalchemy.exc import ArgumentError, DBAPIError, SQLAlchemyError
 
 from ...errors import SchemaVersionError, StoreError
 
-__all__ = ["MIGRATIONS", "connect", "engine_url", "head_revision", "known_revisions",
-           "store_revision"]
+__all__ = ["MIGRATIONS", "connect", "engine_url", "head_revision", "is_store_file",
+           "known_revisions", "new_sqlite_file", "store_revision"]
 
 MIGRATIONS = Path(__file__).with_name("migrations")
 SQLITE_BUSY_TIMEOUT_MS = 10_000
@@ -36,12 +36,44 @@ def engine_url(db: str | Path) -> str:
         scheme = text.split("://", 1)[0]
         if scheme in ("postgresql", "postgres"):
             return "postgresql+psycopg://" + text.split("://", 1)[1]
-        if scheme.startswith(("postgresql+", "sqlite")):
+        if scheme.startswith("sqlite"):
+            name = make_url(text).database
+            if not name or name == ":memory:" or "mode=memory" in text:
+                raise StoreError(f"--db {text}: an in-memory store keeps nothing; name a file")
+            return text
+        if scheme.startswith("postgresql+"):
             return text
         raise StoreError(f"--db {text}: a SQLite file or a postgresql:// URL, not {scheme}://")
     if text == "":
         raise StoreError("--db is empty: name a SQLite file or a postgresql:// URL")
     return f"sqlite:///{Path(text).resolve()}"
+
+
+def _sqlite_path(db: str | Path) -> Path | None:
+    url = engine_url(db)
+    return Path(make_url(url).database or "") if url.startswith("sqlite") else None
+
+
+def new_sqlite_file(db: str | Path) -> Path | None:
+    """The SQLite file a store at ``db`` would create (None: it exists, or is a server)."""
+    path = _sqlite_path(db)
+    return None if path is None or path.exists() else path
+
+
+def is_store_file(db: str | Path, other: str | Path) -> bool:
+    """Whether ``other`` is the SQLite store ``db`` or one of its sidecar files."""
+    path = _sqlite_path(db)
+    if path is None:
+        return False
+    o = Path(other).resolve()
+    same = path.resolve()
+    if o == same or o.name.startswith(same.name + "-") or o.name.startswith(
+            same.name + ".campaign-"):
+        return o.parent == same.parent
+    try:
+        return o.exists() and same.exists() and o.samefile(same)
+    except OSError:
+        return False
 
 
 def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
@@ -108,6 +140,13 @@ def connect(db: str | Path, *, create: bool = False) -> Iterator[Engine]:
                              "new --db FILE)")
         if create and not path.parent.is_dir():
             raise StoreError(f"cannot create the store {db}: no folder {path.parent}")
+        if path.exists() and not path.is_file():
+            raise StoreError(f"--db {db} is {'a folder' if path.is_dir() else 'not a regular file'}"
+                             ": a store is a SQLite file")
+        if path.is_file() and path.stat().st_nlink > 1:
+            raise StoreError(f"--db {db} has {path.stat().st_nlink} hard links: SQLite keeps its "
+                             "journal per name, so sessions through two names would not see "
+                             "each other; open it by one name (copy it, do not link it)")
     try:
         engine = create_engine(url, future=True)
     except (ArgumentError, ImportError, SQLAlchemyError) as e:

@@ -86,6 +86,9 @@ class DeviceHistory:
     def conclusion(self) -> str:
         """In one sentence."""
         n = len(self.charted)
+        if self.centre is not None and self.sigma is None:
+            return (f"the {min(self.baseline, n)} baseline campaigns of {self.device} have no "
+                    "spread: no control limits can be drawn")
         if self.sigma is None or self.centre is None:
             return (f"{n} measured campaign(s) of {self.device}: too few for a control chart "
                     "(two or more are needed)")
@@ -93,7 +96,7 @@ class DeviceHistory:
         if d is None:
             return (f"{self.device} is in control over {n} campaigns: the EWMA of the mean error "
                     f"stays within {self.centre:.3f} +/- its limits (baseline: the first "
-                    f"{self.baseline})")
+                    f"{min(self.baseline, n)})")
         side = "above" if d.mean_error is not None and d.mean_error > self.centre else "below"
         return (f"{self.device} has drifted: at campaign {d.campaign} ({d.started[:10]}) the "
                 f"EWMA of the mean error left its control limits ({side}; mean error "
@@ -172,14 +175,17 @@ def device_history(engine: Engine, device: str, *, lam: float = 0.2, width: floa
         centre = float(x[:b].mean())
         if b >= 3:
             sigma = float(np.std(x[:b], ddof=1))
+            if sigma <= 1e-9 * max(1.0, abs(centre)):   # identical baselines: no limits
+                sigma = None
         else:
             pooled = np.concatenate([e - e.mean() for _, e in measured[:b]])
             n = np.mean([len(e) for _, e in measured[:b]])
             sigma = float(np.sqrt(np.sum(pooled**2) / max(len(pooled) - b, 1)) / math.sqrt(n))
         prev = centre
-        for i, xi in enumerate(x, start=1):
+        for i, xi in enumerate(x if sigma is not None else [], start=1):
             prev = lam * float(xi) + (1 - lam) * prev
-            half = width * sigma * math.sqrt(lam / (2 - lam) * (1 - (1 - lam) ** (2 * i)))
+            spread = lam / (2 - lam) * (1 - (1 - lam) ** (2 * i))
+            half = width * float(sigma or 0.0) * math.sqrt(spread)
             z.append(prev)
             lo.append(centre - half)
             hi.append(centre + half)

@@ -314,6 +314,8 @@ def correct(engine: Engine, campaign_id: int, run_order: int, measured: Sequence
     xyz = _check_xyz(measured)
     if not reason.strip():
         raise StoreError("a correction needs its reason (--reason TEXT)")
+    if math.isnan(gross_mm) or gross_mm <= 0:
+        raise StoreError(f"--gross must be a positive length, got {gross_mm}")
     with engine.connect() as conn:
         _info(conn, campaign_id)
         pid = conn.execute(select(planned.c.id).where(planned.c.campaign_id == campaign_id,

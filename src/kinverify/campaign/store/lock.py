@@ -1,6 +1,7 @@
 """One measuring session per campaign at a time.
 
-SQLite: an exclusive ``flock`` on a file beside the store (``STORE.campaign-ID.lock``);
+SQLite: an exclusive ``flock`` on a file beside the store (``STORE.campaign-ID.lock``,
+removed when the session ends; a lock taken on a file removed meanwhile is taken again);
 PostgreSQL: a session-level advisory lock. Both are the operating system's or the server's,
 so a session killed outright (SIGKILL, a power cut) releases its campaign at once: no stale
 lock to clear by hand.
@@ -38,17 +39,25 @@ def campaign_lock(engine: Engine, campaign_id: int) -> Iterator[None]:
 
         path = Path(str(engine.url.database)).with_name(
             f"{Path(str(engine.url.database)).name}.campaign-{campaign_id}.lock")
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
+        while True:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
+                os.close(fd)
                 raise CampaignBusyError(busy) from None
-            try:
-                yield
-            finally:
-                fcntl.flock(fd, fcntl.LOCK_UN)
+            try:   # the file may have been unlinked by a session ending meanwhile: retry
+                same = os.stat(path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        try:
+            yield
         finally:
+            path.unlink(missing_ok=True)   # while still held: no session can hold a stale one
+            fcntl.flock(fd, fcntl.LOCK_UN)
             os.close(fd)
         return
     with engine.connect() as conn:

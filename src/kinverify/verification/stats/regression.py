@@ -101,6 +101,9 @@ def regress(y: ArrayLike, predictors: dict[str, ArrayLike]) -> Regression:
     names = list(predictors)
     cols = [np.asarray(predictors[k], dtype=np.float64).ravel() for k in names]
     n, p = yv.size, len(names) + 1
+    if not names:
+        raise InvalidInputError("no nominal coordinate varies over the campaign (one point): "
+                                "there is nothing to regress the error on", name="predictors")
     if n <= p:
         raise InvalidInputError(f"regression on {len(names)} predictor(s) needs more than {p} "
                                 f"observations, got {n}", name="y")
