@@ -133,3 +133,38 @@ def test_a_campaign_of_one_point_still_gets_its_report(tmp_path, capsys):
     assert doc["verdict"]["outcome"] == "PASS"
     results = json.loads((tmp_path / "r" / "results.json").read_text())
     assert "nothing to regress" in results["analysis"]["notes"]["regression"]
+
+
+def test_per_point_deviations_after_the_best_fit(capsys, tmp_path):
+    """A campaign that is a known rigid motion of its nominal points plus one point's 0.2 mm
+    offset: the 4x4 transform recovers the motion where the offset leaves it, every residual
+    is measured - T nominal, and each point's deviation is the mean of its residuals."""
+    from scipy.spatial.transform import Rotation
+
+    from kinverify.verification.registration import register
+
+    rng = np.random.default_rng(8)
+    nominal = np.repeat(rng.uniform(-50, 50, (6, 3)), 3, axis=0)
+    rot = Rotation.from_euler("xyz", [0.3, -0.2, 0.5], degrees=True).as_matrix()
+    t = np.array([0.4, -0.1, 0.25])
+    measured = nominal @ rot.T + t
+    reg = register(nominal, measured)
+    assert np.allclose(reg.transform[:3, :3], rot, atol=1e-9)
+    assert np.allclose(reg.transform[:3, 3], t, atol=1e-9)
+    ids = tuple(str(k // 3) for k in range(len(nominal)))
+    assert all(d["deviation"] < 1e-9 for d in reg.deviations(ids))
+    measured[:3] += [0.2, 0.0, 0.0]                       # point 0 off by 0.2 mm
+    reg = register(nominal, measured)
+    home = np.c_[nominal, np.ones(len(nominal))] @ reg.transform.T
+    assert np.allclose(measured - home[:, :3], reg.residuals, atol=1e-12)
+    devs = {d["point"]: d for d in reg.deviations(ids)}
+    assert devs["0"]["deviation"] == pytest.approx(
+        float(np.linalg.norm(reg.residuals[:3].mean(axis=0))))
+    assert devs["0"]["deviation"] == max(d["deviation"] for d in devs.values())
+    run_json(capsys, "verify", "--out", tmp_path / "r")
+    results = json.loads((tmp_path / "r" / "results.json").read_text())
+    g = results["analysis"]["registration"]
+    assert [d["point"] for d in g["deviations"]] == ["6", "7", "8", "9", "10"]
+    assert len(g["transform_4x4"]) == 4 and g["transform_4x4"][3] == [0.0, 0.0, 0.0, 1.0]
+    html = (tmp_path / "r" / "report.html").read_text()
+    assert "deviation after the best-fit alignment" in html

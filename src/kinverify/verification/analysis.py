@@ -106,7 +106,9 @@ class Analysis:
             "factorial": self.factorial.as_dict() if self.factorial else None,
             "anderson_darling": self.normality.as_dict() if self.normality else None,
             "iso9283": {p: v.as_dict() for p, v in self.iso.items()} if self.iso else None,
-            "registration": self.registration.as_dict() if self.registration else None,
+            "registration": (self.registration.as_dict()
+                             | {"deviations": self.registration.deviations(
+                                 self.measurements.point)} if self.registration else None),
             "tolerance_bound": self.tolerance.bound,
             "tolerance": self.tolerance.as_dict(),
             "notes": self.notes,

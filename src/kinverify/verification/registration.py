@@ -114,6 +114,31 @@ class Registration:
         p = np.asarray(points, dtype=np.float64)
         return (p - self.translation) @ self.rotation / self.scale
 
+    @property
+    def transform(self) -> NDArray[np.float64]:
+        """The 4x4 homogeneous transform nominal -> measured: [[s R, t], [0, 0, 0, 1]], mm."""
+        out = np.eye(4)
+        out[:3, :3] = self.scale * self.rotation
+        out[:3, 3] = self.translation
+        return out
+
+    def deviations(self, point: tuple[str, ...]) -> list[dict]:
+        """Each point's deviation after the best-fit alignment (what SpatialAnalyzer and
+        PolyWorks show first): the mean residual vector over its replicates (mm, the measured
+        frame's axes), its length, and the largest residual length; in the order the points
+        first appear."""
+        groups: dict[str, list[int]] = {}
+        for k, p in enumerate(point):
+            groups.setdefault(p, []).append(k)
+        rows = []
+        for p, idx in groups.items():
+            r = self.residuals[idx]
+            mean = r.mean(axis=0)
+            rows.append({"point": p, "n": len(idx), "dx": float(mean[0]), "dy": float(mean[1]),
+                         "dz": float(mean[2]), "deviation": float(np.linalg.norm(mean)),
+                         "max": float(self.after[idx].max())})
+        return rows
+
     def as_dict(self) -> dict:
         """The registration as a JSON-ready dict (degrees, mm)."""
         angle, axis = self.angle_axis
@@ -121,6 +146,7 @@ class Registration:
             "rotation_deg": self.rotation_deg, "rotation_angle_deg": angle,
             "rotation_axis": axis, "translation": self.translation.tolist(),
             "scale": self.scale, "locked": list(self.locked),
+            "transform_4x4": self.transform.tolist(),
             "standard_errors": self.standard_errors,
             "covariance": {"names": list(self.covariance_names),
                            "matrix": [[_finite(v) for v in row] for row in self.covariance]},
