@@ -314,7 +314,7 @@ def _kill_campaign(db, kills, seed):
     """Sessions fed the campaign's readings, each killed (SIGKILL) at a random moment; after
     each, the store holds exactly a prefix of the run order, every value the one fed, none
     twice, and every observation a session reported committed."""
-    mech, plan = _plan(replicates=1000, center=1000, seed=5)
+    mech, plan = _plan(replicates=2000, center=2000, seed=5)   # 10,000: never done in 50 kills
     with connect(db, create=True) as engine:
         cid = new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
                            device_text=device_source_text(None), plan_source="kill test")
