@@ -168,3 +168,34 @@ def test_per_point_deviations_after_the_best_fit(capsys, tmp_path):
     assert len(g["transform_4x4"]) == 4 and g["transform_4x4"][3] == [0.0, 0.0, 0.0, 1.0]
     html = (tmp_path / "r" / "report.html").read_text()
     assert "deviation after the best-fit alignment" in html
+
+
+def test_results_are_traceable_and_reproducible(tmp_path, monkeypatch, capsys):
+    """SHA-256 of every input and of the device file, the version, a date only from --date or
+    SOURCE_DATE_EPOCH, no absolute path anywhere, and the same bytes twice."""
+    import hashlib
+
+    import kinverify as kv_
+
+    data = Path("src/kinverify/data/paper_coordinate_measurements.csv").resolve()
+    gauge = Path("src/kinverify/data/paper_gauge_study.csv").resolve()
+    monkeypatch.chdir(tmp_path)                   # the inputs now lie outside the folder
+    monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)
+    for out in ("a", "b"):
+        run_json(capsys, "verify", data, "--gauge", gauge, "--out", out)
+    a, b = Path("a/results.json").read_bytes(), Path("b/results.json").read_bytes()
+    assert a == b and str(tmp_path) not in a.decode() and str(data.parent) not in a.decode()
+    doc = json.loads(a)
+    t = doc["traceability"]
+    assert t["sha256"]["data"] == hashlib.sha256(data.read_bytes()).hexdigest()
+    assert t["sha256"]["gauge"] == hashlib.sha256(gauge.read_bytes()).hexdigest()
+    default = kv_.device_file_text(kv_.load_mechanism(None)).encode()
+    assert t["sha256"]["device"] == hashlib.sha256(default).hexdigest()
+    assert t["date"] is None and t["kinverify"] == kv_.__version__
+    run_json(capsys, "verify", data, "--out", "c", "--date", "2026-12-14")
+    assert json.loads(Path("c/results.json").read_text())["traceability"]["date"] == "2026-12-14"
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1765670400")
+    run_json(capsys, "verify", data, "--out", "d")
+    assert json.loads(Path("d/results.json").read_text())["traceability"]["date"] == "2025-12-14"
+    code, _, err = run(capsys, "verify", data, "--out", "e", "--date", "14/12/2026")
+    assert code == 2 and "YYYY-MM-DD" in err

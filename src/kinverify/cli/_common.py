@@ -29,6 +29,7 @@ __all__ = [
     "json_option",
     "names_option",
     "nonempty_path",
+    "shown_path",
     "split_names",
 ]
 
@@ -52,6 +53,18 @@ class FloatRange(click.FloatRange):
         if v != v:   # NaN
             self.fail(f"{value!r} is not a number", param, ctx)
         return v
+
+
+def shown_path(label: str) -> str:
+    """A path as results.json may show it: relative to the working folder when inside it,
+    else its name (never an absolute path)."""
+    p = Path(label)
+    if not p.is_absolute():
+        return label
+    try:
+        return str(p.relative_to(Path.cwd()))
+    except ValueError:
+        return p.name
 
 
 def nonempty_path(value: str, flag: str) -> Path:

@@ -10,7 +10,15 @@ from rich.table import Table
 
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ..formatting import number, p_value
-from ._common import FloatRange, console, device_note, device_option, emit_json, json_option
+from ._common import (
+    FloatRange,
+    console,
+    device_note,
+    device_option,
+    emit_json,
+    json_option,
+    shown_path,
+)
 
 _data_argument = click.argument("data", required=False, default=None,
                                 type=click.Path(dir_okay=False, path_type=Path))
@@ -80,7 +88,10 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
     path = data or example_path(COORDINATES_FILE)
     mech = load_mechanism(device_file)
     locks = tuple(x.strip() for x in lock.split(",") if x.strip())
-    prediction = predicted_campaign(load_measurements(path, inputs=mech.inputs), mech)
+    import dataclasses
+
+    m = load_measurements(path, inputs=mech.inputs)
+    prediction = predicted_campaign(dataclasses.replace(m, source=shown_path(m.source)), mech)
     a = run_analysis(prediction.campaign, alpha=alpha, coverage=coverage,
                      confidence=confidence, lock=locks, scale=scale)
     if as_json:

@@ -17,6 +17,7 @@ from ._common import (
     emit_json,
     json_option,
     names_option,
+    shown_path,
     split_names,
 )
 
@@ -50,6 +51,9 @@ from ._common import (
 @click.option("--fail-on-reject", is_flag=True,
               help="Exit 1 when the verdict is FAIL (for scripted acceptance; a completed "
                    "report exits 0 otherwise).")
+@click.option("--date", default=None, metavar="YYYY-MM-DD",
+              help="The report's date (default: SOURCE_DATE_EPOCH's day, else none: the same "
+                   "inputs give byte-identical output).")
 @click.option("--db", default=None, metavar="FILE|URL",
               help="Instead of DATA: a campaign store (with --campaign ID); its device "
                    "version unless --device.")
@@ -59,7 +63,7 @@ from ._common import (
 def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None, out: Path,
            alpha: float, pdf: bool, with_calibration: bool, instrument_sigma: float | None,
            fix: tuple[str, ...], free: tuple[str, ...], tolerance: float | None,
-           fail_on_reject: bool, db: str | None, campaign_id: int | None,
+           fail_on_reject: bool, date: str | None, db: str | None, campaign_id: int | None,
            as_json: bool) -> None:
     """The main job: verify the kinematics against a measurement campaign, write the report.
 
@@ -70,6 +74,8 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
 
     Example: kinverify verify --db line3.db --campaign 1
     """
+    import dataclasses
+
     from rich.progress import Progress, SpinnerColumn, TextColumn
 
     from ..campaign.files import load_gauge_study, load_measurements
@@ -107,11 +113,14 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     if fail_on_reject and acceptance is None:
         raise click.UsageError("--fail-on-reject needs a tolerance (--tolerance MM or the "
                                "device file's [acceptance] table)")
+    trace = _traceability(data, gauge_path, device_file, date,
+                          None if db is None or device_file is not None else info.device_sha256)
+    m = dataclasses.replace(m, source=shown_path(m.source))
     labels: dict[str, Any] = {
-        "data_label": data_label,
-        "gauge_label": (str(gauge_file) if gauge_file else
+        "data_label": shown_path(data_label),
+        "gauge_label": (shown_path(str(gauge_file)) if gauge_file else
                         f"embedded example: {GAUGE_FILE} (paper Table 1)" if gauge_path else None),
-        "device_label": f"{mech.name}" + (f" ({device_file})" if device_file else
+        "device_label": f"{mech.name}" + (f" ({shown_path(str(device_file))})" if device_file else
                                           " (the campaign's version)" if db else " (built-in)"),
     }
     err = Console(stderr=True)
@@ -129,7 +138,8 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
             raise click.UsageError("--instrument-sigma, --fix and --free need --calibrate")
         report = build_report(m, mech, out, gauge=gauge, alpha=alpha,
                               progress=lambda s: bar.update(task, description=f"verify: {s}"),
-                              calibration=cal, acceptance=acceptance, **labels)
+                              calibration=cal, acceptance=acceptance, traceability=trace,
+                              **labels)
         pdf_path = None
         if pdf:
             bar.update(task, description="verify: printing to PDF")
@@ -180,6 +190,34 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                f"{out / 'figures'}" + (f", {pdf_path}" if pdf_path else ""))
     if rejected:
         raise click.exceptions.Exit(1)
+
+
+def _traceability(data: Path | None, gauge: Path | None, device_file: Path | None,
+                  date: str | None, device_sha256: str | None) -> dict[str, Any]:
+    from_store = device_sha256 is not None
+    """SHA-256 of every input file and of the device file, the kinverify version and the
+    date (``--date``, else SOURCE_DATE_EPOCH's day, else none)."""
+    import os
+
+    from .._version import __version__
+    from ..calibration.export import calibration_date, sha256_of
+    from ..device_file import device_source_text
+    from ..examples import COORDINATES_FILE, example_path
+
+    if date is not None or "SOURCE_DATE_EPOCH" in os.environ:
+        day: str | None = calibration_date(date)
+    else:
+        day = None
+    if device_sha256 is None:
+        import hashlib
+
+        device_sha256 = hashlib.sha256(device_source_text(device_file).encode()).hexdigest()
+    files: dict[str, str | None] = {
+        "data": None if from_store else sha256_of(data if data is not None
+                                                  else example_path(COORDINATES_FILE))}
+    files["gauge"] = sha256_of(gauge) if gauge is not None else None
+    files["device"] = device_sha256
+    return {"kinverify": __version__, "date": day, "sha256": files}
 
 
 def _acceptance(mech: Any, tolerance: float | None, device_file: Path | None) -> Any:

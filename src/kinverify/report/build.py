@@ -162,7 +162,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  gauge: GaugeStudy | None = None, data_label: str, gauge_label: str | None,
                  device_label: str, alpha: float = 0.01, progress: Progress | None = None,
                  calibration: Calibration | None = None,
-                 acceptance: Acceptance | None = None) -> Report:
+                 acceptance: Acceptance | None = None,
+                 traceability: dict[str, Any] | None = None) -> Report:
     """Analyse a campaign and write the report folder.
 
     Parameters
@@ -181,6 +182,9 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         Called with the name of each step as it starts.
     calibration : Calibration, optional
         A calibration of the device on this campaign: the report gains its section.
+    traceability : dict, optional
+        SHA-256 of the inputs, the kinverify version and the date (``results.json``'s
+        ``traceability``).
     acceptance : Acceptance, optional
         The tolerance (and AP/RP limits) to judge the device by: the report opens with the
         verdict (:mod:`kinverify.verification.acceptance`).
@@ -199,6 +203,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     doc = results_document(a, mech, ws, gres, data_label=data_label, gauge_label=gauge_label,
                            device_label=device_label, prediction=prediction,
                            calibration=calibration, uncertainty=unc)
+    doc["traceability"] = traceability
     doc["verdict"] = (None if acceptance is None else
                       verdict_of(prediction.campaign, a, unc, acceptance).as_dict())
     from .figures._save import figure_bytes
