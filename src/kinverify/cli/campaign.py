@@ -42,6 +42,20 @@ def _text(value: str | None, flag: str) -> str | None:
     return value
 
 
+session_options = [
+    click.option("--from", "source", type=click.Path(dir_okay=False, allow_dash=True,
+                                                     path_type=Path), default=None,
+                 help="Readings, one 'x y z' line each, from a file or - (stdin), for an "
+                      "automated instrument (default: typed at a prompt)."),
+    click.option("--gross", type=FloatRange(0, 1e4, min_open=True), default=5.0,
+                 show_default=True, metavar="MM",
+                 help="A reading farther than this from the prediction asks for a repeat."),
+    click.option("--repeat", type=FloatRange(0, 1e4, min_open=True), default=0.5,
+                 show_default=True, metavar="MM",
+                 help="A repeat within this of a gross reading confirms it."),
+]
+
+
 def _with(options: list[Any]) -> Any:
     def wrap(f: Any) -> Any:
         for option in reversed(options):
@@ -260,16 +274,7 @@ def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
 @campaign_option
 @_with(who_options)
 @device_option
-@click.option("--from", "source", type=click.Path(dir_okay=False, allow_dash=True,
-                                                  path_type=Path), default=None,
-              help="Readings, one 'x y z' line each, from a file or - (stdin), for an "
-                   "automated instrument (default: typed at a prompt).")
-@click.option("--gross", type=FloatRange(0, 1e4, min_open=True), default=5.0,
-              show_default=True, metavar="MM",
-              help="A reading farther than this from the prediction asks for a repeat.")
-@click.option("--repeat", type=FloatRange(0, 1e4, min_open=True), default=0.5,
-              show_default=True, metavar="MM",
-              help="A repeat within this of a gross reading confirms it.")
+@_with(session_options)
 def measure(db: str, campaign_id: int, operator: str | None, instrument: str | None,
             serial: str, certificate: str, instrument_u: float | None,
             device_file: Path | None, source: Path | None, gross: float,
@@ -289,13 +294,7 @@ def measure(db: str, campaign_id: int, operator: str | None, instrument: str | N
 @campaign_option
 @_with(who_options)
 @device_option
-@click.option("--from", "source", type=click.Path(dir_okay=False, allow_dash=True,
-                                                  path_type=Path), default=None,
-              help="Readings from a file or - (stdin) (default: typed at a prompt).")
-@click.option("--gross", type=FloatRange(0, 1e4, min_open=True), default=5.0,
-              show_default=True, metavar="MM", help="As for measure.")
-@click.option("--repeat", type=FloatRange(0, 1e4, min_open=True), default=0.5,
-              show_default=True, metavar="MM", help="As for measure.")
+@_with(session_options)
 def resume(db: str, campaign_id: int, operator: str | None, instrument: str | None,
            serial: str, certificate: str, instrument_u: float | None,
            device_file: Path | None, source: Path | None, gross: float,

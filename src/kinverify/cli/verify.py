@@ -201,6 +201,7 @@ def _traceability(data: Path | None, gauge: Path | None, device_file: Path | Non
 
     from .._version import __version__
     from ..calibration.export import calibration_date, sha256_of
+    from ..campaign.store.ledger import device_sha256 as store_sha256
     from ..device_file import device_source_text
     from ..examples import COORDINATES_FILE, example_path
 
@@ -209,9 +210,7 @@ def _traceability(data: Path | None, gauge: Path | None, device_file: Path | Non
     else:
         day = None
     if device_sha256 is None:
-        import hashlib
-
-        device_sha256 = hashlib.sha256(device_source_text(device_file).encode()).hexdigest()
+        device_sha256 = store_sha256(device_source_text(device_file))
     files: dict[str, str | None] = {
         "data": None if from_store else sha256_of(data if data is not None
                                                   else example_path(COORDINATES_FILE))}

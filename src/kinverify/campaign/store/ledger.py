@@ -357,7 +357,6 @@ def measurement_set(engine: Engine, campaign_id: int) -> MeasurementSet:
         Nothing measured yet.
     """
     info = campaign_info(engine, campaign_id)
-    later = aliased(observations)
     with engine.connect() as conn:
         rows = conn.execute(
             select(planned.c.run_order, planned.c.point, planned.c.role, planned.c.replicate,
@@ -366,8 +365,7 @@ def measurement_set(engine: Engine, campaign_id: int) -> MeasurementSet:
                    observations.c.measured_x, observations.c.measured_y,
                    observations.c.measured_z)
             .join(observations, observations.c.planned_id == planned.c.id)
-            .where(planned.c.campaign_id == campaign_id,
-                   ~exists().where(later.c.supersedes_id == observations.c.id))
+            .where(planned.c.campaign_id == campaign_id, _current_clause())
             .order_by(planned.c.run_order)).all()
     if not rows:
         raise StoreError(f"campaign {campaign_id} has no measurement yet ({info.planned} "
