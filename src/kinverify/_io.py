@@ -13,7 +13,8 @@ from pathlib import Path
 
 from .errors import WriteError
 
-__all__ = ["atomic_write_bytes", "atomic_write_text"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "current_umask",
+           "os_error_reason"]
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
@@ -35,9 +36,9 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as e:
-        raise WriteError(str(path), _reason(e, path)) from None
+        raise WriteError(str(path), os_error_reason(e, path)) from None
     try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
+        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp makes 0600; give the usual permissions
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -45,14 +46,14 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         os.replace(tmp, path)
     except OSError as e:
         Path(tmp).unlink(missing_ok=True)
-        raise WriteError(str(path), _reason(e, path)) from None
+        raise WriteError(str(path), os_error_reason(e, path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
 
 
-def _reason(e: OSError, path: Path) -> str:
+def os_error_reason(e: OSError, path: Path) -> str:
     """The OS error in words, naming the offending ancestor when it is not the path itself."""
     for parent in path.parents:
         if parent.is_file():
@@ -64,7 +65,8 @@ def _reason(e: OSError, path: Path) -> str:
     return reason
 
 
-def _umask() -> int:
+def current_umask() -> int:
+    """The process's file-mode creation mask."""
     mask = os.umask(0)
     os.umask(mask)
     return mask

@@ -31,6 +31,7 @@ __all__ = [
     "PathOutsideWorkspaceError",
     "PdfError",
     "RapidSyntaxError",
+    "ReportBusyError",
     "SchemaVersionError",
     "SingularPostureError",
     "StoreError",
@@ -328,6 +329,10 @@ class WriteError(KinverifyError, OSError):
 
 
 # ------------------------------------------------------------------ the report
+class ReportBusyError(KinverifyError, RuntimeError):
+    """Another kinverify run is writing the same report folder now."""
+
+
 class PdfError(KinverifyError, RuntimeError):
     """The report could not be printed to PDF: no Chromium on PATH, or Chromium failed."""
 

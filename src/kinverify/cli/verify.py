@@ -80,7 +80,6 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
 
     from ..campaign.files import load_gauge_study, load_measurements
     from ..report import build_report
-    from ..report.pdf import print_pdf
 
     if (db is None) != (campaign_id is None):
         raise click.UsageError("--db and --campaign go together")
@@ -139,11 +138,8 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
         report = build_report(m, mech, out, gauge=gauge, alpha=alpha,
                               progress=lambda s: bar.update(task, description=f"verify: {s}"),
                               calibration=cal, acceptance=acceptance, traceability=trace,
-                              **labels)
-        pdf_path = None
-        if pdf:
-            bar.update(task, description="verify: printing to PDF")
-            pdf_path = print_pdf(report.html, out / "report.pdf")
+                              pdf=pdf, **labels)
+        pdf_path = report.pdf
     s = report.document["summary"]
     notes = report.document["device_notes"]
     verdict = report.document["verdict"]

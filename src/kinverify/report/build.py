@@ -7,9 +7,11 @@
   ``kinverify analyze --json``), byte-identical for the same inputs (:mod:`.document`);
 - ``report.html``: one self-contained page (figures inlined as PNG, no script, no fetch;
   :mod:`.html`);
-- ``figures/*.png`` and ``figures/*.svg``.
+- ``figures/*.png`` and ``figures/*.svg``;
+- ``report.pdf`` on request (headless Chromium, :mod:`.pdf`).
 
-Every file is written atomically.
+The folder is all one run or untouched (:mod:`.folder`): the run writes a fresh folder beside
+it and swaps it in whole at the end.
 """
 
 from __future__ import annotations
@@ -33,7 +35,9 @@ from ..verification.acceptance import Acceptance, Verdict, decide
 from ..verification.analysis import Analysis, analyze
 from ..verification.stats.gauge import gauge_study
 from .document import first_observations, results_document
+from .folder import report_folder
 from .html import render_html
+from .pdf import print_pdf, require_chromium
 
 __all__ = ["Report", "build_report"]
 
@@ -50,6 +54,7 @@ class Report:
     figures: dict[str, Path]
     document: dict[str, Any]
     analysis: Analysis
+    pdf: Path | None = None
 
 
 def _outline_in_frame(ws: PlanarWorkspace, mech: PlanarMechanism, a: Analysis
@@ -163,7 +168,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  device_label: str, alpha: float = 0.01, progress: Progress | None = None,
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
-                 traceability: dict[str, Any] | None = None) -> Report:
+                 traceability: dict[str, Any] | None = None, pdf: bool = False) -> Report:
     """Analyse a campaign and write the report folder.
 
     Parameters
@@ -172,7 +177,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     mech : PlanarMechanism
         The device the campaign verifies.
     out : path
-        Folder to write into (created if missing).
+        The report's folder: replaced whole when the run ends, untouched if it fails
+        (:func:`.folder.report_folder`, which says what it refuses).
     gauge : GaugeStudy, optional
     data_label, gauge_label, device_label : str
         How the inputs are named in the report.
@@ -188,9 +194,13 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     acceptance : Acceptance, optional
         The tolerance (and AP/RP limits) to judge the device by: the report opens with the
         verdict (:mod:`kinverify.verification.acceptance`).
+    pdf : bool
+        Also print the page to ``report.pdf`` (needs Chromium: :func:`.pdf.print_pdf`).
     """
     step = progress or (lambda _s: None)
     out = Path(out)
+    if pdf:
+        require_chromium()   # before the work, not after it
     step("gauge study")
     gres = gauge_study(gauge) if gauge is not None else None
     step("statistics")
@@ -208,21 +218,26 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                       verdict_of(prediction.campaign, a, unc, acceptance).as_dict())
     from .figures._save import figure_bytes
 
-    figs = {}
-    images = {}
     drawn = _figures(a, mech, ws) | _uncertainty_figures(unc, mech, ws, prediction.campaign)
     if calibration is not None:
         drawn |= _calibration_figures(calibration)
-    for name, (caption, fig) in drawn.items():
-        step(f"figure {name}")
-        png = figure_bytes(fig, "png")
-        figs[name] = atomic_write_bytes(out / "figures" / f"{name}.png", png)
-        atomic_write_bytes(out / "figures" / f"{name}.svg", figure_bytes(fig, "svg"))
-        images[name] = {"caption": caption, "src": "data:image/png;base64,"
-                        + base64.b64encode(png).decode("ascii")}
-    doc["figures"] = {k: f"figures/{k}.png" for k in figs}
-    step("report")
-    results = atomic_write_text(out / "results.json",
-                                json.dumps(doc, indent=2, allow_nan=False) + "\n")
-    page = atomic_write_text(out / "report.html", render_html(doc, images))
-    return Report(out, page, results, figs, doc, a)
+    doc["figures"] = {k: f"figures/{k}.png" for k in drawn}
+    with report_folder(out) as work:
+        images = {}
+        for name, (caption, fig) in drawn.items():
+            step(f"figure {name}")
+            png = figure_bytes(fig, "png")
+            atomic_write_bytes(work / "figures" / f"{name}.png", png)
+            atomic_write_bytes(work / "figures" / f"{name}.svg", figure_bytes(fig, "svg"))
+            images[name] = {"caption": caption, "src": "data:image/png;base64,"
+                            + base64.b64encode(png).decode("ascii")}
+        step("report")
+        atomic_write_text(work / "results.json",
+                          json.dumps(doc, indent=2, allow_nan=False) + "\n")
+        atomic_write_text(work / "report.html", render_html(doc, images))
+        if pdf:
+            step("printing to PDF")
+            print_pdf(work / "report.html", work / "report.pdf")
+    figs = {k: out / "figures" / f"{k}.png" for k in drawn}
+    return Report(out, out / "report.html", out / "results.json", figs, doc, a,
+                  out / "report.pdf" if pdf else None)

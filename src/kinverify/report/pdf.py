@@ -10,7 +10,7 @@ from pathlib import Path
 from .._io import atomic_write_bytes
 from ..errors import PdfError
 
-__all__ = ["chromium", "print_pdf"]
+__all__ = ["chromium", "print_pdf", "require_chromium"]
 
 
 def chromium() -> str | None:
@@ -22,6 +22,21 @@ def chromium() -> str | None:
     return None
 
 
+def require_chromium() -> str:
+    """The Chromium to print with.
+
+    Raises
+    ------
+    PdfError
+        None on PATH.
+    """
+    exe = chromium()
+    if exe is None:
+        raise PdfError("--pdf needs Chromium (chromium or google-chrome on PATH); none found: "
+                       "install it (Debian: apt-get install chromium)")
+    return exe
+
+
 def print_pdf(html: Path, pdf: Path) -> Path:
     """Print a page to PDF with headless Chromium, atomically.
 
@@ -30,10 +45,7 @@ def print_pdf(html: Path, pdf: Path) -> Path:
     PdfError
         Without Chromium, or when Chromium fails (its last line of output is quoted).
     """
-    exe = chromium()
-    if exe is None:
-        raise PdfError("--pdf needs Chromium (chromium or google-chrome on PATH); none found: "
-                       "install it (Debian: apt-get install chromium)")
+    exe = require_chromium()
     with tempfile.TemporaryDirectory() as tmp:
         target = Path(tmp) / "report.pdf"
         cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
