@@ -72,7 +72,7 @@ def test_analyze_json_keys(capsys):
     assert set(d["error"]) >= {"mean", "min", "max", "range"}
     assert d["error"]["range"] == pytest.approx(1.882, abs=5e-4)
     for term in ("const", "x", "z"):
-        assert set(d["regression"]["terms"][term]) == {"coef", "se", "t", "p"}
+        assert set(d["regression"]["terms"][term]) == {"coef", "se", "t", "p", "ci", "vif"}
     assert d["regression"]["s"] == pytest.approx(0.160285, abs=1e-6)
     assert d["regression"]["r_squared"] == pytest.approx(0.917, abs=5e-4)
     for row in ("A", "B", "AB", "curvature", "error"):

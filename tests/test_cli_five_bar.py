@@ -133,8 +133,9 @@ def test_verify_the_five_bar_campaign(capsys, tmp_path):
     doc = json.loads((out / "results.json").read_text())
     assert doc["device"]["kind"] == "five_bar" and doc["analysis"]["n"] == 25
     assert set(doc["figures"]) == {"workspace", "error_order", "normal_probability",
-                                   "residuals_vs_fits", "error_vectors", "point_spread",
-                                   "effects", "error_map", "uncertainty_map",
+                                   "residual_plots", "error_vectors", "point_spread",
+                                   "effects", "effects_pareto", "effects_normal",
+                                   "error_map", "uncertainty_map",
                                    "uncertainty_budget", "uncertainty_ellipses"}
     cmd = doc["commands"]
     assert cmd["frame"] == "device" and [c["name"] for c in cmd["inputs"]] == ["q1", "q2"]

@@ -16,9 +16,10 @@ from clitools import run
 from kinverify.campaign.records import MeasurementSet
 from kinverify.cli import main
 
-EXPECTED_FIGURES = {"workspace", "error_order", "normal_probability", "residuals_vs_fits",
-                    "error_vectors", "point_spread", "effects", "error_map", "uncertainty_map",
-                    "uncertainty_budget", "uncertainty_ellipses"}
+EXPECTED_FIGURES = {"workspace", "error_order", "normal_probability", "residual_plots",
+                    "error_vectors", "point_spread", "effects", "effects_pareto",
+                    "effects_normal", "error_map", "uncertainty_map", "uncertainty_budget",
+                    "uncertainty_ellipses"}
 
 
 @pytest.fixture(scope="module")

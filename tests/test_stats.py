@@ -8,7 +8,7 @@ from scipy import stats
 
 from kinverify.campaign.files import load_gauge_study, load_measurements
 from kinverify.campaign.records import MeasurementSet
-from kinverify.errors import NotFactorialError
+from kinverify.errors import InvalidInputError, NotFactorialError
 from kinverify.examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from kinverify.verification.stats.descriptive import describe
 from kinverify.verification.stats.factorial import analyze_factorial, design_from_data
@@ -221,3 +221,102 @@ def test_tolerance_bound_covers_what_it_says():
     z99 = stats.norm.ppf(0.99)
     hits = [upper_tolerance_bound(rng.normal(0, 1, 25)).bound >= z99 for _ in range(4000)]
     assert 0.94 < np.mean(hits) < 0.96
+
+
+def _regression_data(seed: int, reps: int = 3):
+    rng = np.random.default_rng(seed)
+    x = np.repeat(rng.uniform(-30, 30, 7), reps)
+    z = np.repeat(rng.uniform(-40, 40, 7), reps)
+    y = 1.0 + 0.02 * x - 0.01 * z + 0.002 * x * z + 0.05 * rng.standard_normal(x.size)
+    return x, z, y
+
+
+def test_regression_minitab_extras_rederived():
+    """Confidence intervals, VIF, the ANOVA, lack of fit and the unusual observations, each
+    recomputed from the normal equations without statsmodels."""
+    from scipy import stats as st
+
+    from kinverify.verification.stats.regression import regress
+
+    x, z, y = _regression_data(3)
+    r = regress(y, {"x": x, "z": z}, confidence=0.9)
+    X = np.column_stack([np.ones_like(x), x, z])
+    beta, *_ = np.linalg.lstsq(X, y, rcond=None)
+    resid = y - X @ beta
+    n, p = X.shape
+    mse = resid @ resid / (n - p)
+    cov = mse * np.linalg.inv(X.T @ X)
+    tq = st.t.ppf(0.95, n - p)
+    for i, k in enumerate(["const", "x", "z"]):
+        lo, hi = r.terms[k].ci
+        assert (lo, hi) == pytest.approx((beta[i] - tq * np.sqrt(cov[i, i]),
+                                          beta[i] + tq * np.sqrt(cov[i, i])), rel=1e-9)
+        assert (lo > 0 or hi < 0) == (r.terms[k].p < 0.1)   # excludes 0 iff significant
+    r2_xz = 1 - np.sum((x - np.polyval(np.polyfit(z, x, 1), z)) ** 2) / np.sum((x - x.mean())**2)
+    assert r.terms["x"].vif == pytest.approx(1 / (1 - r2_xz), rel=1e-9)
+    assert r.terms["z"].vif == pytest.approx(r.terms["x"].vif, rel=1e-9)   # two predictors
+    a = r.anova
+    assert a["regression"].ss + a["error"].ss == pytest.approx(a["total"].ss, rel=1e-12)
+    assert a["regression"].f == pytest.approx(r.f, rel=1e-9)
+    # pure error: the scatter of the 3 replicates of each of the 7 settings
+    cells = y.reshape(7, 3)
+    ss_pe = float(np.sum((cells - cells.mean(axis=1, keepdims=True)) ** 2))
+    assert a["pure_error"].ss == pytest.approx(ss_pe, rel=1e-9) and a["pure_error"].df == 14
+    assert a["lack_of_fit"].df == 7 - 3
+    f_lof = ((a["error"].ss - ss_pe) / 4) / (ss_pe / 14)
+    assert a["lack_of_fit"].f == pytest.approx(f_lof, rel=1e-9)
+    assert a["lack_of_fit"].p == pytest.approx(st.f.sf(f_lof, 4, 14), rel=1e-9)
+    assert a["lack_of_fit"].p < 0.01     # the x*z term the plane lacks
+    h = np.einsum("ij,jk,ik->i", X, np.linalg.inv(X.T @ X), X)
+    std = resid / np.sqrt(mse * (1 - h))
+    flagged = {i for i in range(n) if abs(std[i]) > 2 or h[i] > 3 * p / n}
+    assert {u.index for u in r.unusual} == flagged
+    assert r.equation("error").startswith(f"error = {beta[0]:.4g} ")
+
+
+def test_regression_without_replicates_has_no_lack_of_fit_and_flags_leverage():
+    from kinverify.verification.stats.regression import regress
+
+    x = np.array([0.0, 1, 2, 3, 4, 5, 6, 7, 8, 40])     # one far point: high leverage
+    y = 2 * x + np.array([0.1, -0.1, 0.05, 0, -0.05, 0.1, -0.1, 0.02, 0.3, 0])
+    r = regress(y, {"x": x})
+    assert "lack_of_fit" not in r.anova and r.terms["x"].vif == 1.0
+    far = [u for u in r.unusual if u.index == 9]
+    assert far and "X" in far[0].flags
+
+
+@pytest.mark.parametrize("case", ["collinear", "constant response"])
+def test_regression_refuses_what_it_cannot_fit(case):
+    from kinverify.verification.stats.regression import regress
+
+    x = np.arange(10.0)
+    preds = {"x": x, "z": 2 * x + 1} if case == "collinear" else {"x": x}
+    y = np.ones(10) if case == "constant response" else x ** 2
+    with pytest.raises(InvalidInputError, match="collinear" if case == "collinear"
+                       else "does not vary"):
+        regress(y, preds)
+
+
+def test_the_effects_figures_draw_the_factorial_t_values():
+    """The Pareto chart's bars are |t| of A, B, AB, its line t(1 - alpha/2, error df); the
+    normal plot marks as significant exactly the effects beyond that line."""
+    from kinverify.report.figures import effects_normal_figure, effects_pareto_figure
+
+    m = load_measurements(example_path(COORDINATES_FILE))
+    from kinverify.verification.analysis import analyze
+
+    f = analyze(m).factorial
+    assert f is not None
+    fig = effects_pareto_figure(f, 0.01, {})
+    ax = fig.axes[0]
+    widths = sorted(b.get_width() for b in ax.patches)
+    assert widths == pytest.approx(sorted(abs(f.coefficients[k].t) for k in ("A", "B", "AB")))
+    crit = stats.t.ppf(0.995, f.rows["error"].df)
+    assert [ln.get_xdata()[0] for ln in ax.lines] == pytest.approx([crit])
+    red = [b for b in ax.patches if b.get_facecolor()[:3] == pytest.approx((0.839, 0.153, 0.157),
+                                                                          abs=1e-3)]
+    assert len(red) == sum(abs(f.coefficients[k].t) > crit for k in ("A", "B", "AB")) == 2
+    nfig = effects_normal_figure(f, 0.01, {})
+    squares = [ln for ln in nfig.axes[0].lines if ln.get_marker() == "s"]
+    assert sorted(float(ln.get_xdata()[0]) for ln in squares) == pytest.approx(
+        sorted(f.coefficients[k].t for k in ("A", "B")))

@@ -33,8 +33,9 @@ __all__ = [
     "split_names",
 ]
 
-# Tables keep their shape when piped: 120 columns unless a terminal says otherwise.
-console = Console(highlight=False, width=None if sys.stdout.isatty() else 120)
+# Tables keep their shape when piped: 120 columns unless a terminal says otherwise; lines of
+# text are never hard-wrapped (a long path stays whole: the terminal or the pager wraps).
+console = Console(highlight=False, width=None if sys.stdout.isatty() else 120, soft_wrap=True)
 
 device_option = click.option(
     "--device", "device_file", type=click.Path(dir_okay=False, path_type=Path), default=None,

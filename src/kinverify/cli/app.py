@@ -1,7 +1,8 @@
 """The ``kinverify`` group: every command registered here, explicitly, and the entry point.
 
 Bad input of any kind ends in one line on stderr, ``kinverify: error: ...``, and exit code 2,
-never a traceback.
+never a traceback; a bug of kinverify's own ends in one ``kinverify: internal error: ...`` line
+and exit code 3.
 """
 
 from __future__ import annotations
@@ -77,4 +78,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "fewer points, samples or figures")
     except RecursionError:
         return fail("the input is nested too deeply to read")
+    except Exception as e:  # a bug of kinverify's, not the user's: still one line, no traceback
+        click.echo(f"kinverify: internal error: {type(e).__name__}: {' '.join(str(e).split())} "
+                   "(a bug: please report it with the command line)", err=True)
+        return 3
     return 0

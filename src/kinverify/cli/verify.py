@@ -153,7 +153,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                                     if report.document["uncertainty"] else None),
                     "calibration": ({"verdict": cal.verdict, "gain": cal.gain,
                                      "estimated": list(cal.estimated)} if cal else None),
-                    "verdict": verdict})
+                    "instrument": report.document["instrument"], "verdict": verdict})
         if rejected:
             raise click.exceptions.Exit(1)
         return
@@ -174,6 +174,9 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     console.print(f"  tolerance bound: 99% of errors below {s['tolerance_bound']:.3f} mm "
                "(95% confidence)")
     console.print(f"  {report.document['analysis']['nominal_from']['note']}")
+    instrument = report.document["instrument"]
+    if instrument is not None:
+        console.print(f"  instrument: {'; '.join(instrument['sentences'])}", markup=False)
     unc = report.document["uncertainty"]
     if unc is not None:
         console.print(f"  uncertainty: {unc['conclusion']}")

@@ -33,6 +33,7 @@ from ..mechanism import PlanarMechanism, PlanarWorkspace
 from ..uncertainty.campaign import CampaignUncertainty, campaign_uncertainty, observation_U
 from ..verification.acceptance import Acceptance, Verdict, decide
 from ..verification.analysis import Analysis, analyze
+from ..verification.instrument import assess_instrument
 from ..verification.stats.gauge import gauge_study
 from .document import first_observations, results_document
 from .folder import report_folder
@@ -91,8 +92,9 @@ def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace
                                      "the Anderson-Darling test (the paper's Fig. 13).",
                                      fg.normal_probability_figure(a.normality))
     if a.regression is not None:
-        out["residuals_vs_fits"] = ("Residuals of the regression against its fitted values.",
-                                    fg.residuals_vs_fits_figure(a.regression))
+        out["residual_plots"] = ("The regression's residuals four ways (Minitab's four-in-one): "
+                                 "normal probability, versus fits, histogram, versus order.",
+                                 fg.residual_plots_figure(a.regression, m.order))
     out["error_vectors"] = ("Error vector of every observation, nominal to measured, in the "
                             "mechanism's plane (scaled as shown), with the mean out-of-plane "
                             "error per point.", fg.error_vectors_figure(a, outline))
@@ -100,9 +102,18 @@ def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace
     if a.factorial is not None:
         out["effects"] = ("Main effects (with the centre point) and the interaction plot.",
                           fg.effects_figure(a.factorial))
-    if a.regression is not None and len(a.predictors) >= 2:
-        out["error_map"] = ("The regression's predicted error over the workspace.",
-                            fg.error_map_figure(a, outline))
+        labels = {k: a.term_label(k) for k in ("A", "B", "AB")}
+        out["effects_pareto"] = ("Pareto chart of the standardized effects: an effect whose "
+                                 "bar crosses the dashed line is significant at alpha.",
+                                 fg.effects_pareto_figure(a.factorial, a.alpha, labels))
+        out["effects_normal"] = ("Normal plot of the standardized effects: effects that are "
+                                 "noise lie near the line; significant ones (red) stand off.",
+                                 fg.effects_normal_figure(a.factorial, a.alpha, labels))
+    if (a.regression is not None and len(a.predictors) >= 2
+            and fg.measured_hull(a) is not None):
+        out["error_map"] = ("The regression's predicted error over the measured region only "
+                            "(the convex hull of the campaign's points: beyond it the model "
+                            "extrapolates), floored at 0.", fg.error_map_figure(a, outline))
     return out
 
 
@@ -216,6 +227,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     doc["traceability"] = traceability
     doc["verdict"] = (None if acceptance is None else
                       verdict_of(prediction.campaign, a, unc, acceptance).as_dict())
+    doc["instrument"] = (None if gres is None else assess_instrument(
+        gres, a.error, None if acceptance is None else acceptance.max_position_error).as_dict())
     from .figures._save import figure_bytes
 
     drawn = _figures(a, mech, ws) | _uncertainty_figures(unc, mech, ws, prediction.campaign)

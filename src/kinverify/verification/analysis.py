@@ -53,6 +53,7 @@ class Analysis:
     tolerance: ToleranceBound
     notes: dict[str, str]
     conclusions: tuple[str, ...]
+    error_normality: Normality | None = None
 
     def term_label(self, key: str) -> str:
         """How a factorial term is named for people: ``A (x)``, ``AB (x x z)``, ``curvature``."""
@@ -73,7 +74,8 @@ class Analysis:
             return [self.term_label(k) for k, p in p_of.items()
                     if p is not None and p < self.alpha]
         if self.regression is not None:
-            return [k for k in self.predictors if self.regression.terms[k].p < self.alpha]
+            return [k for k in self.regression.predictors
+                    if self.regression.terms[k].p < self.alpha]
         return []
 
     @property
@@ -82,6 +84,16 @@ class Analysis:
         i = int(np.argmax(self.error))
         return self.measurements.point[i], int(self.measurements.replicate[i]), float(
             self.error[i])
+
+    def _regression_dict(self) -> dict | None:
+        """The regression's document, each unusual observation with its point and replicate."""
+        if self.regression is None:
+            return None
+        doc = self.regression.as_dict()
+        m = self.measurements
+        for u in doc["unusual"]["observations"]:
+            u["point"], u["replicate"] = m.point[u["index"]], int(m.replicate[u["index"]])
+        return doc
 
     def as_dict(self) -> dict:
         """Every number, JSON-ready (the document of ``kinverify analyze --json``)."""
@@ -102,7 +114,7 @@ class Analysis:
                  "measured": m.measured[i].tolist(), "delta": comp[i].tolist(),
                  "error": float(self.error[i])} for i in range(len(m))],
             "predictors": list(self.predictors),
-            "regression": self.regression.as_dict() if self.regression else None,
+            "regression": self._regression_dict(),
             "factorial": self.factorial.as_dict() if self.factorial else None,
             "anderson_darling": self.normality.as_dict() if self.normality else None,
             "iso9283": {p: v.as_dict() for p, v in self.iso.items()} if self.iso else None,
@@ -110,7 +122,11 @@ class Analysis:
                              | {"deviations": self.registration.deviations(
                                  self.measurements.point)} if self.registration else None),
             "tolerance_bound": self.tolerance.bound,
-            "tolerance": self.tolerance.as_dict(),
+            "tolerance": self.tolerance.as_dict() | {
+                "normality_of_errors": (None if self.error_normality is None else
+                                        {"a2": self.error_normality.a2,
+                                         "p": self.error_normality.p,
+                                         "normal": self.error_normality.p >= self.alpha})},
             "notes": self.notes,
             "conclusions": list(self.conclusions),
         }
@@ -129,20 +145,20 @@ def _conclusions(a: Analysis) -> tuple[str, ...]:
         f"below {s.range:.3f} mm.")
     if a.regression is not None:
         r = a.regression
-        sig = [k for k in a.predictors if r.terms[k].p < a.alpha]
+        sig = [k for k in r.predictors if r.terms[k].p < a.alpha]
         terms = ", ".join(f"{k}: {r.terms[k].coef:+.4g} mm/mm ({p_clause(r.terms[k].p)})"
-                          for k in a.predictors)
+                          for k in r.predictors)
         lo = m.nominal.min(axis=0)
         hi = m.nominal.max(axis=0)
         corners = np.array(np.meshgrid(*[[lo[AXES.index(k)], hi[AXES.index(k)]]
-                                         for k in a.predictors])).reshape(len(a.predictors), -1)
-        pred = r.predict(**{k: corners[i] for i, k in enumerate(a.predictors)})
+                                         for k in r.predictors])).reshape(len(r.predictors), -1)
+        pred = r.predict(**{k: corners[i] for i, k in enumerate(r.predictors)})
         j = int(np.argmax(pred))
-        where = ", ".join(f"{k} = {corners[i, j]:.1f}" for i, k in enumerate(a.predictors))
+        where = ", ".join(f"{k} = {corners[i, j]:.1f}" for i, k in enumerate(r.predictors))
         verdict = (f"the error depends on position: {', '.join(sig)} significant at alpha = "
                    f"{a.alpha:g}" if sig else f"no coordinate is significant at alpha = "
                    f"{a.alpha:g}")
-        out.append(f"Regression of the error on the nominal {', '.join(a.predictors)} "
+        out.append(f"Regression of the error on the nominal {', '.join(r.predictors)} "
                    f"(R-sq {r.r_squared:.1%}, R-sq(pred) {r.r_squared_pred:.1%}, S = "
                    f"{r.s:.4f} mm): {terms}; {verdict}. The fitted error is largest, "
                    f"{pred[j]:.3f} mm, at the corner of the measured region where {where} mm.")
@@ -175,9 +191,10 @@ def _conclusions(a: Analysis) -> tuple[str, ...]:
     if a.normality is not None:
         nm = a.normality
         out.append(f"Anderson-Darling test of the regression residuals: A^2 = {nm.a2:.3f}, "
-                   f"{p_clause(nm.p)}: " + ("no evidence against normality at 0.05."
-                                          if nm.p >= 0.05 else
-                                          "the residuals are not normal at 0.05."))
+                   f"{p_clause(nm.p)}: " + (f"no evidence against normality at alpha = "
+                                          f"{a.alpha:g}." if nm.p >= a.alpha else
+                                          f"the residuals are not normal at alpha = "
+                                          f"{a.alpha:g}."))
     if a.registration is not None:
         g = a.registration
         angle, axis = g.angle_axis
@@ -204,12 +221,36 @@ def _conclusions(a: Analysis) -> tuple[str, ...]:
     tb = a.tolerance
     pooled = (" It pools all positions, and the error depends on position: it bounds the "
               "campaign's mix of points, not any one point." if a.regression is not None and any(
-                  a.regression.terms[k].p < a.alpha for k in a.predictors) else "")
+                  a.regression.terms[k].p < a.alpha for k in a.regression.predictors) else "")
+    en = a.error_normality
+    if en is None:
+        normal = (" The bound assumes normal errors, "
+                  + a.notes.get("normality_of_errors", "not tested") + ".")
+    elif en.p >= a.alpha:
+        normal = (f" The bound assumes normal errors: Anderson-Darling on the errors, A^2 = "
+                  f"{en.a2:.3f}, {p_clause(en.p)}: no evidence against normality at alpha = "
+                  f"{a.alpha:g}.")
+    else:
+        normal = (f" The bound assumes normal errors, and they are not (Anderson-Darling on "
+                  f"the errors, A^2 = {en.a2:.3f}, {p_clause(en.p)}, at alpha = {a.alpha:g}): "
+                  "read the bound as indicative only; the observed maximum is the "
+                  "distribution-free bound.")
     out.append(f"With {tb.confidence:.0%} confidence, {tb.coverage:.0%} of errors lie below "
                f"{tb.bound:.3f} mm (normal tolerance bound, k = {tb.k:.3f}, n = {tb.n}); the "
                f"observed maximum {tb.maximum:.3f} mm covers {tb.coverage:.0%} with only "
-               f"{tb.maximum_confidence:.0%} confidence.{pooled}")
+               f"{tb.maximum_confidence:.0%} confidence.{pooled}{normal}")
     return tuple(out)
+
+
+def _independent_axes(m: MeasurementSet, varying: tuple[str, ...]) -> tuple[str, ...]:
+    """The varying nominal axes, without any that is a linear function of those before it."""
+    keep: list[str] = []
+    for axis in varying:
+        cols = m.nominal[:, [AXES.index(a) for a in (*keep, axis)]]
+        centred = (cols - cols.mean(axis=0)) / np.ptp(cols, axis=0)
+        if np.linalg.matrix_rank(centred, tol=1e-9 * np.sqrt(len(m))) == len(keep) + 1:
+            keep.append(axis)
+    return tuple(keep)
 
 
 def analyze(m: MeasurementSet, *, alpha: float = 0.01, coverage: float = 0.99,
@@ -237,8 +278,15 @@ def analyze(m: MeasurementSet, *, alpha: float = 0.01, coverage: float = 0.99,
     notes: dict[str, str] = {}
     varying = tuple(a for k, a in enumerate(AXES) if np.ptp(m.nominal[:, k]) > 0)
     regression = normality = factorial = iso = registration = None
+    independent = _independent_axes(m, varying)
+    if independent != varying:
+        dropped = [a for a in varying if a not in independent]
+        notes["collinear"] = (f"{', '.join(dropped)} left out of the regression: over this "
+                              f"campaign it is a linear function of {', '.join(independent)} "
+                              "(the points lie on a line or a plane through the axes)")
     try:
-        regression = regress(error, {a: m.nominal[:, AXES.index(a)] for a in varying})
+        regression = regress(error, {a: m.nominal[:, AXES.index(a)] for a in independent},
+                             confidence=1.0 - alpha)
     except KinverifyError as e:
         notes["regression"] = f"not computed: {e}"
     if regression is not None:
@@ -264,8 +312,16 @@ def analyze(m: MeasurementSet, *, alpha: float = 0.01, coverage: float = 0.99,
         registration = register(m.nominal, m.measured, scale=scale, lock=lock)
     except KinverifyError as e:
         notes["registration"] = f"not computed: {e}"
+    error_normality = None
+    if np.ptp(error) > 0:
+        try:
+            error_normality = anderson_darling(error)
+        except KinverifyError as e:
+            notes["normality_of_errors"] = f"not tested: {e}"
+    else:
+        notes["normality_of_errors"] = "not tested: every error is the same"
     partial = Analysis(m, alpha, error, describe(error), varying, regression, factorial,
                        normality, iso, registration,
                        upper_tolerance_bound(error, coverage=coverage, confidence=confidence),
-                       notes, ())
+                       notes, (), error_normality)
     return dataclasses.replace(partial, conclusions=_conclusions(partial))

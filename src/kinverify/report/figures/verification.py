@@ -9,23 +9,21 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
 from ...campaign.records import AXES
 from ...verification.analysis import Analysis
 from ...verification.stats.factorial import Factorial
 from ...verification.stats.normality import Normality
-from ...verification.stats.regression import Regression
 
 __all__ = [
     "effects_figure",
     "error_map_figure",
     "error_order_figure",
     "error_vectors_figure",
+    "measured_hull",
     "normal_probability_figure",
     "point_spread_figure",
-    "residuals_vs_fits_figure",
 ]
 
 _COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
@@ -77,19 +75,6 @@ def normal_probability_figure(nm: Normality) -> Figure:
             transform=ax.transAxes, va="top", fontsize=9,
             bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"})
     ax.legend(loc="lower right", fontsize=8)
-    ax.grid(alpha=0.3)
-    return fig
-
-
-def residuals_vs_fits_figure(r: Regression) -> Figure:
-    """Residuals of the regression against its fitted values."""
-    fig = Figure(figsize=(6, 4), layout="constrained")
-    ax = fig.subplots()
-    ax.plot(r.fitted, r.residuals, "o", color="tab:blue")
-    ax.axhline(0.0, color="k", lw=1)
-    ax.set_xlabel("fitted error (mm)")
-    ax.set_ylabel("residual (mm)")
-    ax.set_title(f"Residuals versus fits (S = {r.s:.4f} mm)")
     ax.grid(alpha=0.3)
     return fig
 
@@ -192,30 +177,54 @@ def effects_figure(f: Factorial) -> Figure:
     return fig
 
 
+def measured_hull(a: Analysis) -> NDArray[np.float64] | None:
+    """The convex hull of the campaign's nominal points in its plane, (K, 2) counter-clockwise
+    in the campaign's frame, mm; None when the points do not span an area (fewer than three,
+    or all on one line), where a map of the regression would be all extrapolation."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    i, j = _plane_axes(a)
+    pts = np.unique(a.measurements.nominal[:, [i, j]], axis=0)
+    if len(pts) < 3:
+        return None
+    try:
+        hull = ConvexHull(pts)
+    except QhullError:
+        return None
+    span = float(np.ptp(pts, axis=0).max())
+    if hull.volume <= 1e-9 * span**2:
+        return None
+    return np.asarray(pts[hull.vertices], dtype=np.float64)
+
+
 def error_map_figure(a: Analysis, outline: NDArray[np.float64] | None = None) -> Figure:
-    """The regression's predicted error as a map over the plane (inside the workspace if given)."""
+    """The regression's predicted error over the measured region only (the convex hull of the
+    campaign's points, edges drawn smooth by clipping, not by masking a grid), floored at 0
+    (an error is a length: a negative prediction is the model's, not the device's); the
+    workspace outline, if given, for context."""
+    from matplotlib.patches import Polygon
+
     r = a.regression
-    assert r is not None and len(a.predictors) >= 2
+    hull = measured_hull(a)
+    assert r is not None and len(a.predictors) >= 2 and hull is not None
     m = a.measurements
     i, j = _plane_axes(a)
-    pts = outline if outline is not None else m.nominal[:, [i, j]]
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    pad = 0.05 * (hi - lo)
-    gx, gz = np.meshgrid(np.linspace(lo[0] - pad[0], hi[0] + pad[0], 120),
-                         np.linspace(lo[1] - pad[1], hi[1] + pad[1], 120))
+    lo, hi = hull.min(axis=0), hull.max(axis=0)
+    gx, gz = np.meshgrid(np.linspace(lo[0], hi[0], 160), np.linspace(lo[1], hi[1], 160))
     names = list(a.predictors)
     values = {names[0]: gx, names[1]: gz}
     for extra in names[2:]:
         values[extra] = np.full_like(gx, m.nominal[:, AXES.index(extra)].mean())
-    pred = r.predict(**values)
-    if outline is not None:
-        inside = MplPath(outline).contains_points(np.column_stack([gx.ravel(), gz.ravel()]))
-        pred = np.where(inside.reshape(gx.shape), pred, np.nan)
+    pred = np.maximum(r.predict(**values), 0.0)
     fig = Figure(figsize=(7, 6), layout="constrained")
     ax = fig.subplots()
+    region = Polygon(hull, closed=True, fill=False, ec="k", lw=1.0, label="measured region")
+    ax.add_patch(region)
     cs = ax.contourf(gx, gz, pred, levels=14, cmap="viridis")
-    ax.contour(gx, gz, pred, levels=cs.levels, colors="k", linewidths=0.3)
-    fig.colorbar(cs, ax=ax, label="predicted position error (mm)")
+    lines = ax.contour(gx, gz, pred, levels=cs.levels, colors="k", linewidths=0.3)
+    cs.set_clip_path(region)
+    lines.set_clip_path(region)
+    fig.colorbar(cs, ax=ax, label="predicted position error (mm, floored at 0)")
     _outline(ax, outline)
     for p in m.points:
         k = m.indices(p)
@@ -227,6 +236,5 @@ def error_map_figure(a: Analysis, outline: NDArray[np.float64] | None = None) ->
     ax.set_xlabel(f"{AXES[i]} ({m.frame} frame, mm)")
     ax.set_ylabel(f"{AXES[j]} ({m.frame} frame, mm)")
     ax.set_title("Regression's predicted error (labels: measured mean error, mm)")
-    if outline is not None:
-        ax.legend(fontsize=8, loc="lower left")
+    ax.legend(fontsize=8, loc="lower left")
     return fig

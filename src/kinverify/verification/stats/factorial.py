@@ -20,10 +20,10 @@ import dataclasses
 import numpy as np
 import statsmodels.api as sm
 from numpy.typing import NDArray
-from scipy import stats
 
 from ...campaign.records import MeasurementSet
 from ...errors import NotFactorialError
+from .anova import AnovaRow, anova_row, lack_of_fit
 
 __all__ = ["AnovaRow", "Factorial", "FactorialDesign", "NotFactorialError", "analyze_factorial",
            "design_from_data"]
@@ -105,17 +105,6 @@ def design_from_data(m: MeasurementSet, factors: tuple[str, str] = ("x", "z")) -
 
 
 @dataclasses.dataclass(frozen=True)
-class AnovaRow:
-    """One ANOVA row: degrees of freedom, adjusted SS and MS, F and p (None where not tested)."""
-
-    df: int
-    ss: float
-    ms: float
-    f: float | None
-    p: float | None
-
-
-@dataclasses.dataclass(frozen=True)
 class CodedCoefficient:
     effect: float | None
     coef: float
@@ -156,14 +145,6 @@ class Factorial:
             "cell_means": {f"{a:+d},{b:+d}": v for (a, b), v in self.cell_means.items()},
             "center_mean": self.center_mean,
         }
-
-
-def _row(ss: float, df: int, mse: float | None, df_e: int) -> AnovaRow:
-    ms = ss / df
-    if mse is None or mse <= 0 or df_e <= 0:
-        return AnovaRow(df, ss, ms, None, None)
-    f = ms / mse
-    return AnovaRow(df, ss, ms, f, float(stats.f.sf(f, df, df_e)))
 
 
 def analyze_factorial(y: NDArray[np.float64], design: FactorialDesign, *,
@@ -212,12 +193,12 @@ def analyze_factorial(y: NDArray[np.float64], design: FactorialDesign, *,
             r[i, pos[k]] = 1.0
         ft = fit.f_test(r)
         ss = float(np.squeeze(ft.fvalue)) * len(keys) * mse
-        return _row(ss, len(keys), mse, df_e)
+        return anova_row(ss, len(keys), mse, df_e)
 
     rows: dict[str, AnovaRow] = {}
     sst = float(np.sum((yv - yv.mean()) ** 2))
     sse = float(fit.ssr)
-    rows["model"] = _row(sst - sse, X.shape[1] - 1, mse, df_e)
+    rows["model"] = anova_row(sst - sse, X.shape[1] - 1, mse, df_e)
     for label, keys in (("linear", ["A", "B"]), ("A", ["A"]), ("B", ["B"]),
                         ("interaction", ["AB"]), ("AB", ["AB"]), ("curvature", ["ct_pt"])):
         row = group(keys)
@@ -225,16 +206,11 @@ def analyze_factorial(y: NDArray[np.float64], design: FactorialDesign, *,
             rows[label] = row
     rows["error"] = AnovaRow(df_e, sse, mse, None, None)
     # pure error: replicates at identical design points (cells of (a, b, centre))
+    settings = np.column_stack([design.a, design.b, design.center]).astype(np.float64)
+    rows |= lack_of_fit(yv, settings, sse, df_e)
     cells: dict[tuple[float, float, bool], list[float]] = {}
     for a, b, c, v in zip(design.a, design.b, design.center, yv, strict=True):
         cells.setdefault((a, b, bool(c)), []).append(float(v))
-    ss_pe = sum(float(np.sum((np.array(v) - np.mean(v)) ** 2)) for v in cells.values())
-    df_pe = sum(len(v) - 1 for v in cells.values())
-    df_lof = df_e - df_pe
-    if df_lof > 0 and df_pe > 0:
-        ms_pe = ss_pe / df_pe
-        rows["lack_of_fit"] = _row(sse - ss_pe, df_lof, ms_pe, df_pe)
-        rows["pure_error"] = AnovaRow(df_pe, ss_pe, ms_pe, None, None)
     rows["total"] = AnovaRow(n - 1, sst, sst / (n - 1), None, None)
 
     coefs = {}

@@ -1,8 +1,18 @@
 """Least-squares regression of a response on predictors, as Minitab's Regression reports it.
 
-Per term: coefficient, standard error, t and p; for the fit: S (the residual standard
-deviation), R-sq, R-sq(adj) and R-sq(pred), the last from the PRESS statistic
-(leave-one-out residuals e_i / (1 - h_ii)). Fitted with statsmodels OLS.
+- Per term: coefficient, standard error, t, p, its confidence interval (at ``confidence``:
+  the interval excludes 0 exactly when p < 1 - confidence) and, per predictor, the variance
+  inflation factor VIF = 1 / (1 - R_j^2) (statsmodels).
+- The regression equation in the predictors' own (uncoded) units.
+- The analysis of variance: the regression's overall F test, each predictor's adjusted SS
+  (t^2 MSE, one degree of freedom), the error and, for replicated data, its split into lack of
+  fit and pure error (:func:`.anova.lack_of_fit`), and the total.
+- The fit: S (the residual standard deviation), R-sq, R-sq(adj) and R-sq(pred), the last from
+  the PRESS statistic (leave-one-out residuals e_i / (1 - h_ii)).
+- Unusual observations as Minitab flags them: a standardized residual e_i / (S sqrt(1 - h_ii))
+  beyond 2 in magnitude ("R"), a leverage h_ii above 3p/n (or 0.99; "X").
+
+Fitted with statsmodels OLS.
 """
 
 from __future__ import annotations
@@ -14,18 +24,40 @@ import statsmodels.api as sm
 from numpy.typing import ArrayLike, NDArray
 
 from ...errors import InvalidInputError
+from .anova import AnovaRow, anova_row, lack_of_fit
 
-__all__ = ["Regression", "Term", "regress"]
+__all__ = ["Regression", "Term", "Unusual", "regress"]
+
+#: Minitab's limits for an unusual observation: |standardized residual| and leverage factor.
+LARGE_RESIDUAL = 2.0
+LEVERAGE_FACTOR = 3.0
 
 
 @dataclasses.dataclass(frozen=True)
 class Term:
-    """One term of a regression: coefficient, standard error, t and p."""
+    """One term of a regression: coefficient, standard error, t, p, the coefficient's
+    confidence interval and (a predictor's, not the constant's) VIF."""
 
     coef: float
     se: float
     t: float
     p: float
+    ci: tuple[float, float] = (float("nan"), float("nan"))
+    vif: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Unusual:
+    """An observation Minitab would list as unusual: ``flags`` "R" (large standardized
+    residual), "X" (high leverage) or both; ``index`` into the regression's data."""
+
+    index: int
+    response: float
+    fit: float
+    residual: float
+    standardized: float
+    leverage: float
+    flags: str
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,10 +72,18 @@ class Regression:
         Residual standard deviation sqrt(SSE / (n - p)), units of the response.
     r_squared, r_squared_adj, r_squared_pred : float
         As fractions (Minitab prints them in %).
-    fitted, residuals, leverage : ndarray, shape (n,)
+    fitted, residuals, leverage, standardized : ndarray, shape (n,)
+        ``standardized``: the residuals over S sqrt(1 - h_ii).
     f, f_p : float
         The regression's overall F test.
     df_resid : int
+    confidence : float
+        Of the coefficients' intervals.
+    anova : dict of str -> AnovaRow
+        ``regression``, one row per predictor, ``error``, ``lack_of_fit`` and ``pure_error``
+        (replicated data with lack-of-fit degrees of freedom only), ``total``.
+    unusual : tuple of Unusual
+        In the order of the data.
     """
 
     terms: dict[str, Term]
@@ -57,6 +97,20 @@ class Regression:
     f: float
     f_p: float
     df_resid: int
+    confidence: float = 0.95
+    anova: dict[str, AnovaRow] = dataclasses.field(default_factory=dict)
+    standardized: NDArray[np.float64] = dataclasses.field(
+        default_factory=lambda: np.zeros(0))
+    unusual: tuple[Unusual, ...] = ()
+
+    #: results.json lists at most this many unusual observations (the largest |standardized
+    #: residual| first); the count is always complete.
+    UNUSUAL_SHOWN = 100
+
+    @property
+    def predictors(self) -> tuple[str, ...]:
+        """The predictors' names, in the order of the model (the constant excluded)."""
+        return tuple(k for k in self.terms if k != "const")
 
     def equation(self, response: str = "y", digits: int = 4) -> str:
         """The fitted equation in words, e.g. "error = 1.184 - 0.01647 x - 0.007122 z"."""
@@ -75,27 +129,42 @@ class Regression:
         return np.asarray(out, dtype=np.float64)
 
     def as_dict(self) -> dict:
-        """The fit as a JSON-ready dict."""
+        """The fit as a JSON-ready dict (at most :attr:`UNUSUAL_SHOWN` unusual observations,
+        the largest standardized residuals first, with their total count)."""
+        shown = sorted(self.unusual, key=lambda u: -abs(u.standardized))[:self.UNUSUAL_SHOWN]
         return {
-            "terms": {k: dataclasses.asdict(v) for k, v in self.terms.items()},
+            "equation": self.equation("error"),
+            "terms": {k: dataclasses.asdict(v) | {"ci": list(v.ci)}
+                      for k, v in self.terms.items()},
+            "confidence": self.confidence,
             "s": self.s, "r_squared": self.r_squared, "r_squared_adj": self.r_squared_adj,
             "r_squared_pred": self.r_squared_pred, "f": self.f, "f_p": self.f_p,
             "df_resid": self.df_resid,
+            "anova": {k: dataclasses.asdict(v) for k, v in self.anova.items()},
+            "unusual": {"count": len(self.unusual),
+                        "large_residual": sum("R" in u.flags for u in self.unusual),
+                        "high_leverage": sum("X" in u.flags for u in self.unusual),
+                        "observations": [dataclasses.asdict(u) for u in
+                                         sorted(shown, key=lambda u: u.index)]},
         }
 
 
-def regress(y: ArrayLike, predictors: dict[str, ArrayLike]) -> Regression:
+def regress(y: ArrayLike, predictors: dict[str, ArrayLike], *,
+            confidence: float = 0.95) -> Regression:
     """Fit ``y = const + sum(b_k * x_k)`` by ordinary least squares.
 
     Parameters
     ----------
     y : array_like, shape (n,)
     predictors : dict of name -> array_like, shape (n,)
+    confidence : float
+        Of the coefficients' confidence intervals, in (0, 1).
 
     Raises
     ------
     InvalidInputError
-        Too few observations for the terms, non-finite data, or a predictor that does not vary.
+        Too few observations for the terms, non-finite data, a predictor that does not vary,
+        or predictors that are linear functions of one another (collinear).
     """
     yv = np.asarray(y, dtype=np.float64).ravel()
     names = list(predictors)
@@ -112,15 +181,61 @@ def regress(y: ArrayLike, predictors: dict[str, ArrayLike]) -> Regression:
     for k, c in zip(names, cols, strict=True):
         if np.ptp(c) == 0:
             raise InvalidInputError(f"predictor {k} does not vary (all {c[0]:g})", name=k)
-    X = sm.add_constant(np.column_stack(cols), has_constant="add")
+    if np.ptp(yv) == 0:
+        raise InvalidInputError(f"the response does not vary (all {yv[0]:g}): there is no "
+                                "variation to explain", name="y")
+    if not 0.0 < confidence < 1.0:
+        raise InvalidInputError(f"confidence must lie in (0, 1), got {confidence}",
+                                name="confidence")
+    settings = np.column_stack(cols)
+    centred = (settings - settings.mean(axis=0)) / np.ptp(settings, axis=0)
+    if np.linalg.matrix_rank(centred, tol=1e-9 * np.sqrt(n)) < len(names):
+        raise InvalidInputError(f"the predictors {', '.join(names)} are collinear over the "
+                                "data (a linear function of one another): regress on fewer",
+                                name="predictors")
+    X = sm.add_constant(settings, has_constant="add")
     fit = sm.OLS(yv, X).fit()
-    h = fit.get_influence().hat_matrix_diag
-    press = float(np.sum((fit.resid / (1.0 - h)) ** 2))
+    h = np.asarray(fit.get_influence().hat_matrix_diag, dtype=np.float64)
+    resid = np.asarray(fit.resid, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        press = float(np.sum((resid / (1.0 - h)) ** 2))
+        s_fit = float(np.sqrt(fit.mse_resid))
+        std = resid / (s_fit * np.sqrt(np.clip(1.0 - h, 0.0, None)))
+    std = np.where(np.isfinite(std), std, 0.0)
     sst = float(np.sum((yv - yv.mean()) ** 2))
+    ci = np.asarray(fit.conf_int(alpha=1.0 - confidence), dtype=np.float64)
+    vif = _vif(X)
     terms = {k: Term(float(fit.params[i]), float(fit.bse[i]), float(fit.tvalues[i]),
-                     float(fit.pvalues[i])) for i, k in enumerate(["const", *names])}
+                     float(fit.pvalues[i]), (float(ci[i, 0]), float(ci[i, 1])),
+                     None if i == 0 else vif[i - 1])
+             for i, k in enumerate(["const", *names])}
+    mse, df_e, sse = float(fit.mse_resid), int(fit.df_resid), float(fit.ssr)
+    anova = {"regression": anova_row(sst - sse, p - 1, mse, df_e)}
+    for k in names:
+        anova[k] = anova_row(terms[k].t ** 2 * mse, 1, mse, df_e)
+    anova["error"] = AnovaRow(df_e, sse, mse, None, None)
+    anova |= lack_of_fit(yv, settings, sse, df_e)
+    anova["total"] = AnovaRow(n - 1, sst, sst / (n - 1), None, None)
+    fitted = np.asarray(fit.fittedvalues, dtype=np.float64)
+    high = min(LEVERAGE_FACTOR * p / n, 0.99)
+    flagged = np.flatnonzero((np.abs(std) > LARGE_RESIDUAL) | (h > high))
+    unusual = tuple(Unusual(int(i), float(yv[i]), float(fitted[i]), float(resid[i]),
+                            float(std[i]), float(h[i]),
+                            ("R" if abs(std[i]) > LARGE_RESIDUAL else "")
+                            + ("X" if h[i] > high else "")) for i in flagged)
     return Regression(
-        terms=terms, s=float(np.sqrt(fit.mse_resid)), r_squared=float(fit.rsquared),
-        r_squared_adj=float(fit.rsquared_adj), r_squared_pred=1.0 - press / sst,
-        fitted=np.asarray(fit.fittedvalues), residuals=np.asarray(fit.resid), leverage=h,
-        f=float(fit.fvalue), f_p=float(fit.f_pvalue), df_resid=int(fit.df_resid))
+        terms=terms, s=s_fit, r_squared=float(fit.rsquared),
+        r_squared_adj=float(fit.rsquared_adj),
+        r_squared_pred=1.0 - press / sst,
+        fitted=fitted, residuals=resid, leverage=h,
+        f=float(fit.fvalue), f_p=float(fit.f_pvalue), df_resid=df_e, confidence=confidence,
+        anova=anova, standardized=std, unusual=unusual)
+
+
+def _vif(X: NDArray[np.float64]) -> list[float]:
+    """Each predictor's variance inflation factor (columns 1.. of a design with a constant)."""
+    from statsmodels.stats.outliers_influence import variance_inflation_factor
+
+    if X.shape[1] == 2:
+        return [1.0]
+    return [float(variance_inflation_factor(X, j)) for j in range(1, X.shape[1])]
