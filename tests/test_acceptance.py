@@ -79,14 +79,14 @@ def test_the_verdict_on_the_paper_data(capsys, tmp_path):
     """The paper's campaign (largest error 2.315 mm) with its gauge study: 3.5 mm passes,
     2.5 mm cannot be decided for the two largest errors, 1 mm fails; --fail-on-reject exits 1
     on FAIL only; the verdict opens the report and is in results.json."""
-    doc = run_json(capsys, "verify", "--tolerance", "3.5", "--out", tmp_path / "a")
+    doc = run_json(capsys, "verify", "--tolerance", "3.5", "--out-dir", tmp_path / "a")
     assert doc["verdict"]["outcome"] == "PASS"
-    mid = run_json(capsys, "verify", "--tolerance", "2.5", "--out", tmp_path / "b")["verdict"]
+    mid = run_json(capsys, "verify", "--tolerance", "2.5", "--out-dir", tmp_path / "b")["verdict"]
     assert mid["outcome"] == "NOT DECIDED" and mid["observations"]["undecided"] == 2
-    code, out, _ = run(capsys, "verify", "--tolerance", "1", "--fail-on-reject", "--out",
+    code, out, _ = run(capsys, "verify", "--tolerance", "1", "--fail-on-reject", "--out-dir",
                        tmp_path / "c")
     assert code == 1 and "verdict: FAIL" in out
-    assert run(capsys, "verify", "--tolerance", "3.5", "--fail-on-reject", "--out",
+    assert run(capsys, "verify", "--tolerance", "3.5", "--fail-on-reject", "--out-dir",
                tmp_path / "d")[0] == 0
     html = (tmp_path / "c" / "report.html").read_text()
     assert html.index('id="verdict"') < html.index('id="summary"') and ">FAIL<" in html
@@ -94,7 +94,7 @@ def test_the_verdict_on_the_paper_data(capsys, tmp_path):
     assert results["verdict"]["outcome"] == "FAIL"
     worst = max(results["verdict"]["points"], key=lambda p: p["max_error"])
     assert worst["point"] == "8" and worst["max_error"] == pytest.approx(2.315, abs=5e-4)
-    code, _, err = run(capsys, "verify", "--fail-on-reject", "--out", tmp_path / "e")
+    code, _, err = run(capsys, "verify", "--fail-on-reject", "--out-dir", tmp_path / "e")
     assert code == 2 and "needs a tolerance" in err
 
 
@@ -109,16 +109,16 @@ def test_the_device_files_acceptance_table(tmp_path, capsys):
     assert kv.load_mechanism(again).acceptance_table == mech.acceptance_table
     assert mech.with_parameters(mech.parameters.to_vector()).acceptance_table == \
         mech.acceptance_table
-    v = run_json(capsys, "verify", "--device", good, "--out", tmp_path / "r")["verdict"]
+    v = run_json(capsys, "verify", "--device", good, "--out-dir", tmp_path / "r")["verdict"]
     assert v["acceptance"]["source"].endswith("[acceptance]") and v["acceptance"]["rp_mm"] == 0.5
-    v = run_json(capsys, "verify", "--device", good, "--tolerance", "1", "--out",
+    v = run_json(capsys, "verify", "--device", good, "--tolerance", "1", "--out-dir",
                  tmp_path / "r2")["verdict"]
     assert v["acceptance"]["max_position_error_mm"] == 1.0 and v["outcome"] == "FAIL"
     for body, message in (("max_position_error_mm = -1", "length in"),
                           ("max_error = 2", "unknown key"), ("ap_mm = 1", "is required")):
         bad = tmp_path / "bad.toml"
         bad.write_text(text + f"\n[acceptance]\n{body}\n")
-        code, _, err = run(capsys, "verify", "--device", bad, "--out", tmp_path / "x")
+        code, _, err = run(capsys, "verify", "--device", bad, "--out-dir", tmp_path / "x")
         assert code == 2 and message in err and err.count("\n") == 1, err
 
 
@@ -129,7 +129,7 @@ def test_a_campaign_of_one_point_still_gets_its_report(tmp_path, capsys):
     rows = [x for x in text.splitlines() if not x.startswith("#")]
     one = tmp_path / "one.csv"
     one.write_text("\n".join([rows[0], *[r for r in rows[1:] if r.split(",")[0] == "6"]]) + "\n")
-    doc = run_json(capsys, "verify", one, "--tolerance", "3", "--out", tmp_path / "r")
+    doc = run_json(capsys, "verify", one, "--tolerance", "3", "--out-dir", tmp_path / "r")
     assert doc["verdict"]["outcome"] == "PASS"
     results = json.loads((tmp_path / "r" / "results.json").read_text())
     assert "nothing to regress" in results["analysis"]["notes"]["regression"]
@@ -161,7 +161,7 @@ def test_per_point_deviations_after_the_best_fit(capsys, tmp_path):
     assert devs["0"]["deviation"] == pytest.approx(
         float(np.linalg.norm(reg.residuals[:3].mean(axis=0))))
     assert devs["0"]["deviation"] == max(d["deviation"] for d in devs.values())
-    run_json(capsys, "verify", "--out", tmp_path / "r")
+    run_json(capsys, "verify", "--out-dir", tmp_path / "r")
     results = json.loads((tmp_path / "r" / "results.json").read_text())
     g = results["analysis"]["registration"]
     assert [d["point"] for d in g["deviations"]] == ["6", "7", "8", "9", "10"]
@@ -182,7 +182,7 @@ def test_results_are_traceable_and_reproducible(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)                   # the inputs now lie outside the folder
     monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)
     for out in ("a", "b"):
-        run_json(capsys, "verify", data, "--gauge", gauge, "--out", out)
+        run_json(capsys, "verify", data, "--gauge", gauge, "--out-dir", out)
     a, b = Path("a/results.json").read_bytes(), Path("b/results.json").read_bytes()
     assert a == b and str(tmp_path) not in a.decode() and str(data.parent) not in a.decode()
     doc = json.loads(a)
@@ -192,10 +192,10 @@ def test_results_are_traceable_and_reproducible(tmp_path, monkeypatch, capsys):
     default = kv_.device_file_text(kv_.load_mechanism(None)).encode()
     assert t["sha256"]["device"] == hashlib.sha256(default).hexdigest()
     assert t["date"] is None and t["kinverify"] == kv_.__version__
-    run_json(capsys, "verify", data, "--out", "c", "--date", "2026-12-14")
+    run_json(capsys, "verify", data, "--out-dir", "c", "--date", "2026-12-14")
     assert json.loads(Path("c/results.json").read_text())["traceability"]["date"] == "2026-12-14"
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "1765670400")
-    run_json(capsys, "verify", data, "--out", "d")
+    run_json(capsys, "verify", data, "--out-dir", "d")
     assert json.loads(Path("d/results.json").read_text())["traceability"]["date"] == "2025-12-14"
-    code, _, err = run(capsys, "verify", data, "--out", "e", "--date", "14/12/2026")
+    code, _, err = run(capsys, "verify", data, "--out-dir", "e", "--date", "14/12/2026")
     assert code == 2 and "YYYY-MM-DD" in err

@@ -201,7 +201,7 @@ def test_a_file_that_is_not_utf8_is_one_line(capsys, tmp_path):
     bad = tmp_path / "latin1.csv"
     bad.write_bytes(JC_CAMPAIGN.read_bytes().replace(b"D-optimal", b"D-\xe9ptimal", 1))
     for args in (["calibrate", bad, "--instrument-sigma", "0.01"], ["analyze", bad],
-                 ["verify", bad, "--out", tmp_path / "r"],
+                 ["verify", bad, "--out-dir", tmp_path / "r"],
                  ["calibrate", JC_CAMPAIGN, "--gauge", bad]):
         code, _, err = run(capsys, *args)
         assert code == 2 and "not UTF-8" in err and err.count("\n") == 1, args
@@ -321,7 +321,7 @@ def test_the_prediction_says_which_nominal_is_used():
 
 
 def test_verify_reports_the_prediction(capsys, tmp_path):
-    doc = run_json(capsys, "verify", FB_CAMPAIGN, "--device", FIVE_BAR, "--out", tmp_path / "r")
+    doc = run_json(capsys, "verify", FB_CAMPAIGN, "--device", FIVE_BAR, "--out-dir", tmp_path / "r")
     results = (tmp_path / "r" / "results.json").read_text()
     assert '"source": "device"' in results and doc["summary"]["mean_error"] > 0
     html = (tmp_path / "r" / "report.html").read_text()
@@ -331,7 +331,7 @@ def test_verify_reports_the_prediction(capsys, tmp_path):
 def test_verify_calibrate_adds_the_calibration_section(capsys, tmp_path):
     out = tmp_path / "r"
     doc = run_json(capsys, "verify", JC_CAMPAIGN, "--calibrate", "--instrument-sigma", "0.01",
-                   "--out", out)
+                   "--out-dir", out)
     assert doc["calibration"]["gain"] is True and "L2" in doc["calibration"]["estimated"]
     import json
 
@@ -348,7 +348,7 @@ def test_verify_calibrate_adds_the_calibration_section(capsys, tmp_path):
                  "Held-out comparison", "leave-one-point-out, 36 folds"):
         assert text in html, text
     # without --calibrate: no section, and its options are refused alone
-    code, _, err = run(capsys, "verify", JC_CAMPAIGN, "--fix", "R", "--out", tmp_path / "s")
+    code, _, err = run(capsys, "verify", JC_CAMPAIGN, "--fix", "R", "--out-dir", tmp_path / "s")
     assert code == 2 and "need --calibrate" in err
 
 
@@ -356,7 +356,7 @@ def test_an_angle_parameter_is_shown_in_degrees_in_the_report(capsys, tmp_path):
     import json
 
     run_json(capsys, "verify", FB_CAMPAIGN, "--device", FIVE_BAR, "--calibrate",
-             "--instrument-sigma", "0.02", "--out", tmp_path / "r")
+             "--instrument-sigma", "0.02", "--out-dir", tmp_path / "r")
     results = json.loads((tmp_path / "r" / "results.json").read_text())
     p = results["calibration"]["parameters"]["q2_offset"]
     assert p["display"]["unit"] == "deg"

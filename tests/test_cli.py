@@ -112,7 +112,7 @@ def test_console_script_exit_code():
     ["workspace", "--out", "{file}/ws.png"],
     ["design", "--out", "{file}/plan.csv"],
     ["plan", "--joint", "-2,-9", "--out", "{file}/sp.csv"],
-    ["verify", "--out", "{file}/report"],
+    ["verify", "--out-dir", "{file}/report"],
     ["frame", "--x1", "0,0,0", "--x2", "10,0,0", "--y1", "0,10,0", "--rapid-out", "{file}/w.mod"],
 ])
 def test_an_unwritable_output_is_one_line_not_a_traceback(capsys, tmp_path, args):

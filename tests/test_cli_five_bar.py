@@ -128,7 +128,7 @@ def test_plan_a_five_bar_path(capsys, tmp_path):
 
 def test_verify_the_five_bar_campaign(capsys, tmp_path):
     out = tmp_path / "report"
-    code, _, err = run(capsys, "verify", CAMPAIGN, "--device", DEVICE, "--out", out)
+    code, _, err = run(capsys, "verify", CAMPAIGN, "--device", DEVICE, "--out-dir", out)
     assert code == 0, err
     doc = json.loads((out / "results.json").read_text())
     assert doc["device"]["kind"] == "five_bar" and doc["analysis"]["n"] == 25

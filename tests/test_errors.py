@@ -47,6 +47,7 @@ EXAMPLES = {
         "too fast", sample=12, time=0.012, actuator=1, quantity="speed", value=120.0,
         limit=100.0),
     "PdfError": lambda: errors.PdfError("--pdf needs Chromium"),
+    "ReportBusyError": lambda: errors.ReportBusyError("another kinverify run is writing r now"),
     "CalibrationRefusedError": lambda: errors.CalibrationRefusedError(
         "held-out rms did not improve", reason="no gain"),
     "WriteError": lambda: errors.WriteError("out/report.html", "Permission denied"),

@@ -53,7 +53,7 @@ def test_a_good_instrument_leaves_the_errors_to_the_device():
 
 
 def test_the_report_and_the_terminal_conclude_on_the_instrument(tmp_path, capsys):
-    assert main(["verify", "--out", str(tmp_path / "r"), "--tolerance", "2.5"]) == 0
+    assert main(["verify", "--out-dir", str(tmp_path / "r"), "--tolerance", "2.5"]) == 0
     out = capsys.readouterr().out
     doc = json.loads((tmp_path / "r" / "results.json").read_text())
     assert doc["instrument"]["near_tolerance"] == sum(

@@ -12,13 +12,13 @@ def test_plan_then_simulate(capsys, tmp_path):
     d = run_json(capsys, "plan", "--out", sp, "--joint", "-2,-9", "--scale", "1.1")
     assert d["samples"] == len(sp.read_text().splitlines()) - 1 and d["rate_hz"] == 1000
     assert d["corners"] == 2 and d["limits_checked"] is True
-    s = run_json(capsys, "simulate", sp, "--out", tmp_path / "servo")
+    s = run_json(capsys, "simulate", sp, "--out-dir", tmp_path / "servo")
     assert s["steady_state_error_counts"] == [0, 0] and max(s["max_abs_error_counts"]) <= 20
     for name in ("servo_counts", "servo_path"):
         assert (tmp_path / "servo" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
     lines = (tmp_path / "servo" / "servo.csv").read_text().splitlines()
     assert lines[0] == "t,E1_desired,E2_desired,E1_actual,E2_actual,V1,V2"
-    code, out, _ = run(capsys, "simulate", sp, "--out", tmp_path / "servo2")
+    code, out, _ = run(capsys, "simulate", sp, "--out-dir", tmp_path / "servo2")
     assert code == 0 and "steady state 0 counts" in out
 
 

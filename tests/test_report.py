@@ -25,7 +25,7 @@ EXPECTED_FIGURES = {"workspace", "error_order", "normal_probability", "residual_
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    assert main(["verify", "--out", str(out)]) == 0
+    assert main(["verify", "--out-dir", str(out)]) == 0
     return out
 
 
@@ -66,7 +66,7 @@ def test_report_numbers_are_analyze_json(report, capsys):
 
 
 def test_results_are_byte_identical(report, tmp_path):
-    assert main(["verify", "--out", str(tmp_path)]) == 0
+    assert main(["verify", "--out-dir", str(tmp_path)]) == 0
     assert (tmp_path / "results.json").read_bytes() == (report / "results.json").read_bytes()
     for name in EXPECTED_FIGURES:
         assert (tmp_path / "figures" / f"{name}.png").read_bytes() == \
@@ -92,7 +92,7 @@ def test_a_campaign_without_design_still_gets_a_report(tmp_path, capsys):
     data = tmp_path / "random.csv"
     data.write_text("\n".join(rows) + "\n")
     out = tmp_path / "rep"
-    code, stdout, err = run(capsys, "verify", data, "--out", out)
+    code, stdout, err = run(capsys, "verify", data, "--out-dir", out)
     assert code == 0, err
     html = (out / "report.html").read_text()
     assert "Not a factorial campaign: " in html and "a 2^2 design needs 4 corner points" in html
@@ -111,10 +111,10 @@ def test_verify_errors(capsys, tmp_path):
 
 def test_verify_pdf(tmp_path, capsys):
     if shutil.which("chromium") is None:
-        code, _, err = run(capsys, "verify", "--out", tmp_path, "--pdf")
+        code, _, err = run(capsys, "verify", "--out-dir", tmp_path, "--pdf")
         assert code == 2 and "--pdf needs Chromium" in err
         return
-    code, _out, err = run(capsys, "verify", "--out", tmp_path, "--pdf", "--json")
+    code, _out, err = run(capsys, "verify", "--out-dir", tmp_path, "--pdf", "--json")
     assert code == 0, err
     assert (tmp_path / "report.pdf").read_bytes()[:5] == b"%PDF-"
 

@@ -82,7 +82,7 @@ def test_a_second_run_into_the_same_folder_is_refused(tmp_path, capsys):
         busy = pytest.raises(ReportBusyError, match="another kinverify run is writing")
         with busy, report_folder(out):
             pass
-        code, _, err = run(capsys, "verify", "--out", out)
+        code, _, err = run(capsys, "verify", "--out-dir", out)
         assert code == 2 and err.count("\n") == 1 and "another kinverify run" in err
     assert json.loads((out / "results.json").read_text())["run"] == "one"
 
@@ -126,7 +126,7 @@ def test_sigkill_at_any_moment_leaves_one_complete_report(tmp_path):
     """verify into a folder holding a report of another campaign, killed at random moments:
     the folder is always that old report or the complete new one."""
     out = tmp_path / "report"
-    cmd = [sys.executable, "-m", "kinverify", "verify", "--out", str(out)]
+    cmd = [sys.executable, "-m", "kinverify", "verify", "--out-dir", str(out)]
     subprocess.run(cmd, check=True, capture_output=True)
     first = _complete(out)
     rng = np.random.default_rng(13)

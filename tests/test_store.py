@@ -244,8 +244,8 @@ def test_the_whole_campaign_through_the_cli(tmp_path, capsys):
     assert out1.read_bytes() == out2.read_bytes()
     assert "1 correction(s) applied" in out1.read_text()
     rep_db, rep_csv = tmp_path / "r1", tmp_path / "r2"
-    assert run(capsys, "verify", "--db", db, "--campaign", cid, "--out", rep_db)[0] == 0
-    assert run(capsys, "verify", out1, "--out", rep_csv)[0] == 0
+    assert run(capsys, "verify", "--db", db, "--campaign", cid, "--out-dir", rep_db)[0] == 0
+    assert run(capsys, "verify", out1, "--out-dir", rep_csv)[0] == 0
     a = json.loads((rep_db / "results.json").read_text())["analysis"]
     b = json.loads((rep_csv / "results.json").read_text())["analysis"]
     assert a["error"] == b["error"] and a["regression"] == b["regression"]
@@ -457,10 +457,10 @@ def test_history_through_the_cli(tmp_path, capsys):
     for seed in range(1, 4):
         _measured_campaign(db, seed, 0.3)
     name = kv.load_mechanism(None).name
-    doc = run_json(capsys, "history", "--db", db, "--device", name, "--out", tmp_path / "h")
+    doc = run_json(capsys, "history", "--db", db, "--device", name, "--out-dir", tmp_path / "h")
     assert len(doc["campaigns"]) == 3 and doc["drifted_at"] is None
     assert (tmp_path / "h" / "history_ewma.png").stat().st_size > 1000
-    code, _, err = run(capsys, "history", "--db", db, "--device", "x", "--out", tmp_path / "h")
+    code, _, err = run(capsys, "history", "--db", db, "--device", "x", "--out-dir", tmp_path / "h")
     assert code == 2 and "no campaign of a device named 'x'" in err
 
 

@@ -457,7 +457,7 @@ def test_errors_beyond_the_measurement_uncertainty_are_told_from_noise(cutter):
 def test_verify_reports_the_uncertainty(capsys, tmp_path):
     import json
 
-    doc = run_json(capsys, "verify", "--out", tmp_path / "r")
+    doc = run_json(capsys, "verify", "--out-dir", tmp_path / "r")
     assert "5 of 5 points' errors exceed" in doc["uncertainty"]
     results = json.loads((tmp_path / "r" / "results.json").read_text())
     un = results["uncertainty"]
@@ -544,7 +544,7 @@ def test_the_decision_is_the_ellipsoid_not_the_length(cutter):
 def test_verify_without_a_position_budget_still_reports(capsys, tmp_path, args):
     """When the campaign's points cannot be put in the device's frame there is no position
     budget at them: the report says the measurement's part and leaves the budget out."""
-    code, _, err = run(capsys, "verify", *args, "--out", tmp_path / "r")
+    code, _, err = run(capsys, "verify", *args, "--out-dir", tmp_path / "r")
     assert code == 0, err
     html = (tmp_path / "r" / "report.html").read_text()
     assert '<section id="uncertainty">' in html and "position budget</h3>" not in html

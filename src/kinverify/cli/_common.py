@@ -14,6 +14,7 @@ from typing import Any
 
 import click
 from rich.console import Console
+from rich.text import Text
 
 from ..mechanism import PlanarMechanism
 
@@ -21,6 +22,7 @@ __all__ = [
     "FloatRange",
     "Pair",
     "Triple",
+    "analysis_options",
     "console",
     "device_note",
     "device_option",
@@ -30,12 +32,23 @@ __all__ = [
     "names_option",
     "nonempty_path",
     "shown_path",
+    "split_locks",
     "split_names",
+    "styled",
 ]
 
 # Tables keep their shape when piped: 120 columns unless a terminal says otherwise; lines of
 # text are never hard-wrapped (a long path stays whole: the terminal or the pager wraps).
-console = Console(highlight=False, width=None if sys.stdout.isatty() else 120, soft_wrap=True)
+# User text (file names, point ids) is never read as markup or emoji codes: styles are given
+# explicitly (:func:`styled`).
+console = Console(highlight=False, width=None if sys.stdout.isatty() else 120, soft_wrap=True,
+                  markup=False, emoji=False)
+
+
+def styled(*parts: str | tuple[str, str]) -> Text:
+    """One line of plain text with styled pieces, ``"text"`` or ``("text", "bold red")``:
+    nothing in it is read as Rich markup."""
+    return Text.assemble(*parts)
 
 device_option = click.option(
     "--device", "device_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -74,6 +87,34 @@ def nonempty_path(value: str, flag: str) -> Path:
     if not str(value).strip():
         raise click.BadParameter(f"{flag} is empty: name a file or folder")
     return Path(value)
+
+
+def analysis_options(f: Any) -> Any:
+    """The options of the analysis, shared by ``analyze`` and ``verify`` (one meaning each:
+    ``--confidence`` elsewhere is an interval's level, ``--scale`` a bird's size)."""
+    for option in reversed((
+            click.option("--alpha", type=FloatRange(0, 1, min_open=True, max_open=True),
+                         default=0.01, show_default=True,
+                         help="Significance level of every test."),
+            click.option("--bound-coverage", "coverage",
+                         type=FloatRange(0, 1, min_open=True, max_open=True), default=0.99,
+                         show_default=True,
+                         help="Share of errors the tolerance bound covers."),
+            click.option("--bound-confidence", "confidence",
+                         type=FloatRange(0, 1, min_open=True, max_open=True), default=0.95,
+                         show_default=True, help="Confidence of the tolerance bound."),
+            click.option("--lock", default="", metavar="DOFS",
+                         help="Registration DOFs held at zero, comma-separated "
+                              "(rx,ry,rz,tx,ty,tz)."),
+            click.option("--fit-scale", is_flag=True,
+                         help="Let the registration fit a scale factor too."))):
+        f = option(f)
+    return f
+
+
+def split_locks(value: str) -> tuple[str, ...]:
+    """``--lock rx,ry`` -> ("rx", "ry")."""
+    return tuple(x.strip() for x in value.split(",") if x.strip())
 
 
 def split_names(value: tuple[str, ...]) -> tuple[str, ...]:

@@ -7,6 +7,8 @@ and exit code 3.
 
 from __future__ import annotations
 
+import inspect
+import re
 import sys
 from collections.abc import Sequence
 
@@ -29,7 +31,7 @@ from ._common import fail
 __all__ = ["cli", "main"]
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(__version__, prog_name="kinverify")
 def cli() -> None:
     """Kinematics and kinematics verification of the joint-cutting device, and of any
@@ -49,15 +51,36 @@ for _command in (kinematics.device, kinematics.fk, kinematics.ik, kinematics.wor
     cli.add_command(_command)
 
 
+def _tidy_help(command: click.Command) -> None:
+    """Every command's help as written: its whole first paragraph in the command list (never
+    cut at 45 characters), and its ``Example:`` lines kept whole (click would re-wrap them in
+    the middle of a path)."""
+    text = inspect.cleandoc(command.help or "")
+    command.short_help = " ".join(text.split("\n\n")[0].split())
+    command.help = re.sub(r"(^|\n\n)(Example: )", r"\1\b\n\2", text)
+    if isinstance(command, click.Group):
+        for sub in command.commands.values():
+            _tidy_help(sub)
+
+
+for _command in cli.commands.values():
+    _tidy_help(_command)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; map every bad input to one line on stderr and exit code 2."""
     args = list(sys.argv[1:] if argv is None else argv)
     try:
+        if not args:   # bare kinverify: its help, not an error
+            args = ["--help"]
         code = cli.main(args=args, prog_name="kinverify", standalone_mode=False)
         if isinstance(code, int) and code:   # a command's own exit code (--fail-on-reject)
             return code
     except click.exceptions.Exit as e:
         return int(e.exit_code)
+    except click.exceptions.NoArgsIsHelpError as e:   # a bare group: kinverify campaign
+        click.echo(e.ctx.get_help() if e.ctx else e.format_message())
+        return 0
     except click.exceptions.Abort:
         return fail("aborted")
     except click.UsageError as e:

@@ -18,6 +18,7 @@ from ._common import (
     json_option,
     names_option,
     split_names,
+    styled,
 )
 
 __all__ = ["calibrate"]
@@ -128,8 +129,8 @@ def _shown(value: float | None, unit: str, digits: int = 6) -> str:
 def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str) -> None:
     from ..mechanism import display_unit
 
-    console.print(f"[bold]kinverify calibrate[/bold]: {cal.observations} observations of "
-                  f"{cal.points} points ({data_path.name}); {device}")
+    console.print(styled(("kinverify calibrate", "bold"), f": {cal.observations} observations "
+                         f"of {cal.points} points ({data_path.name}); {device}"))
     console.print(f"  inputs: {cal.inputs_from}")
     console.print(f"  instrument: {cal.instrument_sigma:.4g} mm per coordinate, "
                   f"{cal.sigma_from}")

@@ -9,7 +9,15 @@ from typing import Any, TextIO
 
 import click
 
-from ._common import FloatRange, console, device_option, emit_json, json_option, nonempty_path
+from ._common import (
+    FloatRange,
+    console,
+    device_option,
+    emit_json,
+    json_option,
+    nonempty_path,
+    styled,
+)
 
 db_option = click.option(
     "--db", required=True, metavar="FILE|URL",
@@ -142,11 +150,10 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
     if as_json:
         emit_json({"db": str(db)} | info.as_dict())
         return
-    console.print(f"[bold]campaign {cid}[/bold]: {info.planned} planned observations "
-                  f"({info.design}); device {mech.name} (version {info.device_sha256[:12]})",
-                  markup=True, highlight=False)
-    console.print(f"  measure it: kinverify campaign measure --db {db} --campaign {cid}",
-                  markup=False)
+    console.print(styled((f"campaign {cid}", "bold"), f": {info.planned} planned observations "
+                         f"({info.design}); device {mech.name} (version "
+                         f"{info.device_sha256[:12]})"))
+    console.print(f"  measure it: kinverify campaign measure --db {db} --campaign {cid}")
 
 
 def _lines(source: Path | None) -> tuple[TextIO | None, bool]:
@@ -233,13 +240,14 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
                         if session.current is None:
                             break
                     elif out.kind == "gross":
-                        console.print(f"  [yellow]not committed[/yellow]: {out.message}")
+                        console.print(styled("  ", ("not committed", "yellow"),
+                                             f": {out.message}"))
                     else:
                         if not interactive:
                             raise StoreError(f"{out.message}; the session stops here "
                                              f"({committed} committed)")
-                        console.print(f"  [red]not a reading[/red]: {out.message}",
-                                      highlight=False)
+                        console.print(styled("  ", ("not a reading", "red"),
+                                             f": {out.message}"))
             except KeyboardInterrupt:
                 console.print(f"\nsession ended: {committed} observation(s) committed this "
                               "session, nothing half-written")
@@ -341,10 +349,11 @@ def status(db: str, campaign_id: int, as_json: bool) -> None:
     if as_json:
         emit_json(doc)
         return
-    console.print(f"[bold]campaign {campaign_id}[/bold]: {info.measured} of {info.planned} "
-                  f"measured, {info.planned - info.measured} left"
-                  + (f", next: observation {nxt.run_order}" if nxt else ", complete")
-                  + f"; {corrected} corrected; device {info.device_name}", highlight=False)
+    console.print(styled((f"campaign {campaign_id}", "bold"),
+                         f": {info.measured} of {info.planned} measured, "
+                         f"{info.planned - info.measured} left"
+                         + (f", next: observation {nxt.run_order}" if nxt else ", complete")
+                         + f"; {corrected} corrected; device {info.device_name}"))
     t = Table(title="Per point", title_justify="left")
     for col in ("point", "planned", "measured", "left"):
         t.add_column(col, justify="right")
@@ -451,8 +460,9 @@ def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
 @db_option
 @click.option("--device", "device_name", required=True, metavar="NAME",
               help="The device's name (its device file's name = ...); every version counts.")
-@click.option("--out", type=click.Path(file_okay=False), default="kinverify-history",
-              show_default=True, callback=lambda _c, _p, v: nonempty_path(v, "--out"),
+@click.option("--out-dir", "out", type=click.Path(file_okay=False),
+              default="kinverify-history", show_default=True,
+              callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
               help="Folder for the control chart (history_ewma.png).")
 @click.option("--lambda", "lam", type=FloatRange(0, 1, min_open=True), default=0.2,
               show_default=True, help="The EWMA's weight of the newest campaign.")

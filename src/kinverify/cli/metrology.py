@@ -30,6 +30,8 @@ def tcp(file: Path, name: str, mass: float, rapid_out: Path | None, as_json: boo
 
     FILE: CSV with x,y,z,q1,q2,q3,q4 (flange poses in base, mm, RAPID quaternion), or a RAPID
     module whose robtargets were taught with tool0.
+
+    Example: kinverify tcp examples/tcp_poses.mod --rapid-out pointer.mod
     """
     from .._io import atomic_write_text
     from ..metrology.inputs import read_poses
@@ -71,6 +73,10 @@ def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Pa
 
     FILE: CSV (name,x,y,z) or RAPID module with positions named X1, X2 and Y1; or give
     --x1 --x2 --y1 directly.
+
+    Example: kinverify frame examples/wobj_points.csv
+
+    Example: kinverify frame --x1 0,0,0 --x2 100,0,0 --y1 0,50,0
     """
     from .._io import atomic_write_text
     from ..metrology.inputs import read_points
@@ -116,6 +122,8 @@ def frame_check_cmd(file: Path, long_side: float, short_side: float, confidence:
 
     FILE: CSV (name,x,y,z) or RAPID module with the corners named P<corner>_<replicate>
     (P1_1, P2_1, P3_1, P4_1, P1_2, ...), base frame, mm.
+
+    Example: kinverify frame-check examples/gauge_corners.csv
     """
     from ..metrology.artefact import frame_check, gauge_corners_from_names
     from ..metrology.inputs import read_points
@@ -144,6 +152,8 @@ def repeatability_cmd(file: Path, threshold: float | None, as_json: bool) -> Non
     """Repeatability (ISO 9283 RP) of repeated approaches to one point.
 
     FILE: CSV (x,y,z) or RAPID module; every recorded position is one approach.
+
+    Example: kinverify repeatability examples/repeatability.csv --threshold 0.05
     """
     from ..metrology.inputs import read_points
     from ..metrology.repeatability import repeatability

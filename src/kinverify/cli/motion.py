@@ -108,7 +108,7 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
 
 @click.command()
 @click.argument("setpoints", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--out-dir", "out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("kinverify-servo"), show_default=True,
               help="Folder for servo.csv and the figures.")
 @click.option("--hold", type=FloatRange(min=0), default=0.2, show_default=True,
@@ -119,7 +119,10 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
 @json_option
 def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
              as_json: bool) -> None:
-    """Simulate the servos following a setpoints CSV: actual counts and tracking error."""
+    """Simulate the servos following a setpoints CSV: actual counts and tracking error.
+
+    Example: kinverify simulate setpoints.csv --out-dir servo  # setpoints from plan
+    """
     from ..joint_cutter.device_file import load_device
     from ..joint_cutter.workspace import workspace
     from ..motion.servo import simulate_servo, write_servo_run

@@ -12,12 +12,15 @@ from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ..formatting import number, p_value
 from ._common import (
     FloatRange,
+    analysis_options,
     console,
     device_note,
     device_option,
     emit_json,
     json_option,
     shown_path,
+    split_locks,
+    styled,
 )
 
 _data_argument = click.argument("data", required=False, default=None,
@@ -30,7 +33,10 @@ _data_argument = click.argument("data", required=False, default=None,
               default=0.99, show_default=True, help="Level of the confidence row and verdict.")
 @json_option
 def gauge(data: Path | None, confidence: float, as_json: bool) -> None:
-    """Gauge study (paper Tables 1-2) of a gauge CSV; default: the embedded paper data."""
+    """Gauge study (paper Tables 1-2) of a gauge CSV; default: the embedded paper data.
+
+    Example: kinverify gauge --confidence 0.95
+    """
     from ..campaign.files import load_gauge_study
     from ..verification.stats.gauge import gauge_study
 
@@ -60,24 +66,20 @@ def gauge(data: Path | None, confidence: float, as_json: bool) -> None:
 
 @click.command()
 @_data_argument
-@click.option("--alpha", type=FloatRange(0, 1, min_open=True, max_open=True),
-              default=0.01, show_default=True, help="Significance level of the tests.")
-@click.option("--coverage", type=FloatRange(0, 1, min_open=True, max_open=True),
-              default=0.99, show_default=True, help="Coverage of the tolerance bound.")
-@click.option("--confidence", type=FloatRange(0, 1, min_open=True, max_open=True),
-              default=0.95, show_default=True, help="Confidence of the tolerance bound.")
-@click.option("--lock", default="", metavar="DOFS",
-              help="Registration DOFs held at zero, comma-separated (rx,ry,rz,tx,ty,tz).")
-@click.option("--scale", is_flag=True, help="Let the registration fit a scale factor.")
+@analysis_options
 @device_option
 @json_option
 def analyze(data: Path | None, alpha: float, coverage: float, confidence: float, lock: str,
-            scale: bool, device_file: Path | None, as_json: bool) -> None:
+            fit_scale: bool, device_file: Path | None, as_json: bool) -> None:
     """Verification statistics of a measurement CSV; default: the embedded paper data.
 
     A campaign with the device's commanded inputs (e1, e2; q1, q2) is compared with the
     device's prediction from them, so that --device corrected.toml shows a calibrated
     device's error; without them, with the file's nominal columns. The output says which.
+
+    Example: kinverify analyze examples/five_bar_campaign.csv --device examples/five_bar.toml
+
+    Example: kinverify analyze --lock rx,ry --fit-scale --json
     """
     from ..campaign.files import load_measurements
     from ..campaign.prediction import predicted_campaign
@@ -87,24 +89,24 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
 
     path = data or example_path(COORDINATES_FILE)
     mech = load_mechanism(device_file)
-    locks = tuple(x.strip() for x in lock.split(",") if x.strip())
     import dataclasses
 
     m = load_measurements(path, inputs=mech.inputs)
     prediction = predicted_campaign(dataclasses.replace(m, source=shown_path(m.source)), mech)
     a = run_analysis(prediction.campaign, alpha=alpha, coverage=coverage,
-                     confidence=confidence, lock=locks, scale=scale)
+                     confidence=confidence, lock=split_locks(lock), scale=fit_scale)
     if as_json:
         emit_json(analysis_document(a, prediction))
         return
     _print_analysis(a, path)
-    console.print(f"[dim]{prediction.note}; {device_note(mech, device_file)}[/dim]")
+    console.print(styled((f"{prediction.note}; {device_note(mech, device_file)}", "dim")))
 
 
 def _print_analysis(a: Any, path: Path) -> None:
     s = a.error_stats
-    console.print(f"[bold]Verification statistics[/bold] of {path.name}: {s.count} observations "
-               f"of {len(a.measurements.points)} points, {a.measurements.frame} frame, mm")
+    console.print(styled(("Verification statistics", "bold"), f" of {path.name}: {s.count} "
+                         f"observations of {len(a.measurements.points)} points, "
+                         f"{a.measurements.frame} frame, mm"))
     console.print(f"error: mean {s.mean:.3f}, sd {s.standard_deviation:.3f}, min {s.minimum:.3f}, "
                f"max {s.maximum:.3f}, range {s.range:.3f}")
     if a.regression is not None:
@@ -156,8 +158,8 @@ def _print_analysis(a: Any, path: Path) -> None:
     console.print(f"tolerance bound ({tb.coverage:.0%} coverage, {tb.confidence:.0%} confidence): "
                f"{tb.bound:.3f} mm; observed maximum {tb.maximum:.3f} mm")
     for key, note in a.notes.items():
-        console.print(f"[dim]{key}: {note}[/dim]")
-    console.print("[bold]Conclusions[/bold]")
+        console.print(styled((f"{key}: {note}", "dim")))
+    console.print(styled(("Conclusions", "bold")))
     for c in a.conclusions:
         console.print(f"- {c}")
 

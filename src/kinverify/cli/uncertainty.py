@@ -16,6 +16,7 @@ from ._common import (
     emit_json,
     json_option,
     nonempty_path,
+    styled,
 )
 
 __all__ = ["uncertainty"]
@@ -161,9 +162,9 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
         out = docs[0] if m is None else {"points": docs}
         emit_json(out | {"device": device_note(mech, device_file), "figures": written})
         return
-    console.print(f"[bold]kinverify uncertainty[/bold]: {device_note(mech, device_file)}; "
-                  f"{len(budget)} inputs; {frame} frame; coverage 95.45 % (k = 2 for infinite "
-                  "degrees of freedom)")
+    console.print(styled(("kinverify uncertainty", "bold"),
+                         f": {device_note(mech, device_file)}; {len(budget)} inputs; {frame} "
+                         "frame; coverage 95.45 % (k = 2 for infinite degrees of freedom)"))
     if len(docs) > 1:
         _print_summary(docs, results)
     for doc, r in zip(docs, results, strict=True):
@@ -197,13 +198,14 @@ def _print_point(doc: dict[str, Any], r: Any) -> None:
     a, b = r.axes
     p = doc["point"]
     inputs = ", ".join(f"{k} = {v:.6g}" for k, v in doc["inputs"].items())
-    console.print(f"\n[bold]{doc['point_id']}[/bold]: ({a}, {b}) = ({p[0]:.4f}, {p[1]:.4f}) mm; "
-                  f"{inputs}")
+    console.print(styled("\n", (str(doc["point_id"]), "bold"),
+                         f": ({a}, {b}) = ({p[0]:.4f}, {p[1]:.4f}) mm; {inputs}"))
     if doc["near_singular"]:
-        console.print(f"  [yellow]note[/yellow]: near a singularity (the inputs' Jacobian's "
-                      f"condition number {doc['condition_number']:.3g}): the linearisation may "
-                      "not hold"
-                      + ("" if "monte_carlo" in doc else "; check it with --monte-carlo"))
+        console.print(styled("  ", ("note", "yellow"),
+                             ": near a singularity (the inputs' Jacobian's condition number "
+                             f"{doc['condition_number']:.3g}): the linearisation may not hold"
+                             + ("" if "monte_carlo" in doc else
+                                "; check it with --monte-carlo")))
     nominal = doc["nominal_point"]
     if max(abs(p[0] - nominal[0]), abs(p[1] - nominal[1])) > 5e-5:
         console.print(f"  (the inputs' values move the point from ({nominal[0]:.4f}, "

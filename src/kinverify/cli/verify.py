@@ -12,13 +12,16 @@ from ..device_file import load_mechanism
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
     FloatRange,
+    analysis_options,
     console,
     device_option,
     emit_json,
     json_option,
     names_option,
     shown_path,
+    split_locks,
     split_names,
+    styled,
 )
 
 
@@ -29,11 +32,11 @@ from ._common import (
               default=None, help="Gauge-study CSV (default: the embedded one when DATA is not "
                                  "given, none otherwise).")
 @device_option
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--out-dir", "out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("kinverify-report"), show_default=True,
-              help="Folder for report.html, results.json and figures/.")
-@click.option("--alpha", type=FloatRange(0, 1, min_open=True, max_open=True),
-              default=0.01, show_default=True, help="Significance level of the tests.")
+              help="Folder for report.html, results.json and figures/ (replaced whole at the "
+                   "end of the run; a folder of other files is refused).")
+@analysis_options
 @click.option("--pdf", is_flag=True, help="Also print the report to report.pdf (headless "
                                           "Chromium).")
 @click.option("--calibrate", "with_calibration", is_flag=True,
@@ -61,7 +64,8 @@ from ._common import (
               metavar="ID", help="With --db: the campaign to verify.")
 @json_option
 def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None, out: Path,
-           alpha: float, pdf: bool, with_calibration: bool, instrument_sigma: float | None,
+           alpha: float, coverage: float, confidence: float, lock: str, fit_scale: bool,
+           pdf: bool, with_calibration: bool, instrument_sigma: float | None,
            fix: tuple[str, ...], free: tuple[str, ...], tolerance: float | None,
            fail_on_reject: bool, date: str | None, db: str | None, campaign_id: int | None,
            as_json: bool) -> None:
@@ -135,7 +139,8 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                             fix=split_names(fix), free=split_names(free))
         elif instrument_sigma is not None or fix or free:
             raise click.UsageError("--instrument-sigma, --fix and --free need --calibrate")
-        report = build_report(m, mech, out, gauge=gauge, alpha=alpha,
+        report = build_report(m, mech, out, gauge=gauge, alpha=alpha, coverage=coverage,
+                              confidence=confidence, lock=split_locks(lock), scale=fit_scale,
                               progress=lambda s: bar.update(task, description=f"verify: {s}"),
                               calibration=cal, acceptance=acceptance, traceability=trace,
                               pdf=pdf, **labels)
@@ -158,12 +163,13 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
             raise click.exceptions.Exit(1)
         return
     le = s["largest_error"]
-    console.print(f"[bold]kinverify verify[/bold]: {len(m)} observations of {len(m.points)} points "
-               f"({labels['data_label']}); device: {labels['device_label']}")
+    console.print(styled(("kinverify verify", "bold"),
+                         f": {len(m)} observations of {len(m.points)} points "
+                         f"({labels['data_label']}); device: {labels['device_label']}"))
     if verdict is not None:
         colour = {"PASS": "green", "FAIL": "red"}.get(verdict["outcome"], "yellow")
-        console.print(f"  verdict: [bold {colour}]{verdict['outcome']}[/bold {colour}]"
-                      f"{verdict['sentence'][len(verdict['outcome']):]}")
+        console.print(styled("  verdict: ", (verdict["outcome"], f"bold {colour}"),
+                             verdict["sentence"][len(verdict["outcome"]):]))
     console.print(f"  largest error {le['error']:.3f} mm at point {le['point']} (replicate "
                f"{le['replicate']}); mean {s['mean_error']:.3f} mm")
     console.print(f"  significant at alpha = {alpha:g}: "
@@ -176,7 +182,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     console.print(f"  {report.document['analysis']['nominal_from']['note']}")
     instrument = report.document["instrument"]
     if instrument is not None:
-        console.print(f"  instrument: {'; '.join(instrument['sentences'])}", markup=False)
+        console.print(f"  instrument: {'; '.join(instrument['sentences'])}")
     unc = report.document["uncertainty"]
     if unc is not None:
         console.print(f"  uncertainty: {unc['conclusion']}")

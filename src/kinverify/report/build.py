@@ -176,7 +176,9 @@ def verdict_of(m: MeasurementSet, a: Analysis, unc: CampaignUncertainty,
 
 def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  gauge: GaugeStudy | None = None, data_label: str, gauge_label: str | None,
-                 device_label: str, alpha: float = 0.01, progress: Progress | None = None,
+                 device_label: str, alpha: float = 0.01, coverage: float = 0.99,
+                 confidence: float = 0.95, lock: tuple[str, ...] = (), scale: bool = False,
+                 progress: Progress | None = None,
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
                  traceability: dict[str, Any] | None = None, pdf: bool = False) -> Report:
@@ -195,6 +197,9 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         How the inputs are named in the report.
     alpha : float
         Significance level.
+    coverage, confidence, lock, scale
+        The analysis's tolerance bound and registration options
+        (:func:`kinverify.verification.analysis.analyze`).
     progress : callable, optional
         Called with the name of each step as it starts.
     calibration : Calibration, optional
@@ -216,7 +221,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     gres = gauge_study(gauge) if gauge is not None else None
     step("statistics")
     prediction = predicted_campaign(m, mech)
-    a = analyze(prediction.campaign, alpha=alpha)
+    a = analyze(prediction.campaign, alpha=alpha, coverage=coverage, confidence=confidence,
+                lock=lock, scale=scale)
     step("workspace")
     ws = mech.workspace()
     step("uncertainty")

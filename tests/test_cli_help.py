@@ -1,0 +1,88 @@
+"""The command line's manners (issue 13, item 9): bare commands print their help, every help
+has an example kept whole, descriptions are not cut, one meaning per option name, user text
+is never read as Rich markup, and piped output is not hard-wrapped."""
+
+from __future__ import annotations
+
+import shutil
+
+import click
+import pytest
+
+from clitools import run
+from kinverify.cli.app import cli
+from kinverify.examples import COORDINATES_FILE, example_path
+
+
+def _commands(group: click.Group = cli, prefix: tuple[str, ...] = ()):
+    for name, cmd in group.commands.items():
+        if isinstance(cmd, click.Group):
+            yield from _commands(cmd, (*prefix, name))
+        else:
+            yield (*prefix, name), cmd
+
+
+COMMANDS = dict(_commands())
+
+
+@pytest.mark.parametrize("args", [[], ["campaign"]])
+def test_a_bare_command_prints_its_help(capsys, args):
+    code, out, err = run(capsys, *args)
+    assert code == 0 and err == "" and out.startswith("Usage: kinverify")
+    assert "Commands:" in out
+
+
+@pytest.mark.parametrize("path", sorted(COMMANDS), ids=" ".join)
+def test_every_help_shows_a_whole_example(capsys, path):
+    code, out, _ = run(capsys, *path, "--help")
+    assert code == 0
+    examples = [ln.strip() for ln in out.splitlines() if ln.strip().startswith("Example: ")]
+    assert examples, f"kinverify {' '.join(path)} --help has no example"
+    for e in examples:   # one line each, a whole command of this command
+        assert e.startswith(f"Example: kinverify {' '.join(path)}") or "kinverify" in e
+
+
+def test_the_command_list_does_not_cut_descriptions(capsys):
+    _, out, _ = run(capsys, "--help")
+    listed = out.split("Commands:")[1]
+    assert "..." not in listed
+    assert "the postures that calibrate the device best" in " ".join(listed.split())
+
+
+def test_one_meaning_per_option_name():
+    """--out is always a file and --out-dir a folder; --confidence an interval's level (never
+    the tolerance bound's: --bound-confidence); --scale a bird's size (the registration's
+    scale is --fit-scale)."""
+    seen: dict[str, set[str]] = {}
+    for path, cmd in COMMANDS.items():
+        for p in cmd.params:
+            if not isinstance(p, click.Option):
+                continue
+            for name in p.opts:
+                if name == "--out":
+                    assert isinstance(p.type, click.Path) and not p.type.dir_okay, path
+                if name == "--out-dir":
+                    assert isinstance(p.type, click.Path) and not p.type.file_okay, path
+                if name == "--scale":
+                    assert not p.is_flag, path
+                seen.setdefault(name, set()).add(" ".join(path))
+    assert seen["--confidence"] == {"gauge", "frame-check"}
+    assert seen["--bound-confidence"] == seen["--fit-scale"] == {"analyze", "verify"}
+    analyze = {o for p in COMMANDS[("analyze",)].params for o in p.opts}
+    verify = {o for p in COMMANDS[("verify",)].params for o in p.opts}
+    assert analyze - verify == set()           # verify takes every option analyze takes
+
+
+def test_user_text_is_not_read_as_markup(capsys, tmp_path):
+    odd = tmp_path / "campaign[final] [bold]:smile:.csv"
+    shutil.copy(example_path(COORDINATES_FILE), odd)
+    code, out, _ = run(capsys, "analyze", odd)
+    assert code == 0 and "campaign[final] [bold]:smile:.csv" in out
+
+
+def test_piped_output_is_not_hard_wrapped(capsys, tmp_path):
+    deep = tmp_path / ("a-rather-long-folder-name-" * 6) / "report"
+    code, out, _ = run(capsys, "verify", "--out-dir", deep)
+    assert code == 0
+    wrote = [ln for ln in out.splitlines() if ln.strip().startswith("wrote ")]
+    assert wrote and str(deep / "report.html") in wrote[0]
