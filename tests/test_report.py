@@ -114,9 +114,41 @@ def test_verify_pdf(tmp_path, capsys):
         code, _, err = run(capsys, "verify", "--out-dir", tmp_path, "--pdf")
         assert code == 2 and "--pdf needs Chromium" in err
         return
-    code, _out, err = run(capsys, "verify", "--out-dir", tmp_path, "--pdf", "--json")
-    assert code == 0, err
-    assert (tmp_path / "report.pdf").read_bytes()[:5] == b"%PDF-"
+    pypdf = pytest.importorskip("pypdf")
+    sizes = {"A4": (595.0, 842.0), "letter": (612.0, 792.0)}
+    for paper, (w, h) in sizes.items():
+        out = tmp_path / paper
+        code, _out, err = run(capsys, "verify", "--out-dir", out, "--pdf", "--json",
+                              "--paper", paper)
+        assert code == 0, err
+        pages = pypdf.PdfReader(out / "report.pdf").pages
+        assert len(pages) > 5
+        for k, page in enumerate(pages, 1):   # every page numbered, on the paper asked for
+            assert (float(page.mediabox.width), float(page.mediabox.height)) == pytest.approx(
+                (w, h), abs=1.0)
+            assert f"Page {k} of {len(pages)}" in page.extract_text()
+    # the same numbers whatever the paper: only the page differs
+    assert ((tmp_path / "A4" / "results.json").read_bytes()
+            == (tmp_path / "letter" / "results.json").read_bytes())
+
+
+def test_the_page_has_contents_and_numbered_figures_and_tables(report):
+    page = (report / "report.html").read_text()
+    doc = json.loads((report / "results.json").read_text())
+    contents = page.split('<nav id="contents"')[1].split("</nav>")[0]
+    links = re.findall(r'href="#([a-z0-9]+)"', contents)
+    assert links[:2] == ["summary", "device"] and "tolerance" in links
+    for section in links:                       # every entry leads to its section
+        assert f'<section id="{section}"' in page
+    for section in re.findall(r'<section id="([a-z0-9]+)"', page):
+        assert section in links or section == "verdict"
+    figures = [int(n) for n in re.findall(r"<b>Figure (\d+)\.</b>", page)]
+    assert figures == list(range(1, len(doc["figures"]) + 1))
+    tables = [int(n) for n in re.findall(r"<b>Table (\d+)\.</b>", page)]
+    assert tables == list(range(1, page.count("<table>") + 1))
+    assert "@page { size: A4;" in page and "counter(pages)" in page
+    assert page.count("<thead>") == page.count("<table>")   # header rows repeat on each page
+    assert page.count('<div class="scroll"><table>') == page.count("<table>")   # narrow screens
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None,

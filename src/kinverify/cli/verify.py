@@ -39,6 +39,9 @@ from ._common import (
 @analysis_options
 @click.option("--pdf", is_flag=True, help="Also print the report to report.pdf (headless "
                                           "Chromium).")
+@click.option("--paper", type=click.Choice(["A4", "letter"], case_sensitive=False),
+              default="A4", show_default=True,
+              help="Page size of the printed report (--pdf, or the browser's print).")
 @click.option("--calibrate", "with_calibration", is_flag=True,
               help="Also calibrate the device on the campaign: the report gains a calibration "
                    "section (kinverify calibrate writes the corrected device file).")
@@ -65,7 +68,7 @@ from ._common import (
 @json_option
 def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None, out: Path,
            alpha: float, coverage: float, confidence: float, lock: str, fit_scale: bool,
-           pdf: bool, with_calibration: bool, instrument_sigma: float | None,
+           pdf: bool, paper: str, with_calibration: bool, instrument_sigma: float | None,
            fix: tuple[str, ...], free: tuple[str, ...], tolerance: float | None,
            fail_on_reject: bool, date: str | None, db: str | None, campaign_id: int | None,
            as_json: bool) -> None:
@@ -143,7 +146,8 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                               confidence=confidence, lock=split_locks(lock), scale=fit_scale,
                               progress=lambda s: bar.update(task, description=f"verify: {s}"),
                               calibration=cal, acceptance=acceptance, traceability=trace,
-                              pdf=pdf, **labels)
+                              pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
+                              **labels)
         pdf_path = report.pdf
     s = report.document["summary"]
     notes = report.document["device_notes"]

@@ -181,7 +181,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  progress: Progress | None = None,
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
-                 traceability: dict[str, Any] | None = None, pdf: bool = False) -> Report:
+                 traceability: dict[str, Any] | None = None, pdf: bool = False,
+                 paper: str = "A4") -> Report:
     """Analyse a campaign and write the report folder.
 
     Parameters
@@ -212,6 +213,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         verdict (:mod:`kinverify.verification.acceptance`).
     pdf : bool
         Also print the page to ``report.pdf`` (needs Chromium: :func:`.pdf.print_pdf`).
+    paper : {"A4", "letter"}
+        The printed page's size (the PDF's, and the browser's when it prints the page).
     """
     step = progress or (lambda _s: None)
     out = Path(out)
@@ -253,7 +256,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         step("report")
         atomic_write_text(work / "results.json",
                           json.dumps(doc, indent=2, allow_nan=False) + "\n")
-        atomic_write_text(work / "report.html", render_html(doc, images))
+        atomic_write_text(work / "report.html", render_html(doc, images, paper=paper))
         if pdf:
             step("printing to PDF")
             print_pdf(work / "report.html", work / "report.pdf")

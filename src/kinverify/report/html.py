@@ -12,7 +12,7 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 
 from .. import formatting
 
-__all__ = ["render_html"]
+__all__ = ["PAPER_SIZES", "render_html"]
 
 
 def _environment() -> Environment:
@@ -28,8 +28,17 @@ def _environment() -> Environment:
     return env
 
 
-def render_html(doc: dict[str, Any], images: dict[str, dict[str, str]]) -> str:
+#: Paper sizes of the printed report (CSS ``@page`` sizes).
+PAPER_SIZES = ("A4", "letter")
+
+
+def render_html(doc: dict[str, Any], images: dict[str, dict[str, str]], *,
+                paper: str = "A4") -> str:
     """The page for a results document; ``images`` maps a figure's name to its caption and
-    ``data:`` URI."""
+    ``data:`` URI; ``paper`` is the printed page's size (one of :data:`PAPER_SIZES`: the page
+    numbers, the table of contents and the numbered figures and tables are the same on
+    both)."""
+    if paper not in PAPER_SIZES:
+        raise ValueError(f"paper must be one of {', '.join(PAPER_SIZES)}, got {paper!r}")
     return _environment().get_template("report.html.j2").render(doc=doc, a=doc["analysis"],
-                                                                 images=images)
+                                                                 images=images, paper=paper)
