@@ -8,12 +8,15 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
 import kinverify as kv
+from kinverify.cli import app
 from kinverify.device_file import device_file_text
 from kinverify.joint_cutter import JointCutter
 
 settings.register_profile("default", max_examples=300, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("default")
+
+app.SILENCE_WARNINGS = False   # a warning a command raises fails its test (filterwarnings)
 
 GEOMETRY = kv.default_geometry()
 

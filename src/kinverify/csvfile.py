@@ -1,41 +1,92 @@
-"""Reading small CSV tables with comments, reporting every problem by file, line and column."""
+"""Reading CSV tables with comments, reporting every problem by file, line and column."""
 
 from __future__ import annotations
 
 import csv
+import difflib
 import math
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from .errors import DatasetError
 
-__all__ = ["number", "read_table", "whole"]
+__all__ = ["iter_table", "number", "read_table", "unknown_columns", "whole"]
 
 
-def read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]], str]:
-    """Header and data rows with their 1-based line numbers; comments and blank lines skipped."""
+def iter_table(path: Path) -> tuple[list[str], Iterator[tuple[int, list[str]]], str]:
+    """Header and a stream of data rows with their 1-based line numbers (comments and blank
+    lines skipped, cells stripped): a large file is never held as rows of strings at once.
+
+    Raises
+    ------
+    DatasetError
+        The file cannot be read, is not UTF-8 text, has no header, a header with an empty or
+        repeated column name; while streaming, a row whose cell count differs from the
+        header's.
+    """
     source = str(path)
     try:
         data = path.read_bytes()
     except OSError as e:
         raise DatasetError(f"cannot read: {e.strerror}", path=source) from None
+    except MemoryError:
+        raise DatasetError("too large to read into memory", path=source) from None
+    if b"\x00" in data[:65536]:
+        raise DatasetError("not a text file (it holds NUL bytes: binary, or UTF-16/32 text); "
+                           "save it as UTF-8 (plain CSV)", path=source,
+                           line=data[:data.index(b"\x00")].count(b"\n") + 1)
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         line = data[:e.start].count(b"\n") + 1
         raise DatasetError(f"not UTF-8 text (byte {e.start} is {data[e.start]:#04x}); save the "
                            "file as UTF-8 (plain CSV)", path=source, line=line) from None
-    numbered = [(i + 1, line) for i, line in enumerate(text.splitlines())
-                if line.strip() and not line.lstrip().startswith("#")]
-    if not numbered:
+    del data
+    lines = text.splitlines()
+    del text
+    numbered = ((i + 1, line) for i, line in enumerate(lines)
+                if line.strip() and not line.lstrip().startswith("#"))
+    first = next(numbered, None)
+    if first is None:
         raise DatasetError("no header row and no data", path=source)
-    parsed = list(csv.reader([line for _, line in numbered]))
-    header = [h.strip() for h in parsed[0]]
-    rows = [(numbered[i][0], [c.strip() for c in parsed[i]]) for i in range(1, len(parsed))]
-    for lineno, cells in rows:
-        if len(cells) != len(header):
-            raise DatasetError(f"{len(cells)} cells, the header has {len(header)}", path=source,
-                               line=lineno)
-    return header, rows, source
+    header = [h.strip() for h in next(csv.reader([first[1]]))]
+    for k, name in enumerate(header):
+        if not name:
+            raise DatasetError(f"column {k + 1} of the header has no name", path=source,
+                               line=first[0])
+        if name in header[:k]:
+            raise DatasetError(f"column '{name}' appears twice in the header (columns "
+                               f"{header.index(name) + 1} and {k + 1})", path=source,
+                               line=first[0], column=name)
+
+    def rows() -> Iterator[tuple[int, list[str]]]:
+        for lineno, line in numbered:
+            cells = [c.strip() for c in next(csv.reader([line]))]
+            if len(cells) != len(header):
+                raise DatasetError(f"{len(cells)} cells, the header has {len(header)}",
+                                   path=source, line=lineno)
+            yield lineno, cells
+
+    return header, rows(), source
+
+
+def read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]], str]:
+    """Header and data rows with their 1-based line numbers (:func:`iter_table`, all rows
+    read): for small tables."""
+    header, rows, source = iter_table(path)
+    return header, list(rows), source
+
+
+def unknown_columns(header: Sequence[str], known: Sequence[str], source: str) -> list[str]:
+    """A note for every column the reader does not know (it is ignored), with the known name
+    it most likely misspells."""
+    notes = []
+    for name in header:
+        if name not in known:
+            near = difflib.get_close_matches(name, known, n=1, cutoff=0.75)
+            notes.append(f"{Path(source).name}: column '{name}' is not one kinverify reads: "
+                         "ignored" + (f" (did you mean '{near[0]}'?)" if near else ""))
+    return notes
 
 
 def number(cell: str, *, path: str, line: int, column: str) -> float:

@@ -29,6 +29,7 @@ replicates ask :meth:`MeasurementSet.require_replicates`, which names the point.
 from __future__ import annotations
 
 import csv
+import difflib
 import io
 import math
 from collections.abc import Sequence
@@ -38,12 +39,23 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._io import atomic_write_text
+from ..csvfile import iter_table as _stream
 from ..csvfile import number as _number
 from ..csvfile import read_table as _rows
+from ..csvfile import unknown_columns
 from ..csvfile import whole as _whole
 from ..errors import DatasetError
 from ..mechanism import Coordinate
-from .records import _REQUIRED, _ROLE_ALIASES, AXES, ROLES, GaugeStudy, MeasurementSet, Plan
+from .records import (
+    _OPTIONAL,
+    _REQUIRED,
+    _ROLE_ALIASES,
+    AXES,
+    ROLES,
+    GaugeStudy,
+    MeasurementSet,
+    Plan,
+)
 
 __all__ = ["DEFAULT_INPUTS", "input_cell", "load_gauge_study", "load_measurements", "write_plan"]
 
@@ -75,14 +87,14 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
         With the file, line and column of the first problem.
     """
     wanted = tuple(inputs) if inputs is not None else DEFAULT_INPUTS
-    header, rows, src = _rows(Path(path))
+    header, rows, src = _stream(Path(path))
     for name in _REQUIRED:
         if name not in header:
-            raise DatasetError(f"missing column '{name}' (required: {', '.join(_REQUIRED)})",
-                               path=src, line=None, column=name)
+            near = difflib.get_close_matches(name, header, n=1, cutoff=0.75)
+            hint = f"; the header has '{near[0]}': misspelt?" if near else ""
+            raise DatasetError(f"missing column '{name}' (required: {', '.join(_REQUIRED)})"
+                               f"{hint}", path=src, line=None, column=name)
     col: dict[str, int] = {name: header.index(name) for name in header}
-    if not rows:
-        raise DatasetError("no observations after the header", path=src)
     present = [c.name for c in wanted if c.name in col]
     if present and len(present) != len(wanted):
         missing = next(c.name for c in wanted if c.name not in col)
@@ -90,18 +102,17 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
                            f"input ({', '.join(c.name for c in wanted)}) or none", path=src,
                            column=missing)
     has_inputs = bool(present)
+    notes = unknown_columns(header, (*_REQUIRED, *_OPTIONAL, *(c.name for c in wanted)), src)
+    # one pass over the rows; numbers into growing arrays, texts shared (a campaign of 10^6
+    # observations of a few points holds a few distinct strings, not millions)
+    shared: dict[str, str] = {}
     points: list[str] = []
     roles: list[str] = []
-    reps: list[int] = []
-    nominal: list[list[float]] = []
-    measured: list[list[float]] = []
-    order: list[int] = []
-    commanded: list[list[float]] = []
-    frames: list[str] = []
     desc: list[str] = []
-    lines: list[int] = []
-    first_seen: dict[tuple[str, int], int] = {}
+    frame0: tuple[str, int] | None = None
+    numbers = _Columns(9 + len(wanted))    # replicate, line, run order, nominal, measured, inputs
     nominal_of: dict[str, tuple[int, list[float]]] = {}
+    has_order = "run_order" in col
     for lineno, cells in rows:
         def cell(name: str, cells: list[str] = cells) -> str:
             return cells[col[name]]
@@ -114,11 +125,6 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
             raise DatasetError(f"role '{cell('role')}' is not one of {', '.join(ROLES)}",
                                path=src, line=lineno, column="role")
         rep = _whole(cell("replicate"), path=src, line=lineno, column="replicate", positive=True)
-        if (p, rep) in first_seen:
-            raise DatasetError(f"duplicate observation: point {p} replicate {rep} is also on "
-                               f"line {first_seen[p, rep]}", path=src, line=lineno,
-                               column="replicate")
-        first_seen[p, rep] = lineno
         nom = [_number(cell(f"nominal_{a}"), path=src, line=lineno, column=f"nominal_{a}")
                for a in AXES]
         if unmeasured and all(cell(f"measured_{a}") == "" for a in AXES):
@@ -135,36 +141,80 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
                                        column=f"nominal_{a}")
         else:
             nominal_of[p] = (lineno, nom)
-        if "run_order" in col:
-            order.append(_whole(cell("run_order"), path=src, line=lineno, column="run_order",
-                                positive=False))
-        if has_inputs:
-            commanded.append([float(c.from_display(_number(cell(c.name), path=src, line=lineno,
-                                                           column=c.name)))
-                              if cell(c.name) != "" else math.nan for c in wanted])
+        run = (_whole(cell("run_order"), path=src, line=lineno, column="run_order",
+                      positive=False) if has_order else 0)
+        commanded = ([float(c.from_display(_number(cell(c.name), path=src, line=lineno,
+                                                   column=c.name)))
+                      if cell(c.name) != "" else math.nan for c in wanted]
+                     if has_inputs else [math.nan] * len(wanted))
         frame = cell("frame") if "frame" in col and cell("frame") else "home"
-        if frames and frame != frames[0]:
-            raise DatasetError(f"frame '{frame}' differs from '{frames[0]}' of line {lines[0]} "
-                               "(one frame per file)", path=src, line=lineno, column="frame")
-        points.append(p)
-        roles.append(role)
-        reps.append(rep)
-        nominal.append(nom)
-        measured.append(mea)
-        frames.append(frame)
-        desc.append(cell("description") if "description" in col else "")
-        lines.append(lineno)
-    if order and len(set(order)) != len(order):
-        dup = next(o for o in order if order.count(o) > 1)
-        raise DatasetError(f"run_order {dup} appears more than once", path=src,
-                           line=lines[order.index(dup)], column="run_order")
+        if frame0 is None:
+            frame0 = (frame, lineno)
+        elif frame != frame0[0]:
+            raise DatasetError(f"frame '{frame}' differs from '{frame0[0]}' of line "
+                               f"{frame0[1]} (one frame per file)", path=src, line=lineno,
+                               column="frame")
+        points.append(shared.setdefault(p, p))
+        roles.append(shared.setdefault(role, role))
+        text = cell("description") if "description" in col else ""
+        desc.append(shared.setdefault(text, text))
+        numbers.append([rep, lineno, run, *nom, *mea, *commanded])
+    table = numbers.array()
+    if table.shape[0] == 0:
+        raise DatasetError("no observations after the header", path=src)
+    reps = table[:, 0].astype(np.int64)
+    lines = table[:, 1].astype(np.int64)
+    _refuse_duplicates(points, reps, lines, src)
+    order = table[:, 2].astype(np.int64) if has_order else None
+    if order is not None:
+        ranked = np.argsort(order, kind="stable")
+        same = np.flatnonzero(order[ranked][1:] == order[ranked][:-1])
+        if same.size:
+            k = int(ranked[same[0]])
+            raise DatasetError(f"run_order {order[k]} appears more than once", path=src,
+                               line=int(lines[k]), column="run_order")
+    assert frame0 is not None
     return MeasurementSet(
-        point=tuple(points), role=tuple(roles), replicate=np.array(reps, dtype=np.int64),
-        nominal=np.array(nominal), measured=np.array(measured),
-        run_order=np.array(order, dtype=np.int64) if order else None,
-        inputs=np.array(commanded) if has_inputs else None,
-        input_names=tuple(c.name for c in wanted) if has_inputs else (), frame=frames[0],
-        description=tuple(desc), source=src, lines=tuple(lines))
+        point=tuple(points), role=tuple(roles), replicate=reps,
+        nominal=np.ascontiguousarray(table[:, 3:6]),
+        measured=np.ascontiguousarray(table[:, 6:9]), run_order=order,
+        inputs=np.ascontiguousarray(table[:, 9:]) if has_inputs else None,
+        input_names=tuple(c.name for c in wanted) if has_inputs else (), frame=frame0[0],
+        description=tuple(desc), source=src, lines=tuple(lines.tolist()), notes=tuple(notes))
+
+
+class _Columns:
+    """Rows of floats appended one by one into a growing (n, k) array (amortised doubling)."""
+
+    def __init__(self, k: int) -> None:
+        self._data = np.empty((1024, k))
+        self._n = 0
+
+    def append(self, row: list[float]) -> None:
+        if self._n == self._data.shape[0]:
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        self._data[self._n] = row
+        self._n += 1
+
+    def array(self) -> NDArray[np.float64]:
+        return self._data[:self._n]
+
+
+def _refuse_duplicates(points: list[str], reps: NDArray[np.int64], lines: NDArray[np.int64],
+                       src: str) -> None:
+    """Refuse a (point, replicate) given twice, naming both lines (sorted once: n log n)."""
+    _, code = np.unique(np.asarray(points, dtype=object), return_inverse=True)
+    code = code.ravel()
+    by = np.lexsort((lines, reps, code))
+    same = (code[by][1:] == code[by][:-1]) & (reps[by][1:] == reps[by][:-1])
+    if same.any():
+        hits = np.flatnonzero(same)
+        # the duplicate met first in the file: the smallest second line among the pairs
+        k = hits[np.argmin(lines[by][hits + 1])]
+        first, second = int(by[k]), int(by[k + 1])
+        raise DatasetError(f"duplicate observation: point {points[second]} replicate "
+                           f"{reps[second]} is also on line {lines[first]}", path=src,
+                           line=int(lines[second]), column="replicate")
 
 
 def load_gauge_study(path: str | Path) -> GaugeStudy:

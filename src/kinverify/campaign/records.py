@@ -7,6 +7,7 @@ Pure data, validated where it is read (:mod:`kinverify.campaign.files`) or built
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -27,6 +28,7 @@ ROLES = ("corner", "center", "other")
 _ROLE_ALIASES = {"centre": "center"}
 _REQUIRED = ("point", "role", "replicate", "nominal_x", "nominal_y", "nominal_z",
              "measured_x", "measured_y", "measured_z")
+_OPTIONAL = ("run_order", "frame", "description")
 AXES = ("x", "y", "z")
 
 
@@ -56,6 +58,8 @@ class MeasurementSet:
         The file read, or a label.
     lines : tuple of int
         Each observation's line in the source (for messages).
+    notes : tuple of str
+        What the reader noticed and let pass (an unknown column, ignored).
     """
 
     point: tuple[str, ...]
@@ -70,18 +74,32 @@ class MeasurementSet:
     description: tuple[str, ...] = ()
     source: str = "<memory>"
     lines: tuple[int, ...] = ()
+    notes: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return len(self.point)
 
+    @functools.cached_property
+    def _groups(self) -> dict[str, NDArray[np.intp]]:
+        """Each point's observation indices, ascending, by point in order of first appearance:
+        the observations grouped once (n log n), for every per-point question after."""
+        names, inverse = np.unique(np.asarray(self.point, dtype=object), return_inverse=True)
+        inverse = inverse.ravel()
+        order = np.argsort(inverse, kind="stable")
+        bounds = np.searchsorted(inverse[order], np.arange(len(names) + 1))
+        groups = {str(names[k]): order[bounds[k]:bounds[k + 1]].astype(np.intp)
+                  for k in range(len(names))}
+        return dict(sorted(groups.items(), key=lambda kv: int(kv[1][0])))
+
     @property
     def points(self) -> list[str]:
         """Distinct point ids in order of first appearance."""
-        return list(dict.fromkeys(self.point))
+        return list(self._groups)
 
     def indices(self, point: str) -> NDArray[np.intp]:
-        """Observation indices of one point."""
-        return np.flatnonzero(np.asarray(self.point) == point)
+        """Observation indices of one point (empty for a point the campaign lacks)."""
+        found = self._groups.get(point)
+        return found.copy() if found is not None else np.zeros(0, dtype=np.intp)
 
     def role_of(self, point: str) -> str:
         """The role (corner, center, other) of a point."""
@@ -92,10 +110,12 @@ class MeasurementSet:
         """measured - nominal per observation, shape (n, 3), mm."""
         return self.measured - self.nominal
 
-    @property
+    @functools.cached_property
     def order(self) -> NDArray[np.int64]:
-        """Observation order: the run order if given, else the file's row order (1-based)."""
-        return self.run_order if self.run_order is not None else np.arange(1, len(self) + 1)
+        """Observation order: the run order if given, else the file's row order (1-based);
+        computed once."""
+        return (self.run_order if self.run_order is not None else
+                np.arange(1, len(self) + 1, dtype=np.int64))
 
     def require_replicates(self, minimum: int, analysis: str) -> None:
         """Refuse a point with fewer than ``minimum`` replicates, naming it and its line."""

@@ -10,9 +10,11 @@ from __future__ import annotations
 import inspect
 import re
 import sys
+import warnings
 from collections.abc import Sequence
 
 import click
+import numpy as np
 
 from .._version import __version__
 from ..errors import KinverifyError
@@ -67,9 +69,21 @@ for _command in cli.commands.values():
     _tidy_help(_command)
 
 
+#: Warnings (numpy's RuntimeWarnings, a library's deprecation notes) never reach a user: the
+#: command line silences them. The test suite sets this False, so that any warning a command
+#: raises fails its test instead (pytest turns warnings into errors).
+SILENCE_WARNINGS = True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; map every bad input to one line on stderr and exit code 2."""
-    args = list(sys.argv[1:] if argv is None else argv)
+    with warnings.catch_warnings(), np.errstate(all="ignore" if SILENCE_WARNINGS else "warn"):
+        if SILENCE_WARNINGS:
+            warnings.simplefilter("ignore")
+        return _run(list(sys.argv[1:] if argv is None else argv))
+
+
+def _run(args: list[str]) -> int:
     try:
         if not args:   # bare kinverify: its help, not an error
             args = ["--help"]

@@ -99,6 +99,8 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
         emit_json(analysis_document(a, prediction))
         return
     _print_analysis(a, path)
+    for note in m.notes:
+        console.print(f"note: {note}")
     console.print(styled((f"{prediction.note}; {device_note(mech, device_file)}", "dim")))
 
 

@@ -42,6 +42,9 @@ from ._common import (
 @click.option("--paper", type=click.Choice(["A4", "letter"], case_sensitive=False),
               default="A4", show_default=True,
               help="Page size of the printed report (--pdf, or the browser's print).")
+@click.option("--observations-csv", is_flag=True,
+              help="Also write observations.csv: every observation with its error (results.json "
+                   "lists them only for campaigns of up to 10,000).")
 @click.option("--calibrate", "with_calibration", is_flag=True,
               help="Also calibrate the device on the campaign: the report gains a calibration "
                    "section (kinverify calibrate writes the corrected device file).")
@@ -68,7 +71,8 @@ from ._common import (
 @json_option
 def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None, out: Path,
            alpha: float, coverage: float, confidence: float, lock: str, fit_scale: bool,
-           pdf: bool, paper: str, with_calibration: bool, instrument_sigma: float | None,
+           pdf: bool, paper: str, observations_csv: bool, with_calibration: bool,
+           instrument_sigma: float | None,
            fix: tuple[str, ...], free: tuple[str, ...], tolerance: float | None,
            fail_on_reject: bool, date: str | None, db: str | None, campaign_id: int | None,
            as_json: bool) -> None:
@@ -147,10 +151,11 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                               progress=lambda s: bar.update(task, description=f"verify: {s}"),
                               calibration=cal, acceptance=acceptance, traceability=trace,
                               pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
+                              observations_csv=observations_csv,
                               **labels)
         pdf_path = report.pdf
     s = report.document["summary"]
-    notes = report.document["device_notes"]
+    notes = report.document["data_notes"] + report.document["device_notes"]
     verdict = report.document["verdict"]
     rejected = fail_on_reject and verdict is not None and verdict["outcome"] == "FAIL"
     if as_json:

@@ -35,7 +35,7 @@ from ..verification.acceptance import Acceptance, Verdict, decide
 from ..verification.analysis import Analysis, analyze
 from ..verification.instrument import assess_instrument
 from ..verification.stats.gauge import gauge_study
-from .document import first_observations, results_document
+from .document import first_observations, observations_table, results_document
 from .folder import report_folder
 from .html import render_html
 from .pdf import print_pdf, require_chromium
@@ -182,7 +182,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
                  traceability: dict[str, Any] | None = None, pdf: bool = False,
-                 paper: str = "A4") -> Report:
+                 paper: str = "A4", observations_csv: bool = False) -> Report:
     """Analyse a campaign and write the report folder.
 
     Parameters
@@ -215,6 +215,10 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         Also print the page to ``report.pdf`` (needs Chromium: :func:`.pdf.print_pdf`).
     paper : {"A4", "letter"}
         The printed page's size (the PDF's, and the browser's when it prints the page).
+    observations_csv : bool
+        Also write ``observations.csv``: every observation with its error, whatever the
+        campaign's size (results.json lists them only up to
+        :data:`~kinverify.verification.analysis.OBSERVATIONS_LISTED`).
     """
     step = progress or (lambda _s: None)
     out = Path(out)
@@ -257,6 +261,10 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         atomic_write_text(work / "results.json",
                           json.dumps(doc, indent=2, allow_nan=False) + "\n")
         atomic_write_text(work / "report.html", render_html(doc, images, paper=paper))
+        if observations_csv:
+            step("observations.csv")
+            atomic_write_text(work / "observations.csv",
+                              observations_table(prediction.campaign, a.error))
         if pdf:
             step("printing to PDF")
             print_pdf(work / "report.html", work / "report.pdf")

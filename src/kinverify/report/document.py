@@ -21,7 +21,7 @@ from ..verification.analysis import Analysis
 from ..verification.stats.gauge import GaugeResult
 
 __all__ = ["analysis_document", "calibration_document", "commands_document",
-           "first_observations", "results_document"]
+           "first_observations", "observations_table", "results_document"]
 
 
 def first_observations(m: MeasurementSet) -> NDArray[np.intp]:
@@ -29,6 +29,24 @@ def first_observations(m: MeasurementSet) -> NDArray[np.intp]:
     names, first = np.unique(np.asarray(m.point, dtype=object), return_index=True)
     where = dict(zip(names.tolist(), first.tolist(), strict=True))
     return np.array([where[p] for p in m.points], dtype=np.intp)
+
+
+def observations_table(m: MeasurementSet, error: NDArray[np.float64]) -> str:
+    """Every observation as CSV text: point, role, replicate, order, nominal, measured and
+    their difference (x, y, z in the campaign's frame, mm) and the 3-D error (mm)."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["point", "role", "replicate", "order", "nominal_x", "nominal_y", "nominal_z",
+                "measured_x", "measured_y", "measured_z", "delta_x", "delta_y", "delta_z",
+                "error"])
+    numbers = np.column_stack([m.nominal, m.measured, m.errors, error])
+    for p, r, k, o, row in zip(m.point, m.role, m.replicate.tolist(), m.order.tolist(),
+                               numbers.tolist(), strict=True):
+        w.writerow([p, r, k, o, *(f"{v:.6f}" for v in row)])
+    return buf.getvalue()
 
 
 def _input_value(c: Coordinate, value: float) -> float | int | None:
@@ -87,7 +105,8 @@ def analysis_document(a: Analysis, prediction: Prediction | None) -> dict[str, A
     nominal_from = (prediction.as_dict() if prediction is not None else
                     {"source": "file", "note": "nominal points: the file's nominal columns",
                      "planned_difference_mm": None})
-    return a.as_dict() | {"nominal_from": nominal_from}
+    return a.as_dict() | {"nominal_from": nominal_from,
+                          "data_notes": list(a.measurements.notes)}
 
 
 def results_document(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
@@ -112,6 +131,7 @@ def results_document(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
         "kinverify": __version__,
         "commands": commands_document(a.measurements, mech),
         "device_notes": device_notes(a.measurements, mech),
+        "data_notes": list(a.measurements.notes),
         "inputs": {"data": data_label, "gauge": gauge_label, "device": device_label},
         "summary": summary,
         "device": mech.describe(),

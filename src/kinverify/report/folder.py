@@ -12,8 +12,8 @@ Two runs into one ``--out`` at once: the second is refused (:class:`ReportBusyEr
 ``flock`` beside the folder that the operating system releases when its holder dies.
 
 A folder that holds anything a report does not (``report.html``, ``results.json``,
-``report.pdf``, ``figures/*.png|svg``) is refused rather than replaced: a report is never
-written over a user's other files.
+``report.pdf``, ``observations.csv``, ``figures/*.png|svg``) is refused rather than replaced:
+a report is never written over a user's other files.
 """
 
 from __future__ import annotations
@@ -33,7 +33,8 @@ from ..errors import ReportBusyError, WriteError
 
 __all__ = ["REPORT_FILES", "report_folder"]
 
-REPORT_FILES = frozenset({"report.html", "results.json", "report.pdf", "figures"})
+REPORT_FILES = frozenset({"report.html", "results.json", "report.pdf", "observations.csv",
+                          "figures"})
 _FIGURE_SUFFIXES = (".png", ".svg")
 
 

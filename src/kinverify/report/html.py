@@ -11,8 +11,9 @@ from typing import Any
 from jinja2 import Environment, PackageLoader, StrictUndefined
 
 from .. import formatting
+from ..verification.analysis import OBSERVATIONS_LISTED
 
-__all__ = ["PAPER_SIZES", "render_html"]
+__all__ = ["OBSERVATIONS_IN_PAGE", "PAPER_SIZES", "render_html"]
 
 
 def _environment() -> Environment:
@@ -30,6 +31,8 @@ def _environment() -> Environment:
 
 #: Paper sizes of the printed report (CSS ``@page`` sizes).
 PAPER_SIZES = ("A4", "letter")
+#: The page lists each observation for campaigns up to this size, else each point's summary.
+OBSERVATIONS_IN_PAGE = 500
 
 
 def render_html(doc: dict[str, Any], images: dict[str, dict[str, str]], *,
@@ -40,5 +43,7 @@ def render_html(doc: dict[str, Any], images: dict[str, dict[str, str]], *,
     both)."""
     if paper not in PAPER_SIZES:
         raise ValueError(f"paper must be one of {', '.join(PAPER_SIZES)}, got {paper!r}")
-    return _environment().get_template("report.html.j2").render(doc=doc, a=doc["analysis"],
-                                                                 images=images, paper=paper)
+    template = _environment().get_template("report.html.j2")
+    return template.render(doc=doc, a=doc["analysis"], images=images, paper=paper,
+                           observations_in_page=OBSERVATIONS_IN_PAGE,
+                           observations_listed_limit=OBSERVATIONS_LISTED)

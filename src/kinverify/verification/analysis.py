@@ -33,7 +33,13 @@ from .stats.normality import Normality, anderson_darling
 from .stats.regression import Regression, regress
 from .stats.tolerance import ToleranceBound, upper_tolerance_bound
 
-__all__ = ["Analysis", "analyze"]
+__all__ = ["OBSERVATIONS_LISTED", "Analysis", "analyze"]
+
+
+#: :meth:`Analysis.as_dict` lists each observation only for campaigns up to this size; a larger
+#: one is given per point (``per_point``), and ``kinverify verify --observations-csv`` writes
+#: every observation to a file beside the report.
+OBSERVATIONS_LISTED = 10_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,6 +91,31 @@ class Analysis:
         return self.measurements.point[i], int(self.measurements.replicate[i]), float(
             self.error[i])
 
+    def _observation_rows(self) -> list[dict]:
+        """Each observation as a row of the document (the arrays converted once)."""
+        m = self.measurements
+        rows = zip(m.point, m.role, m.replicate.tolist(), m.order.tolist(), m.nominal.tolist(),
+                   m.measured.tolist(), m.errors.tolist(), self.error.tolist(), strict=True)
+        return [{"point": p, "role": r, "replicate": k, "order": o, "nominal": nom,
+                 "measured": meas, "delta": d, "error": e}
+                for p, r, k, o, nom, meas, d, e in rows]
+
+    def _per_point(self) -> list[dict]:
+        """Each point's observations summarised: count, mean, sd and largest error, mean
+        error vector (mm)."""
+        m = self.measurements
+        out = []
+        for p in m.points:
+            k = m.indices(p)
+            e = self.error[k]
+            out.append({"point": p, "role": m.role[int(k[0])], "n": int(k.size),
+                        "nominal": m.nominal[k[0]].tolist(),
+                        "mean_error": float(e.mean()),
+                        "sd_error": float(e.std(ddof=1)) if k.size > 1 else None,
+                        "max_error": float(e.max()),
+                        "mean_delta": m.errors[k].mean(axis=0).tolist()})
+        return out
+
     def _regression_dict(self) -> dict | None:
         """The regression's document, each unusual observation with its point and replicate."""
         if self.regression is None:
@@ -108,11 +139,9 @@ class Analysis:
                 "worst": {"point": self.worst[0], "replicate": self.worst[1],
                           "error": self.worst[2]}},
             "components": {a: describe(comp[:, k]).as_dict() for k, a in enumerate(AXES)},
-            "observations": [
-                {"point": m.point[i], "role": m.role[i], "replicate": int(m.replicate[i]),
-                 "order": int(m.order[i]), "nominal": m.nominal[i].tolist(),
-                 "measured": m.measured[i].tolist(), "delta": comp[i].tolist(),
-                 "error": float(self.error[i])} for i in range(len(m))],
+            "observations_listed": len(m) <= OBSERVATIONS_LISTED,
+            "observations": self._observation_rows() if len(m) <= OBSERVATIONS_LISTED else [],
+            "per_point": self._per_point(),
             "predictors": list(self.predictors),
             "regression": self._regression_dict(),
             "factorial": self.factorial.as_dict() if self.factorial else None,

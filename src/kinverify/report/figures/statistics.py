@@ -14,11 +14,20 @@ from scipy import stats
 from ...verification.stats.factorial import Factorial
 from ...verification.stats.regression import Regression
 
-__all__ = ["effects_normal_figure", "effects_pareto_figure", "residual_plots_figure"]
+__all__ = ["effects_normal_figure", "effects_pareto_figure", "evenly_spaced",
+           "residual_plots_figure"]
 
 #: Above this many points a scatter is drawn as an image inside the vector figure.
 RASTER_ABOVE = 2000
 _EFFECTS = ("A", "B", "AB")
+
+
+def evenly_spaced(n: int, most: int) -> np.ndarray:
+    """Indices 0..n-1, or ``most`` of them evenly spaced (both ends kept) when n is larger:
+    what a figure of a large campaign draws point by point, without randomness."""
+    if n <= most:
+        return np.arange(n)
+    return np.unique(np.round(np.linspace(0, n - 1, most)).astype(np.intp))
 
 
 def residual_plots_figure(r: Regression, order: np.ndarray) -> Figure:
@@ -29,9 +38,10 @@ def residual_plots_figure(r: Regression, order: np.ndarray) -> Figure:
     fig = Figure(figsize=(9, 6.5), layout="constrained")
     (ax_n, ax_f), (ax_h, ax_o) = fig.subplots(2, 2)
     n = res.size
-    ranks = (np.arange(1, n + 1) - 0.3) / (n + 0.4)
+    drawn = evenly_spaced(n, RASTER_ABOVE)      # the ranks drawn: all, or evenly spaced ones
+    ranks = (drawn + 0.7) / (n + 0.4)
     q = stats.norm.ppf(ranks)
-    ax_n.plot(np.sort(res), q, ".", ms=3 if raster else 6, rasterized=raster)
+    ax_n.plot(np.sort(res)[drawn], q, ".", ms=3 if raster else 6)
     sd = float(res.std(ddof=1)) if n > 1 else 0.0
     zz = np.array([q.min(), q.max()])
     ax_n.plot(res.mean() + sd * zz, zz, color="tab:red", lw=1)
@@ -44,8 +54,10 @@ def residual_plots_figure(r: Regression, order: np.ndarray) -> Figure:
     ax_h.hist(res, bins=int(np.clip(np.sqrt(n), 5, 60)), color="tab:blue", ec="white")
     ax_h.set(title="Histogram", xlabel="residual (mm)", ylabel="frequency")
     by_order = np.argsort(order, kind="stable")
-    ax_o.plot(np.asarray(order)[by_order], res[by_order], "-" if not raster else ".",
-              marker="o" if not raster else None, ms=4, lw=0.8, rasterized=raster)
+    if raster:
+        ax_o.plot(np.asarray(order)[by_order], res[by_order], ".", ms=1.5, rasterized=True)
+    else:
+        ax_o.plot(np.asarray(order)[by_order], res[by_order], "o-", ms=4, lw=0.8)
     ax_o.axhline(0.0, color="k", lw=0.8)
     ax_o.set(title="Versus order", xlabel="observation order", ylabel="residual (mm)")
     for ax in (ax_n, ax_f, ax_h, ax_o):

@@ -15,6 +15,7 @@ from ...campaign.records import AXES
 from ...verification.analysis import Analysis
 from ...verification.stats.factorial import Factorial
 from ...verification.stats.normality import Normality
+from .statistics import RASTER_ABOVE, evenly_spaced
 
 __all__ = [
     "effects_figure",
@@ -41,11 +42,14 @@ def error_order_figure(a: Analysis) -> Figure:
     idx = np.argsort(order)
     fig = Figure(figsize=(8, 4), layout="constrained")
     ax = fig.subplots()
-    ax.plot(order[idx], a.error[idx], "-", color="0.7", lw=1, zorder=1)
+    many = len(m) > RASTER_ABOVE     # a large campaign: dots, drawn as an image in the SVG
+    if not many:
+        ax.plot(order[idx], a.error[idx], "-", color="0.7", lw=1, zorder=1)
     colors = _point_colors(m.points)
     for p in m.points:
         i = m.indices(p)
-        ax.plot(order[i], a.error[i], "o", color=colors[p], label=f"point {p}", zorder=2)
+        ax.plot(order[i], a.error[i], "." if many else "o", ms=1.5 if many else 6,
+                color=colors[p], label=f"point {p}", zorder=2, rasterized=many)
     ax.axhline(a.error.mean(), color="k", ls="--", lw=1,
                label=f"mean {a.error.mean():.3f} mm")
     ax.set_xlabel("observation order" + ("" if m.run_order is not None else
@@ -61,7 +65,10 @@ def normal_probability_figure(nm: Normality) -> Figure:
     """Normal probability plot of residuals, with the Anderson-Darling result (paper Fig. 13)."""
     fig = Figure(figsize=(6, 4.5), layout="constrained")
     ax = fig.subplots()
-    ax.plot(nm.sorted_values, nm.theoretical, "o", color="tab:blue", label="residuals")
+    k = nm.plotted()
+    ax.plot(nm.sorted_values[k], nm.theoretical[k], "o", color="tab:blue",
+            ms=6 if k.size == nm.n else 3,
+            label="residuals" if k.size == nm.n else f"residuals ({k.size} of {nm.n} ranks)")
     z = np.array([nm.theoretical.min() - 0.3, nm.theoretical.max() + 0.3])
     ax.plot(nm.mean + nm.sd * z, z, "-", color="tab:red", label="fitted normal")
     ticks = np.array([1, 5, 10, 20, 30, 50, 70, 80, 90, 95, 99])
@@ -105,12 +112,15 @@ def error_vectors_figure(a: Analysis, outline: NDArray[np.float64] | None = None
     ax = fig.subplots()
     _outline(ax, outline)
     colors = _point_colors(m.points)
+    shown = max(1, RASTER_ABOVE // max(1, len(m.points)))   # arrows drawn per point, at most
     for p in m.points:
-        k = m.indices(p)
+        every = m.indices(p)
+        k = every[evenly_spaced(every.size, shown)]
         x0, z0 = m.nominal[k[0], i], m.nominal[k[0], j]
         ax.plot(x0, z0, "s", color=colors[p], ms=6)
         ax.quiver(m.nominal[k, i], m.nominal[k, j], d[k, i], d[k, j], angles="xy",
-                  scale_units="xy", scale=1.0 / scale, color=colors[p], width=0.004)
+                  scale_units="xy", scale=1.0 / scale, color=colors[p], width=0.004,
+                  alpha=1.0 if k.size == every.size else 0.3)
         out = d[k, 3 - i - j].mean()
         ax.annotate(f"{p}: Δ{AXES[3 - i - j]} {out:+.2f} mm", (x0, z0),
                     textcoords="offset points", xytext=(8, 8), fontsize=8)
@@ -131,10 +141,13 @@ def point_spread_figure(a: Analysis) -> Figure:
     fig = Figure(figsize=(7, 4), layout="constrained")
     ax = fig.subplots()
     data = [a.error[m.indices(p)] for p in m.points]
-    ax.boxplot(data, tick_labels=m.points, widths=0.5)
+    many = len(m) > RASTER_ABOVE
+    ax.boxplot(data, tick_labels=m.points, widths=0.5, showfliers=not many)
     colors = _point_colors(m.points)
     for k, (p, v) in enumerate(zip(m.points, data, strict=True)):
-        ax.plot(np.full(len(v), k + 1.0), v, "o", color=colors[p], alpha=0.7)
+        dots = v[evenly_spaced(v.size, RASTER_ABOVE)] if many else v
+        ax.plot(np.full(len(dots), k + 1.0), dots, "o", color=colors[p],
+                alpha=0.7 if not many else 0.2, ms=6 if not many else 2, rasterized=many)
         if a.iso is not None:
             s = a.iso[p]
             ax.annotate(f"AP {s.ap:.2f}\nRP {s.rp:.2f}", (k + 1, v.max()),

@@ -50,10 +50,20 @@ class Normality:
     percent: NDArray[np.float64]
     theoretical: NDArray[np.float64]
 
+    def plotted(self, most: int = 2000) -> NDArray[np.intp]:
+        """Indices of the order statistics a plot draws: all of them up to ``most``, else
+        ``most`` evenly spaced ranks (both ends kept): the plot's shape, not its ink."""
+        if self.n <= most:
+            return np.arange(self.n)
+        return np.unique(np.round(np.linspace(0, self.n - 1, most)).astype(np.intp))
+
     def as_dict(self) -> dict:
-        """A^2, p and the plot data as a JSON-ready dict."""
+        """A^2, p and the plot data as a JSON-ready dict (at most 2000 plotted ranks:
+        ``plot.sampled`` says when they are a subset)."""
+        k = self.plotted()
         return {"a2": self.a2, "p": self.p, "n": self.n, "mean": self.mean, "sd": self.sd,
-                "plot": {"value": self.sorted_values.tolist(), "percent": self.percent.tolist()}}
+                "plot": {"value": self.sorted_values[k].tolist(),
+                         "percent": self.percent[k].tolist(), "sampled": len(k) < self.n}}
 
 
 def anderson_darling(values: ArrayLike) -> Normality:
