@@ -118,3 +118,58 @@ def test_covariance_matches_the_spread_of_repeated_fits():
     np.testing.assert_allclose(corr, corr_e, atol=0.15)
     doc = first.as_dict()["covariance"]
     assert doc["names"] == list(first.covariance_names) and len(doc["matrix"]) == 5
+
+
+def test_umeyama_1991_example_with_locked_rotations_and_scale():
+    """Umeyama (1991), section IV: x = (0,0), (1,0), (0,2) onto y = (0,0), (-1,0), (0,2)
+    gives R = [[0.832, 0.555], [-0.555, 0.832]], c = 0.721, t = (-0.800, 0.400): in 3-D
+    (z = 0) with rx, ry locked and the scale free, the same, and the scale positive."""
+    p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 2, 0]])
+    q = np.array([[0.0, 0, 0], [-1, 0, 0], [0, 2, 0]])
+    r = register(p, q, scale=True, lock=("rx", "ry"))
+    assert r.scale == pytest.approx(0.7211, abs=1e-4) and r.scale > 0
+    assert r.rotation[:2, :2] == pytest.approx(np.array([[0.8321, 0.5547], [-0.5547, 0.8321]]),
+                                               abs=1e-4)
+    assert r.translation == pytest.approx([-0.8, 0.4, 0.0], abs=1e-4)
+    assert r.parameters["rz"] == pytest.approx(np.degrees(np.arctan2(-0.5547, 0.8321)), abs=1e-2)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_locked_fit_finds_the_global_optimum(seed):
+    """A large rotation about z with rx (or ry) locked far from its free value: the fit is the
+    global optimum, checked against a brute-force search over the free angles (for each
+    rotation the rest in closed form), and no local minimum survives."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-100, 100, (15, 3))
+    true = Rotation.from_euler("xyz", rng.uniform(-3, 3, 3)).as_matrix()
+    q = 1.02 * p @ true.T + rng.uniform(-50, 50, 3) + rng.normal(0, 0.05, p.shape)
+    lock = ("rx",) if seed % 2 else ("ry",)
+    r = register(p, q, scale=True, lock=lock)
+    sse = float(np.sum(r.residuals**2))
+    free = [d for d in ("rx", "ry", "rz") if d not in lock]
+    best = np.inf
+    grid = np.radians(np.arange(-180, 180, 2.0))
+    for a in grid:                    # brute force: the free angles on a 2-degree grid
+        for b in grid:
+            angles = dict(zip(free, (a, b), strict=True))
+            rot = Rotation.from_euler("xyz", [angles.get(d, 0.0) for d in ("rx", "ry", "rz")])
+            m = rot.as_matrix()
+            pr = p @ m.T
+            pc, qc = pr - pr.mean(0), q - q.mean(0)
+            s = float(np.sum(pc * qc) / np.sum(pc**2))
+            if s > 0:
+                best = min(best, float(np.sum((qc - s * pc) ** 2)))
+    assert sse <= best * (1 + 1e-9) and r.scale > 0
+    # and the optimum is a stationary point of the full least-squares problem
+    def full(x):
+        angles = dict(zip(free, x[:2], strict=True))
+        rot = Rotation.from_euler("xyz", [angles.get(d, 0.0) for d in ("rx", "ry", "rz")])
+        return float(np.sum((q - (x[2] * p @ rot.as_matrix().T + x[3:])) ** 2))
+    x = np.array([np.radians(r.parameters[d]) for d in free] + [r.scale, *r.translation])
+    for k in range(len(x)):
+        h = np.zeros(len(x))
+        h[k] = 1e-6
+        tol = 1e-12 * full(x)
+        assert full(x + h) >= full(x) - tol and full(x - h) >= full(x) - tol
