@@ -116,10 +116,67 @@ def test_round_trip_of_exported_declarations():
     ("CONST robtarget p:=[[1,2,3] [1,0,0,0]];", 1, "expected ',' or ']'"),
     ("PERS tooldata t:=[TRUE,[[0,0,1],[1,0,0,0]]];", 1, "tooldata as [robhold, tframe, tload]"),
     ("CONST robtarget a{3}:=[[[1,2,3],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]];", 1,
-     "an array of 3 robtarget values"),
+     "an array of 3 values at dimension 1"),
 ])
 def test_malformed_rapid_names_line_and_expectation(text, line, expected):
     with pytest.raises(RapidSyntaxError) as info:
         parse_rapid(text, "bad.mod")
     assert info.value.line == line and expected in str(info.value)
     assert str(info.value).startswith(f"bad.mod, line {line}: ")
+
+
+RT = "[[{x},0,0],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]"
+
+
+def test_arrays_of_robtargets_of_any_shape_are_read_not_dropped():
+    grid = "[[" + RT.format(x=1) + "," + RT.format(x=2) + "],[" + RT.format(x=3) + "," \
+        + RT.format(x=4) + "]]"
+    m = parse_rapid(f"CONST robtarget grid{{2,2}}:={grid};\nVAR robtarget buf{{MAX_BUF}};\n"
+                    f"PERS robtarget row{{N}}:=[{RT.format(x=7)},{RT.format(x=8)}];\n"
+                    "PROC main()\n  MoveL grid{2,1}, v100, fine, tPen;\nENDPROC")
+    names = {r.name: r for r in m.robtargets}
+    assert list(names) == ["grid{1,1}", "grid{1,2}", "grid{2,1}", "grid{2,2}", "row{1}",
+                           "row{2}"]
+    assert names["grid{2,1}"].trans[0] == 3.0 and names["grid{2,1}"].tool == "tPen"
+    assert names["row{2}"].trans[0] == 8.0
+    assert m.uninitialized == (("robtarget", "buf{MAX_BUF}", 2),)   # listed, not dropped
+
+
+@pytest.mark.parametrize(("instruction", "tool"), [
+    ("MoveL \\Conc, p1, v100, fine, tPen;", "tPen"),
+    ("MoveJ \\Conc, p1, v100, z10, tPen\\WObj:=wob;", "tPen"),
+    ("MoveL p1, v100\\V:=1000, z10\\Z:=5, tPen;", "tPen"),
+    ("MoveLDO p1, v100, fine, tPen, do1, 1;", "tPen"),
+    ("MoveCDO p0, p1, v100, fine, tPen, do1, 1;", "tPen"),
+    ("MoveLSync p1, v100, z10, tPen, \"proc\";", "tPen"),
+    ("TriggL p1, v500, gunon, z50, tPen;", "tPen"),
+    ("TriggL p1, v500, gunon \\T2:=gunoff, z50, tPen;", "tPen"),
+    ("TriggC p0, p1, v500, gunon, z50, tPen;", "tPen"),
+    ("SearchL \\Stop, di1, sp, p1, v100, tPen;", "tPen"),
+    ("SearchC \\Stop, di1, sp, p0, p1, v100, tPen;", "tPen"),
+])
+def test_the_tool_of_every_moving_instruction_is_read(instruction, tool):
+    m = parse_rapid(f"CONST robtarget p0:={RT.format(x=0)};\nCONST robtarget p1:="
+                    f"{RT.format(x=1)};\nPROC main()\n  {instruction}\nENDPROC")
+    assert m.robtarget("p1").tool == tool
+
+
+def test_tcp_refuses_poses_taught_with_another_tool_behind_a_switch(tmp_path):
+    from kinverify.errors import DatasetError
+    from kinverify.metrology.inputs import read_poses
+
+    mod = tmp_path / "poses.mod"
+    mod.write_text("\n".join(f"CONST robtarget p{k}:={RT.format(x=k)};" for k in range(4))
+                   + "\nPROC main()\n  MoveL \\Conc, p2, v100, fine, tPen;\nENDPROC\n")
+    with pytest.raises(DatasetError, match="robtarget p2 is used with tool tPen, not tool0"):
+        read_poses(mod)
+
+
+def test_strings_may_hold_semicolons_and_numbers_must_be_finite():
+    m = parse_rapid('PERS wobjdata w:=[FALSE,TRUE,"a;b!c",[[1,2,3],[1,0,0,0]],'
+                    '[[0,0,0],[1,0,0,0]]];\n')
+    assert m.wobjs[0].ufmec == "a;b!c"
+    with pytest.raises(RapidSyntaxError, match="finite number"):
+        parse_rapid("CONST robtarget p:=" + RT.format(x="1E999") + ";")
+    with pytest.raises(RapidSyntaxError, match="at most 16 nested"):
+        parse_rapid("CONST robtarget p:=" + "[" * 10_000 + "]" * 10_000 + ";")

@@ -1,9 +1,13 @@
 """Reading and writing ABB RAPID data: robtarget, wobjdata and tooldata declarations.
 
 Read: ``CONST``, ``PERS`` and ``VAR`` declarations (with ``LOCAL`` or ``TASK`` before them,
-one-dimensional arrays ``{n}``, comments ``!``, line breaks anywhere inside, scientific
-notation such as the ``9E+09`` of unused external axes), and the ``Move`` instructions that say
-which tool and ``\\WObj`` each robtarget was taught with. Positions are mm; orientations are
+arrays of one to three dimensions ``{n}``, ``{n, m}``, ``{MAX_BUF}``, comments ``!``, line
+breaks anywhere inside, strings holding ``;`` or ``!``, scientific notation such as the
+``9E+09`` of unused external axes), and the instructions that say which tool and ``\\WObj``
+each robtarget was taught with: ``MoveL/J/C`` and their ``DO``, ``AO``, ``GO`` and ``Sync``
+variants, ``TriggL/J/C``, ``SearchL/C``, with switches such as ``\\Conc`` anywhere.
+A number that overflows (``1E999``) and brackets nested deeper than any RAPID data
+(:data:`MAX_NESTING`) are refused. Positions are mm; orientations are
 RAPID quaternions ``[q1, q2, q3, q4]``, q1 the scalar part (converted only in
 :mod:`kinverify.rotations`). A declaration without a value (``VAR robtarget p;``) has nothing to
 read: it is listed in :attr:`RapidModule.uninitialized`, never silently dropped.
@@ -143,8 +147,28 @@ class RapidModule:
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _DECL = re.compile(
     r"\b(?:(?:LOCAL|TASK)\s+)?(CONST|PERS|VAR)\s+(robtarget|wobjdata|tooldata)\s+"
-    r"([A-Za-z]\w*)\s*(\{\s*\d+\s*\})?\s*(:=\s*([^;]*))?;", re.IGNORECASE)
-_MOVE = re.compile(r"\b(Move(?:L|J|C|LDO|JDO|LSync|JSync))\b([^;]*);", re.IGNORECASE)
+    r"([A-Za-z]\w*)\s*(\{[^}]*\})?\s*(:=\s*([^;]*))?;", re.IGNORECASE)
+_MOVE = re.compile(r"\b(Move(?:L|J|C)(?:DO|AO|GO|Sync)?|Trigg(?:L|J|C)|Search(?:L|C))\b"
+                   r"([^;]*);", re.IGNORECASE)
+#: Per instruction: the positional arguments that are robtargets it moves to, and the tool's.
+_MOVE_ARGS = {"MOVEL": ((0,), 3), "MOVEJ": ((0,), 3), "MOVEC": ((0, 1), 4),
+              "TRIGGL": ((0,), 4), "TRIGGJ": ((0,), 4), "TRIGGC": ((0, 1), 5),
+              "SEARCHL": ((2,), 4), "SEARCHC": ((2, 3), 5)}
+#: Deepest bracket nesting read (a robtarget array of three dimensions needs 5).
+MAX_NESTING = 16
+
+
+def _mask_strings(text: str) -> str:
+    """The text with every character inside a string replaced by ``_`` (same length): the
+    declarations' and instructions' ``;`` are found outside strings only."""
+    out = list(text)
+    in_str = False
+    for i, ch in enumerate(text):
+        if ch == '"':
+            in_str = not in_str
+        elif in_str and ch != "\n":
+            out[i] = "_"
+    return "".join(out)
 
 
 def _strip_comments(text: str) -> str:
@@ -181,12 +205,14 @@ class _Parser:
         while self.pos < len(self.text) and self.text[self.pos].isspace():
             self.pos += 1
 
-    def value(self) -> Any:
+    def value(self, depth: int = 0) -> Any:
         self.skip()
         if self.pos >= len(self.text):
             raise self.fail("a value")
         ch = self.text[self.pos]
         if ch == "[":
+            if depth >= MAX_NESTING:
+                raise self.fail(f"at most {MAX_NESTING} nested '['")
             self.pos += 1
             items: list[Any] = []
             self.skip()
@@ -194,7 +220,7 @@ class _Parser:
                 self.pos += 1
                 return items
             while True:
-                items.append(self.value())
+                items.append(self.value(depth + 1))
                 self.skip()
                 nxt = self.text[self.pos:self.pos + 1]
                 if nxt == ",":
@@ -218,8 +244,11 @@ class _Parser:
         m = _NUMBER.match(self.text, self.pos)
         if not m:
             raise self.fail("a number")
+        number = float(m.group())
+        if not np.isfinite(number):
+            raise self.fail("a finite number (it overflows)")
         self.pos = m.end()
-        return float(m.group())
+        return number
 
     def parse(self) -> Any:
         v = self.value()
@@ -296,9 +325,9 @@ def _split_args(s: str) -> list[str]:
     cur: list[str] = []
     out: list[str] = []
     for ch in s:
-        if ch in "[(":
+        if ch in "[({":
             depth += 1
-        elif ch in "])":
+        elif ch in "])}":
             depth -= 1
         if ch == "," and depth == 0:
             out.append("".join(cur))
@@ -309,21 +338,58 @@ def _split_args(s: str) -> list[str]:
     return [a.strip() for a in out]
 
 
-def _move_contexts(text: str) -> dict[str, tuple[str | None, str | None]]:
-    """robtarget name -> (tool, wobj) of the first Move instruction that uses it."""
+def _move_contexts(text: str, masked: str) -> dict[str, tuple[str | None, str | None]]:
+    """robtarget name -> (tool, wobj) of the first instruction that moves to it."""
     uses: dict[str, tuple[str | None, str | None]] = {}
-    for m in _MOVE.finditer(text):
-        instr, args = m.group(1).upper(), m.group(2)
+    for m in _MOVE.finditer(masked):
+        instr, args = m.group(1).upper(), text[m.start(2):m.end(2)]
+        base = re.sub(r"(DO|AO|GO|SYNC)$", "", instr) if instr.startswith("MOVE") else instr
+        points, tool_at = _MOVE_ARGS[base]
         wobj = re.search(r"\\WObj\s*:=\s*([A-Za-z]\w*)", args, re.IGNORECASE)
+        # positional arguments: switches (\Conc) and optional ones (\V:=1000) removed, and an
+        # argument that was only a switch dropped
         plain = [re.sub(r"\\\w+(\s*:=\s*[^\\,]*)?", "", a).strip() for a in _split_args(args)]
-        n_points = 2 if instr == "MOVEC" else 1
-        if len(plain) < n_points + 3:
+        plain = [a for a in plain if a]
+        if len(plain) <= tool_at:
             continue
-        tool = plain[n_points + 2] or None
-        for target in plain[:n_points]:
-            if re.fullmatch(r"[A-Za-z]\w*(\{\d+\})?", target):
+        tool = plain[tool_at] or None
+        for k in points:
+            target = re.sub(r"\s+", "", plain[k])
+            if re.fullmatch(r"[A-Za-z]\w*(\{[\w,]+\})?", target):
                 uses.setdefault(target.lower(), (tool, wobj.group(1) if wobj else None))
     return uses
+
+
+def _array_elements(name: str, dims: str, value: Any, fail: Any) -> list[tuple[str, Any]]:
+    """The elements of an array declaration ``name{dims} := value``, named as RAPID indexes
+    them (``grid{1,2}``), 1-based; a dimension given by a constant's name is read from the
+    value's shape."""
+    sizes: list[int | None] = []
+    for d in dims.strip("{} \t\n").split(","):
+        d = d.strip()
+        if re.fullmatch(r"\d+", d):
+            sizes.append(int(d))
+        elif re.fullmatch(r"[A-Za-z]\w*", d):
+            sizes.append(None)
+        else:
+            raise fail("array dimensions as whole numbers or constants' names", d)
+    if not 1 <= len(sizes) <= 3:
+        raise fail("an array of one to three dimensions", dims)
+    out: list[tuple[str, Any]] = []
+
+    def walk(v: Any, level: int, index: tuple[int, ...]) -> None:
+        if level == len(sizes):
+            out.append((f"{name}{{{','.join(str(i) for i in index)}}}", v))
+            return
+        want = sizes[level]
+        if not isinstance(v, list) or (want is not None and len(v) != want):
+            raise fail(f"an array of {want if want is not None else 'n'} values at dimension "
+                       f"{level + 1}", v)
+        for i, item in enumerate(v):
+            walk(item, level + 1, (*index, i + 1))
+
+    walk(value, 0, ())
+    return out
 
 
 def parse_rapid(text: str, source: str = "<text>") -> RapidModule:
@@ -335,19 +401,21 @@ def parse_rapid(text: str, source: str = "<text>") -> RapidModule:
         With the line and what was expected.
     """
     clean = _strip_comments(text)
+    masked = _mask_strings(clean)
     robtargets: list[RobTarget] = []
     wobjs: list[WobjData] = []
     tools: list[ToolData] = []
     uninit: list[tuple[str, str, int]] = []
-    contexts = _move_contexts(clean)
-    for m in _DECL.finditer(clean):
+    contexts = _move_contexts(clean, masked)
+    for m in _DECL.finditer(masked):
         storage, kind, name = m.group(1).upper(), m.group(2).lower(), m.group(3)
         line = clean.count("\n", 0, m.start()) + 1
         if m.group(5) is None:
-            uninit.append((kind, name, line))
+            uninit.append((kind, name + re.sub(r"\s+", "", m.group(4) or ""), line))
             continue
         body_offset = m.start(6)
-        parser = _Parser(m.group(6), body_offset, clean, source, f"{kind} {name}")
+        parser = _Parser(clean[m.start(6):m.end(6)], body_offset, clean, source,
+                         f"{kind} {name}")
         value = parser.parse()
         vline = clean.count("\n", 0, body_offset) + 1
 
@@ -357,13 +425,9 @@ def parse_rapid(text: str, source: str = "<text>") -> RapidModule:
             return RapidSyntaxError(f"{_what}: expected {expected}, got {shown}",
                                     source=source, line=_line)
 
-        if m.group(4):  # an array: the value holds n elements
-            n = int(m.group(4).strip("{} \t\n"))
-            if not (isinstance(value, list) and len(value) == n):
-                raise fail(f"an array of {n} {kind} values", value)
-            elements = [(f"{name}{{{i + 1}}}", v) for i, v in enumerate(value)]
-        else:
-            elements = [(name, value)]
+        # an array: nested lists, one level per dimension
+        elements = (_array_elements(name, m.group(4), value, fail) if m.group(4) else
+                    [(name, value)])
         for ename, v in elements:
             if kind == "robtarget":
                 r = _robtarget(v, ename, storage, line, fail)
@@ -374,8 +438,8 @@ def parse_rapid(text: str, source: str = "<text>") -> RapidModule:
             else:
                 tools.append(_tool(v, ename, storage, line, fail))
     if not (robtargets or wobjs or tools or uninit) and re.search(
-            r"\b(robtarget|wobjdata|tooldata)\b", clean, re.IGNORECASE):
-        first = re.search(r"\b(robtarget|wobjdata|tooldata)\b", clean, re.IGNORECASE)
+            r"\b(robtarget|wobjdata|tooldata)\b", masked, re.IGNORECASE):
+        first = re.search(r"\b(robtarget|wobjdata|tooldata)\b", masked, re.IGNORECASE)
         assert first is not None
         raise RapidSyntaxError(f"a declaration 'CONST|PERS|VAR {first.group(1)} name := "
                                "[...];' (is the ';' missing?)", source=source,
