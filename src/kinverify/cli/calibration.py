@@ -42,7 +42,7 @@ __all__ = ["calibrate"]
                                       "linear least squares.")
 @click.option("--folds", type=click.IntRange(min=0), default=5, show_default=True,
               help="k of the k-fold validation (0: leave-one-point-out only).")
-@click.option("--seed", type=int, default=0, show_default=True,
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
               help="Seed of the k-fold split.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the corrected device file here (refused without a held-out gain, or "

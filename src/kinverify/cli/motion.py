@@ -162,7 +162,7 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
               help="Runs per corner.")
 @click.option("--center", type=click.IntRange(min=0), default=None,
               help="Runs at the centre (default: as many as --replicates).")
-@click.option("--seed", type=int, default=0, show_default=True,
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
               help="Seed of the randomized run order.")
 @click.option("--margin", type=FloatRange(min=0), default=5.0, show_default=True,
               help="Kept free at every limit when levels are chosen: mm of actuator stroke "

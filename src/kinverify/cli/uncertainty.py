@@ -56,7 +56,7 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
                    "(default: adaptive).")
 @click.option("--ndig", type=click.IntRange(1, 4), default=2, show_default=True,
               help="With --monte-carlo: significant digits the adaptive procedure aims at.")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
               help="With --monte-carlo: the seed of its random draws.")
 @click.option("--figures", type=click.Path(file_okay=False), default=None,
               callback=lambda _c, _p, v: None if v is None else nonempty_path(v, "--figures"),

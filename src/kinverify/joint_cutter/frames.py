@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import InvalidInputError
 from .geometry import DeviceGeometry
 
 __all__ = ["device_from_home", "home_from_device"]
@@ -22,13 +23,37 @@ __all__ = ["device_from_home", "home_from_device"]
 
 def device_from_home(g: DeviceGeometry, x: ArrayLike,
                      z: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Points (x, z) in the home frame, mm, to the device frame, mm."""
+    """Points (x, z) in the home frame, mm, to the device frame, mm (any broadcasting
+    shapes; NaN and infinity refused with :class:`~kinverify.errors.InvalidInputError`)."""
     cx, cz = g.home_origin
-    return np.asarray(x, dtype=np.float64) + cx, np.asarray(z, dtype=np.float64) + cz
+    ax, az = _checked(x, z)
+    return ax + cx, az + cz
 
 
 def home_from_device(g: DeviceGeometry, x: ArrayLike,
                      z: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Points (x, z) in the device frame, mm, to the home frame, mm."""
+    """Points (x, z) in the device frame, mm, to the home frame, mm (any broadcasting
+    shapes; NaN and infinity refused with :class:`~kinverify.errors.InvalidInputError`)."""
     cx, cz = g.home_origin
-    return np.asarray(x, dtype=np.float64) - cx, np.asarray(z, dtype=np.float64) - cz
+    ax, az = _checked(x, z)
+    return ax - cx, az - cz
+
+
+def _checked(x: ArrayLike, z: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """x and z as float arrays of one broadcast shape, finite."""
+    try:
+        ax, az = np.asarray(x, dtype=np.float64), np.asarray(z, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"x and z must be numeric, got {x!r}, {z!r}", name="x") from None
+    try:
+        ax, az = np.broadcast_arrays(ax, az)
+    except ValueError:
+        raise InvalidInputError(f"shapes do not broadcast: x {ax.shape}, z {az.shape}",
+                                name="x") from None
+    for name, a in (("x", ax), ("z", az)):
+        bad = ~np.isfinite(a)
+        if bad.any():
+            idx = tuple(int(i) for i in np.argwhere(bad)[0])
+            raise InvalidInputError(f"{name} must be finite, got {a[idx] if idx else a!r}",
+                                    name=name, index=idx)
+    return ax, az

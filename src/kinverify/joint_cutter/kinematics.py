@@ -559,6 +559,12 @@ def forward(g: DeviceGeometry, *, counts: tuple[ArrayLike, ArrayLike] | None = N
     if len(given) != 1:
         raise InvalidInputError("give exactly one of counts, lengths or angles, got "
                                 f"{', '.join(given) or 'none'}", name="forward")
+    pair: Any = {"counts": counts, "lengths": lengths, "angles": angles}[given[0]]
+    if isinstance(pair, str | bytes) or not hasattr(pair, "__len__") or len(pair) != 2:
+        shown = f"{len(pair)} values" if hasattr(pair, "__len__") else repr(pair)
+        names = {"counts": "e1, e2", "lengths": "r1, r2", "angles": "theta1, theta2"}
+        raise InvalidInputError(f"{given[0]} must be a pair ({names[given[0]]}), got {shown}",
+                                name=given[0])
     k = g.constants
     if angles is not None:
         t1, t2 = _as_arrays(theta1=angles[0], theta2=angles[1])

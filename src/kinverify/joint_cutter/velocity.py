@@ -155,6 +155,10 @@ def singularity(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike,
 
 
 def _solve_checked(j: Array, v: Array, what: str, max_condition: float) -> Array:
+    if isinstance(max_condition, bool) or not (isinstance(max_condition, int | float)
+                                               and max_condition >= 1):
+        raise InvalidInputError(f"max_condition must be a number >= 1 (a condition number is "
+                                f"never below 1), got {max_condition!r}", name="max_condition")
     cond = condition_number(j)
     bad = ~(cond <= max_condition)
     if bad.any():

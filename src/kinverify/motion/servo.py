@@ -29,9 +29,11 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
 from .._io import atomic_write_text
-from ..errors import KinverifyError
+from ..errors import InvalidInputError, KinverifyError
 from ..joint_cutter.drive import ServoParameters
+from ..joint_cutter.kinematics import lengths_from_counts
 from ..joint_cutter.mechanism import JointCutter
+from .setpoints import MAX_SAMPLES
 
 __all__ = ["ServoRun", "plant_velocity_gain", "simulate_servo", "write_servo_run"]
 
@@ -125,6 +127,10 @@ def simulate_servo(device: JointCutter, t: ArrayLike, desired: ArrayLike, *,
     ------
     KinverifyError
         No ``[servo]`` section, or a setpoint period that differs from the servo rate.
+    StrokeLimitError
+        A setpoint whose actuator length is outside its stroke (the first one named).
+    InvalidInputError
+        More than :data:`~kinverify.motion.setpoints.MAX_SAMPLES` samples with the hold.
     """
     if device.servo is None:
         raise KinverifyError(f"{device.source}: the device file has no [servo] section: the "
@@ -136,6 +142,11 @@ def simulate_servo(device: JointCutter, t: ArrayLike, desired: ArrayLike, *,
         if abs(dt * p.rate - 1.0) > 1e-6:
             raise KinverifyError(f"setpoints every {dt * 1000:.4f} ms but actuator {i + 1}'s "
                                  f"controller runs at {p.rate:g} Hz ({1000 / p.rate:.4f} ms)")
+    if not math.isfinite(hold) or hold < 0 or len(tv) + hold / dt >= MAX_SAMPLES:
+        raise InvalidInputError(f"a hold of {hold:g} s at {1 / dt:g} Hz gives "
+                                f"{len(tv) + hold / dt:.3g} samples, more than "
+                                f"{MAX_SAMPLES:,}: hold for less", name="hold")
+    lengths_from_counts(device.geometry, des[:, 0], des[:, 1])   # every setpoint in stroke
     n_hold = round(hold / dt)
     if n_hold:
         tv = np.concatenate([tv, tv[-1] + dt * np.arange(1, n_hold + 1)])

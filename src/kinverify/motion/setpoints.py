@@ -30,6 +30,7 @@ from .._io import atomic_write_text
 from ..csvfile import number, read_table
 from ..errors import (
     DatasetError,
+    InvalidInputError,
     KinverifyError,
     LimitExceededError,
     PathOutsideWorkspaceError,
@@ -39,7 +40,8 @@ from ..mechanism import PlanarMechanism, display_unit
 from .paths import CuttingPath
 from .profiles import ChainedProfile, MotionProfile
 
-__all__ = ["Setpoints", "check_path", "plan_setpoints", "read_setpoints", "write_setpoints"]
+__all__ = ["MAX_SAMPLES", "Setpoints", "check_path", "plan_setpoints", "read_setpoints",
+           "write_setpoints"]
 
 Array = NDArray[np.float64]
 
@@ -155,6 +157,11 @@ class Setpoints:
         return out
 
 
+#: The most setpoints one plan (or one servo simulation) holds: 10^7 samples, about 3 hours
+#: at 1 kHz, a few GB at most as arrays.
+MAX_SAMPLES = 10_000_000
+
+
 def plan_setpoints(mech: PlanarMechanism, path: CuttingPath,
                    profile: MotionProfile | ChainedProfile, *, rate: float = 1000.0,
                    check_limits: bool = True) -> Setpoints:
@@ -167,12 +174,21 @@ def plan_setpoints(mech: PlanarMechanism, path: CuttingPath,
     LimitExceededError
         The first sample that exceeds an actuator's speed or acceleration limit (when the
         device file has ``[limits]`` and ``check_limits``).
+    InvalidInputError
+        More than :data:`MAX_SAMPLES` setpoints (a speed too low, a rate too high), said
+        before anything is allocated.
     """
     if abs(profile.length - path.length) > 1e-9 * max(1.0, path.length):
         raise KinverifyError(f"the profile covers {profile.length:.6f} mm but the path is "
                              f"{path.length:.6f} mm long")
     dt = 1.0 / rate
-    n = int(np.ceil(profile.duration * rate - 1e-9)) + 1
+    wanted = profile.duration * rate
+    if not wanted < MAX_SAMPLES:
+        raise InvalidInputError(
+            f"the path takes {profile.duration:.4g} s: at {rate:g} Hz that is {wanted:.3g} "
+            f"setpoints, more than {MAX_SAMPLES:,}: raise the speed or lower the rate",
+            name="rate")
+    n = int(np.ceil(wanted - 1e-9)) + 1
     t = (np.arange(n) * dt).astype(np.float64)
     s, v, _ = profile.evaluate(t)
     pts, tangent = _path_points(path, s)
