@@ -7,14 +7,49 @@ reason.
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 import tempfile
 from pathlib import Path
 
 from .errors import WriteError
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "current_umask",
-           "os_error_reason"]
+__all__ = ["MAX_INPUT_BYTES", "atomic_write_bytes", "atomic_write_text", "current_umask",
+           "os_error_reason", "read_input"]
+
+
+#: The largest input file read (a campaign of 10^7 observations is about 750 MB of CSV).
+MAX_INPUT_BYTES = 4 * 1024**3
+
+
+def read_input(path: str | Path) -> bytes:
+    """The bytes of an input file, refusing what is not one: a FIFO (which would block), a
+    device, a socket or a folder, and a file too large to hold.
+
+    Raises
+    ------
+    OSError
+        With ``strerror`` in words (callers turn it into their own error naming the file).
+    """
+    p = Path(path)
+    try:
+        st = p.stat()
+    except OSError:
+        return p.read_bytes()   # raises the operating system's own reason (missing, denied)
+    if stat.S_ISDIR(st.st_mode):
+        raise IsADirectoryError(errno.EISDIR, "it is a folder, not a file", str(p))
+    if not stat.S_ISREG(st.st_mode):
+        raise OSError(errno.EINVAL, "not a regular file (a FIFO, device or socket): give a "
+                                    "file", str(p))
+    if st.st_size > MAX_INPUT_BYTES:
+        raise OSError(errno.EFBIG, f"{st.st_size / 1e9:.1f} GB, more than the "
+                                   f"{MAX_INPUT_BYTES / 1e9:.1f} GB kinverify reads", str(p))
+    try:
+        return p.read_bytes()
+    except MemoryError:
+        raise OSError(errno.ENOMEM, "too large to read into this machine's memory",
+                      str(p)) from None
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:

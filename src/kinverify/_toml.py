@@ -31,6 +31,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ._io import read_input
 from .errors import DeviceFileError, InvalidInputError
 from .mechanism import Parameter, ParameterSet, display_unit, frame_name
 
@@ -52,7 +53,7 @@ def read_document(path: str | Path | None, default: str) -> tuple[dict[str, Any]
     else:
         source = str(path)
         try:
-            data = Path(path).read_bytes()
+            data = read_input(path)
         except OSError as e:
             raise DeviceFileError(f"cannot read device file: {e.strerror}", key="", value=None,
                                   source=source) from None

@@ -8,6 +8,7 @@ import math
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from ._io import read_input
 from .errors import DatasetError
 
 __all__ = ["iter_table", "number", "read_table", "unknown_columns", "whole"]
@@ -26,11 +27,9 @@ def iter_table(path: Path) -> tuple[list[str], Iterator[tuple[int, list[str]]], 
     """
     source = str(path)
     try:
-        data = path.read_bytes()
+        data = read_input(path)
     except OSError as e:
         raise DatasetError(f"cannot read: {e.strerror}", path=source) from None
-    except MemoryError:
-        raise DatasetError("too large to read into memory", path=source) from None
     if b"\x00" in data[:65536]:
         raise DatasetError("not a text file (it holds NUL bytes: binary, or UTF-16/32 text); "
                            "save it as UTF-8 (plain CSV)", path=source,

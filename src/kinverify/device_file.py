@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from . import _toml
-from ._io import atomic_write_text
+from ._io import atomic_write_text, read_input
 from .errors import DeviceFileError, InvalidInputError
 from .five_bar import device_file as five_bar_file
 from .joint_cutter import device_file as joint_cutter_file
@@ -127,7 +127,7 @@ def device_source_text(path: str | Path | None) -> str:
     if path is None:
         return device_file_text(load_mechanism(None))
     try:
-        return Path(path).read_text(encoding="utf-8")
+        return read_input(path).decode("utf-8")
     except UnicodeDecodeError as e:
         raise DeviceFileError(f"not UTF-8 text (byte {e.start})", key="", value=None,
                               source=str(path)) from None

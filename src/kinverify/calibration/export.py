@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from .. import _toml
-from .._io import atomic_write_text
+from .._io import atomic_write_text, read_input
 from .._version import __version__
 from ..device_file import KINDS, device_file_text
 from ..errors import CalibrationRefusedError, InvalidInputError
@@ -76,7 +76,7 @@ def sha256_of(path: str | Path) -> str:
         An unreadable file, naming it.
     """
     try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        return hashlib.sha256(read_input(path)).hexdigest()
     except OSError as e:
         raise InvalidInputError(f"cannot read {path}: {e.strerror}", name="campaign") from None
 

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from .._io import read_input
 from ..errors import KinverifyError, RapidSyntaxError
 from ..rotations import QUATERNION_NORM_TOLERANCE, rotation_from_rapid_quaternion
 
@@ -452,11 +453,17 @@ def load_rapid(path: str | Path) -> RapidModule:
     """Read a RAPID module file (.mod, .modx, .sys, .prg or any text)."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8", errors="strict")
-    except UnicodeDecodeError:
-        text = p.read_text(encoding="latin-1")
+        data = read_input(p)
     except OSError as e:
         raise KinverifyError(f"{p}: cannot read: {e.strerror}") from None
+    if b"\x00" in data[:65536]:
+        raise RapidSyntaxError("not a RAPID text file (it holds NUL bytes: binary, or "
+                               "UTF-16/32 text); save it as UTF-8 or Latin-1", source=str(p),
+                               line=data[:data.index(b"\x00")].count(b"\n") + 1)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")   # the controller's own encoding
     return parse_rapid(text, str(p))
 
 

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._io import read_input
 from ..csvfile import number, read_table
 from ..errors import DatasetError, InvalidInputError, PathFileError
 
@@ -262,7 +263,7 @@ def _pair(v: Any, where: str, source: str) -> tuple[float, float]:
 def _from_toml(path: Path) -> CuttingPath:
     src = str(path)
     try:
-        doc = tomllib.loads(path.read_text("utf-8"))
+        doc = tomllib.loads(read_input(path).decode("utf-8"))
     except OSError as e:
         raise PathFileError(f"{src}: cannot read: {e.strerror}") from None
     except UnicodeDecodeError as e:
