@@ -103,10 +103,15 @@ def number(cell: str, *, path: str, line: int, column: str) -> float:
     return v
 
 
-def whole(cell: str, *, path: str, line: int, column: str, positive: bool) -> int:
-    """A whole number (positive if asked) from a cell; DatasetError otherwise."""
+def whole(cell: str, *, path: str, line: int, column: str, positive: bool,
+          maximum: int | None = None) -> int:
+    """A whole number (positive if asked, at most ``maximum`` if given) from a cell;
+    DatasetError otherwise."""
     v = number(cell, path=path, line=line, column=column)
     if v != int(v) or (positive and v < 1):
         kind = "a positive whole number" if positive else "a whole number"
         raise DatasetError(f"'{cell}' is not {kind}", path=path, line=line, column=column)
+    if maximum is not None and abs(v) > maximum:
+        raise DatasetError(f"'{cell}' is beyond {maximum:,}", path=path, line=line,
+                           column=column)
     return int(v)

@@ -74,6 +74,10 @@ def _auto_levels(mech: PlanarMechanism, margin: float, origin: Array
             for k, axis in enumerate(mech.output_names)}
 
 
+#: The most runs at one design point (ISO 9283 asks 30 cycles; 10,000 is a week's measuring).
+MAX_RUNS_PER_POINT = 10_000
+
+
 def design_campaign(mech: PlanarMechanism, *, replicates: int = 5, center: int | None = None,
                     rng: np.random.Generator | None = None, margin: float = 5.0,
                     levels: Mapping[str, tuple[float, float]] | None = None,
@@ -106,12 +110,13 @@ def design_campaign(mech: PlanarMechanism, *, replicates: int = 5, center: int |
     UnreachableError
         A given level puts a design point out of the device's reach or strokes.
     """
-    if replicates < 2:
-        raise InvalidInputError(f"a factorial campaign needs at least 2 replicates per point "
-                                f"(pure error), got {replicates}", name="replicates")
+    if not 2 <= replicates <= MAX_RUNS_PER_POINT:
+        raise InvalidInputError(f"a factorial campaign needs 2 to {MAX_RUNS_PER_POINT:,} "
+                                f"replicates per point, got {replicates}", name="replicates")
     n_center = replicates if center is None else center
-    if n_center < 0:
-        raise InvalidInputError(f"centre runs must be >= 0, got {n_center}", name="center")
+    if not 0 <= n_center <= MAX_RUNS_PER_POINT:
+        raise InvalidInputError(f"centre runs must be 0 to {MAX_RUNS_PER_POINT:,}, got "
+                                f"{n_center}", name="center")
     frame = frame or ("home" if "home" in mech.frames else "device")
     origin = mech.frame_origin(frame)
     axes = mech.output_names

@@ -62,6 +62,11 @@ __all__ = ["DEFAULT_INPUTS", "input_cell", "load_gauge_study", "load_measurement
 
 #: The commanded inputs a campaign file carries by default: the joint cutter's encoder counts.
 DEFAULT_INPUTS = (Coordinate("e1", "count"), Coordinate("e2", "count"))
+#: The largest coordinate read, mm (a kilometre: beyond it a cell holds no measured point,
+#: and squares of it would overflow the statistics).
+MAX_COORDINATE = 1e6
+#: The largest replicate number and run order read (within a 32-bit integer).
+MAX_INDEX = 2**31 - 1
 #: The longest gauge distance read, mm (10 m: no deboning line's gauge is longer).
 MAX_GAUGE_DISTANCE = 1e4
 
@@ -124,14 +129,14 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
         if role not in ROLES:
             raise DatasetError(f"role '{cell('role')}' is not one of {', '.join(ROLES)}",
                                path=src, line=lineno, column="role")
-        rep = _whole(cell("replicate"), path=src, line=lineno, column="replicate", positive=True)
-        nom = [_number(cell(f"nominal_{a}"), path=src, line=lineno, column=f"nominal_{a}")
-               for a in AXES]
+        rep = _whole(cell("replicate"), path=src, line=lineno, column="replicate", positive=True,
+                     maximum=MAX_INDEX)
+        nom = [_coordinate(cell(f"nominal_{a}"), src, lineno, f"nominal_{a}") for a in AXES]
         if unmeasured and all(cell(f"measured_{a}") == "" for a in AXES):
             mea = [math.nan] * 3
         else:
-            mea = [_number(cell(f"measured_{a}"), path=src, line=lineno,
-                           column=f"measured_{a}") for a in AXES]
+            mea = [_coordinate(cell(f"measured_{a}"), src, lineno, f"measured_{a}")
+                   for a in AXES]
         if p in nominal_of:
             first_line, first_nom = nominal_of[p]
             for a, u, v in zip(AXES, first_nom, nom, strict=True):
@@ -142,7 +147,7 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
         else:
             nominal_of[p] = (lineno, nom)
         run = (_whole(cell("run_order"), path=src, line=lineno, column="run_order",
-                      positive=False) if has_order else 0)
+                      positive=False, maximum=MAX_INDEX) if has_order else 0)
         commanded = ([float(c.from_display(_number(cell(c.name), path=src, line=lineno,
                                                    column=c.name)))
                       if cell(c.name) != "" else math.nan for c in wanted]
@@ -181,6 +186,16 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
         inputs=np.ascontiguousarray(table[:, 9:]) if has_inputs else None,
         input_names=tuple(c.name for c in wanted) if has_inputs else (), frame=frame0[0],
         description=tuple(desc), source=src, lines=tuple(lines.tolist()), notes=tuple(notes))
+
+
+def _coordinate(cell: str, src: str, line: int, column: str) -> float:
+    """A coordinate cell: a finite number within +-MAX_COORDINATE mm."""
+    v = _number(cell, path=src, line=line, column=column)
+    if abs(v) > MAX_COORDINATE:
+        raise DatasetError(f"'{cell}' mm is beyond +-{MAX_COORDINATE:g} mm (a kilometre): not "
+                           "a coordinate of a measuring cell", path=src, line=line,
+                           column=column)
+    return v
 
 
 class _Columns:

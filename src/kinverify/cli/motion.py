@@ -17,6 +17,7 @@ from ._common import (
     emit_json,
     json_option,
     names_option,
+    nonempty_path,
     split_names,
 )
 
@@ -108,8 +109,8 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
 
 @click.command()
 @click.argument("setpoints", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--out-dir", "out", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("kinverify-servo"), show_default=True,
+@click.option("--out-dir", "out", type=click.Path(file_okay=False), default="kinverify-servo",
+              show_default=True, callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
               help="Folder for servo.csv and the figures.")
 @click.option("--hold", type=FloatRange(min=0), default=0.2, show_default=True,
               help="Seconds to hold the last setpoint (to see the settling).")
@@ -158,9 +159,9 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
 @click.command()
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="Plan CSV to write (refused if it exists, unless --force).")
-@click.option("--replicates", type=click.IntRange(min=2), default=5, show_default=True,
+@click.option("--replicates", type=click.IntRange(2, 10_000), default=5, show_default=True,
               help="Runs per corner.")
-@click.option("--center", type=click.IntRange(min=0), default=None,
+@click.option("--center", type=click.IntRange(0, 10_000), default=None,
               help="Runs at the centre (default: as many as --replicates).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
               help="Seed of the randomized run order.")
@@ -177,7 +178,7 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
 @click.option("--frame", default=None,
               help="The plan's frame (default: home where the device has one, else device).")
 @click.option("--force", is_flag=True, help="Overwrite an existing plan file.")
-@click.option("--optimal", type=click.IntRange(min=1), default=None, metavar="N",
+@click.option("--optimal", type=click.IntRange(1, 100_000), default=None, metavar="N",
               help="Instead of the factorial: N postures that calibrate the device best.")
 @click.option("--criterion", type=click.Choice(["D", "A", "E"]), default="D", show_default=True,
               help="With --optimal: D (det), A (trace of the inverse) or E (smallest "

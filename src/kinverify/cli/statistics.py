@@ -109,8 +109,9 @@ def _print_analysis(a: Any, path: Path) -> None:
     console.print(styled(("Verification statistics", "bold"), f" of {path.name}: {s.count} "
                          f"observations of {len(a.measurements.points)} points, "
                          f"{a.measurements.frame} frame, mm"))
-    console.print(f"error: mean {s.mean:.3f}, sd {s.standard_deviation:.3f}, min {s.minimum:.3f}, "
-               f"max {s.maximum:.3f}, range {s.range:.3f}")
+    sd = "-" if s.standard_deviation is None else f"{s.standard_deviation:.3f}"
+    console.print(f"error: mean {s.mean:.3f}, sd {sd}, min {s.minimum:.3f}, "
+                  f"max {s.maximum:.3f}, range {s.range:.3f}")
     if a.regression is not None:
         t = Table(title="Regression of the error on the nominal coordinates",
                   title_justify="left")
@@ -157,8 +158,9 @@ def _print_analysis(a: Any, path: Path) -> None:
             + f" mm; scale {g.scale:.6f}; residual mean {g.after.mean():.3f}, max "
             f"{g.after.max():.3f} mm")
     tb = a.tolerance
-    console.print(f"tolerance bound ({tb.coverage:.0%} coverage, {tb.confidence:.0%} confidence): "
-               f"{tb.bound:.3f} mm; observed maximum {tb.maximum:.3f} mm")
+    if tb is not None:
+        console.print(f"tolerance bound ({tb.coverage:.0%} coverage, {tb.confidence:.0%} "
+                      f"confidence): {tb.bound:.3f} mm; observed maximum {tb.maximum:.3f} mm")
     for key, note in a.notes.items():
         console.print(styled((f"{key}: {note}", "dim")))
     console.print(styled(("Conclusions", "bold")))

@@ -18,6 +18,7 @@ from ._common import (
     emit_json,
     json_option,
     names_option,
+    nonempty_path,
     shown_path,
     split_locks,
     split_names,
@@ -32,8 +33,8 @@ from ._common import (
               default=None, help="Gauge-study CSV (default: the embedded one when DATA is not "
                                  "given, none otherwise).")
 @device_option
-@click.option("--out-dir", "out", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("kinverify-report"), show_default=True,
+@click.option("--out-dir", "out", type=click.Path(file_okay=False), default="kinverify-report",
+              show_default=True, callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
               help="Folder for report.html, results.json and figures/ (replaced whole at the "
                    "end of the run; a folder of other files is refused).")
 @analysis_options
@@ -186,8 +187,10 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     if s["frame_share"] is not None:
         console.print(f"  frame misalignment explains {s['frame_share']:.1%} of the mean-square "
                    f"error (rms after a best-fit frame {s['residual_rms_after_frame_fit']:.3f} mm)")
-    console.print(f"  tolerance bound: 99% of errors below {s['tolerance_bound']:.3f} mm "
-               "(95% confidence)")
+    tb = report.analysis.tolerance
+    if tb is not None:
+        console.print(f"  tolerance bound: {tb.coverage:.0%} of errors below {tb.bound:.3f} mm "
+                      f"({tb.confidence:.0%} confidence)")
     console.print(f"  {report.document['analysis']['nominal_from']['note']}")
     instrument = report.document["instrument"]
     if instrument is not None:

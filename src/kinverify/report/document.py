@@ -125,7 +125,7 @@ def results_document(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
         "frame_share": a.registration.explained_share if a.registration else None,
         "residual_rms_after_frame_fit": (float(np.sqrt(np.mean(a.registration.after**2)))
                                          if a.registration else None),
-        "tolerance_bound": a.tolerance.bound,
+        "tolerance_bound": None if a.tolerance is None else a.tolerance.bound,
     }
     return {
         "kinverify": __version__,

@@ -134,6 +134,9 @@ def report_folder(out: str | Path) -> Iterator[Path]:
     out = Path(os.path.abspath(out))
     if out == out.parent:
         raise WriteError(shown, "a report cannot replace the file system's root")
+    if out == Path.cwd() or out in Path.cwd().parents:
+        raise WriteError(shown, "it is the working folder (or holds it): give a folder for the "
+                                "report inside it")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:

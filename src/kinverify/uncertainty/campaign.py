@@ -166,7 +166,11 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
     else:
         sigma, n_dof = _replicate_sigma(m)
         dof = float(n_dof) if n_dof else math.inf
-        if sigma is not None:
+        if sigma == 0.0:   # identical replicates: a scatter below the instrument's resolution
+            sigma = None
+            source = ("unknown: the campaign's replicates are identical, their scatter below "
+                      "the instrument's resolution (give a gauge study)")
+        elif sigma is not None:
             source = (f"the campaign's replicates: pooled standard deviation {sigma:.4g} mm per "
                       f"coordinate, {n_dof} degrees of freedom")
     origin = np.zeros(3)  # the campaign's frame's origin
@@ -199,8 +203,8 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
                 d2 = float(e @ inv @ e)
                 big = float(math.sqrt(crit / float(direction @ inv @ direction)))
                 exceeds = bool(d2 > crit)
-            else:  # identical replicates: no scatter to resolve an error against
-                d2 = math.inf if length > 0 else 0.0
+            else:  # an instrument without scatter: any error is resolved (d2 unbounded)
+                d2 = None if length > 0 else 0.0
                 big = 0.0
                 exceeds = length > 0
         device = position.get(name)

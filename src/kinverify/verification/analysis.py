@@ -56,7 +56,7 @@ class Analysis:
     normality: Normality | None
     iso: dict[str, PoseStatistics] | None
     registration: Registration | None
-    tolerance: ToleranceBound
+    tolerance: ToleranceBound | None
     notes: dict[str, str]
     conclusions: tuple[str, ...]
     error_normality: Normality | None = None
@@ -150,8 +150,8 @@ class Analysis:
             "registration": (self.registration.as_dict()
                              | {"deviations": self.registration.deviations(
                                  self.measurements.point)} if self.registration else None),
-            "tolerance_bound": self.tolerance.bound,
-            "tolerance": self.tolerance.as_dict() | {
+            "tolerance_bound": None if self.tolerance is None else self.tolerance.bound,
+            "tolerance": None if self.tolerance is None else self.tolerance.as_dict() | {
                 "normality_of_errors": (None if self.error_normality is None else
                                         {"a2": self.error_normality.a2,
                                          "p": self.error_normality.p,
@@ -264,6 +264,9 @@ def _conclusions(a: Analysis) -> tuple[str, ...]:
                   f"the errors, A^2 = {en.a2:.3f}, {p_clause(en.p)}, at alpha = {a.alpha:g}): "
                   "read the bound as indicative only; the observed maximum is the "
                   "distribution-free bound.")
+    if tb is None:
+        out.append(f"No tolerance bound: {a.notes['tolerance'].removeprefix('not computed: ')}.")
+        return tuple(out)
     out.append(f"With {tb.confidence:.0%} confidence, {tb.coverage:.0%} of errors lie below "
                f"{tb.bound:.3f} mm (normal tolerance bound, k = {tb.k:.3f}, n = {tb.n}); the "
                f"observed maximum {tb.maximum:.3f} mm covers {tb.coverage:.0%} with only "
@@ -349,8 +352,12 @@ def analyze(m: MeasurementSet, *, alpha: float = 0.01, coverage: float = 0.99,
             notes["normality_of_errors"] = f"not tested: {e}"
     else:
         notes["normality_of_errors"] = "not tested: every error is the same"
+    bound = None
+    if len(error) >= 2:
+        bound = upper_tolerance_bound(error, coverage=coverage, confidence=confidence)
+    else:
+        notes["tolerance"] = ("not computed: a tolerance bound needs at least 2 observations "
+                              "(an estimate of the spread)")
     partial = Analysis(m, alpha, error, describe(error), varying, regression, factorial,
-                       normality, iso, registration,
-                       upper_tolerance_bound(error, coverage=coverage, confidence=confidence),
-                       notes, (), error_normality)
+                       normality, iso, registration, bound, notes, (), error_normality)
     return dataclasses.replace(partial, conclusions=_conclusions(partial))

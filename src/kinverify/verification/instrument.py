@@ -134,7 +134,8 @@ def assess_instrument(gauge: GaugeResult, errors: NDArray[np.float64],
     return InstrumentAssessment(
         distance=worst.name, bias=float(worst.stats.mean), bias_bound=bound,
         significant=any(d.significant for d in gauge.distances),
-        spread=float(max(d.stats.standard_deviation for d in gauge.distances)),
+        spread=float(max(0.0 if d.stats.standard_deviation is None else
+                         d.stats.standard_deviation for d in gauge.distances)),
         mean_error=float(e.mean()) if len(e) else 0.0,
         largest_error=float(e.max()) if len(e) else 0.0, tolerance=tolerance,
         near_tolerance=near, observations=len(e), confidence=gauge.confidence)

@@ -9,7 +9,11 @@ is unique, where Excel prints #N/A), and "Confidence Level(c)" the half-width
 from __future__ import annotations
 
 import dataclasses
+import math
+import warnings
 from collections import Counter
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,11 +29,11 @@ class Descriptive:
     """The ToolPak's descriptive set of one sample (units of the data)."""
 
     mean: float
-    standard_error: float
+    standard_error: float | None
     median: float
     mode: float | None
-    standard_deviation: float
-    sample_variance: float
+    standard_deviation: float | None
+    sample_variance: float | None
     kurtosis: float | None
     skewness: float | None
     range: float
@@ -37,13 +41,15 @@ class Descriptive:
     maximum: float
     sum: float
     count: int
-    confidence_level: float
+    confidence_level: float | None
     confidence: float
 
     @property
     def mean_interval(self) -> tuple[float, float]:
-        """Two-sided interval for the mean at ``confidence``: mean -+ confidence_level."""
-        return (self.mean - self.confidence_level, self.mean + self.confidence_level)
+        """Two-sided interval for the mean at ``confidence``: mean -+ confidence_level
+        (unbounded from one value)."""
+        half = math.inf if self.confidence_level is None else self.confidence_level
+        return (self.mean - half, self.mean + half)
 
     def as_dict(self) -> dict[str, float | int | None]:
         """The ToolPak rows as a dict (without the confidence level used)."""
@@ -52,24 +58,36 @@ class Descriptive:
         return d
 
 
+def _shape(moment: Callable[[], Any]) -> float | None:
+    """A shape statistic, or None (Excel's #DIV/0!) when the values are so alike that it is
+    lost to rounding (scipy warns of catastrophic cancellation)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        try:
+            value = float(moment())
+        except RuntimeWarning:
+            return None
+    return value if math.isfinite(value) else None
+
+
 def describe(values: ArrayLike, *, confidence: float = 0.99) -> Descriptive:
     """Excel ToolPak descriptive statistics of a sample.
 
     Parameters
     ----------
     values : array_like, shape (n,)
-        The sample; n >= 2.
+        The sample; n >= 1 (with one value, the spread's rows are None: Excel's #DIV/0!).
     confidence : float
         Level of the "Confidence Level" row, in (0, 1); 0.99 as in the paper.
 
     Raises
     ------
     InvalidInputError
-        Fewer than two values, a non-finite value, or a confidence outside (0, 1).
+        No value, a non-finite value, or a confidence outside (0, 1).
     """
     x = np.asarray(values, dtype=np.float64).ravel()
-    if x.size < 2:
-        raise InvalidInputError(f"descriptive statistics need at least 2 values, got {x.size}",
+    if x.size < 1:
+        raise InvalidInputError("descriptive statistics need at least 1 value, got none",
                                 name="values")
     if not np.isfinite(x).all():
         raise InvalidInputError("values must be finite", name="values")
@@ -77,14 +95,21 @@ def describe(values: ArrayLike, *, confidence: float = 0.99) -> Descriptive:
         raise InvalidInputError(f"confidence must lie in (0, 1), got {confidence}",
                                 name="confidence")
     n = x.size
-    sd = float(np.std(x, ddof=1))
-    se = sd / np.sqrt(n)
     counts = Counter(x.tolist())
     top = max(counts.values())
     # Excel's MODE: the most frequent value, the first such in the data; #N/A when all unique
     mode = next(v for v in x.tolist() if counts[v] == top) if top > 1 else None
-    kurt = float(stats.kurtosis(x, fisher=True, bias=False)) if n >= 4 and sd > 0 else None
-    skew = float(stats.skew(x, bias=False)) if n >= 3 and sd > 0 else None
+    if n < 2:
+        return Descriptive(
+            mean=float(x[0]), standard_error=None, median=float(x[0]), mode=None,
+            standard_deviation=None, sample_variance=None, kurtosis=None, skewness=None,
+            range=0.0, minimum=float(x[0]), maximum=float(x[0]), sum=float(x[0]), count=1,
+            confidence_level=None, confidence=confidence)
+    sd = float(np.std(x, ddof=1))
+    se = sd / np.sqrt(n)
+    kurt = _shape(lambda: stats.kurtosis(x, fisher=True, bias=False)) if n >= 4 and sd > 0 \
+        else None
+    skew = _shape(lambda: stats.skew(x, bias=False)) if n >= 3 and sd > 0 else None
     half = float(stats.t.ppf(1.0 - (1.0 - confidence) / 2.0, n - 1) * se)
     return Descriptive(
         mean=float(x.mean()), standard_error=float(se), median=float(np.median(x)), mode=mode,

@@ -180,8 +180,14 @@ def analyze_factorial(y: NDArray[np.float64], design: FactorialDesign, *,
     if n <= X.shape[1]:
         raise InvalidInputError(f"the factorial model has {X.shape[1]} terms and only {n} "
                                 "observations: no degrees of freedom for the error", name="y")
+    if np.ptp(yv) <= 1e-12 * max(1.0, float(np.abs(yv).max())):
+        raise InvalidInputError(f"the response is the same in every run ({yv[0]:.6g}): there "
+                                "is no variation for the factorial to explain", name="y")
     fit = sm.OLS(yv, X).fit()
     mse, df_e = float(fit.mse_resid), int(fit.df_resid)
+    if mse <= 1e-24 * float(np.mean((yv - yv.mean()) ** 2)):
+        raise InvalidInputError("the model fits every run exactly (no error variance, e.g. "
+                                "identical replicates): its F tests are undefined", name="y")
     pos = {k: i + 1 for i, k in enumerate(names)}
 
     def group(keys: list[str]) -> AnovaRow | None:

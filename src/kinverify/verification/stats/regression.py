@@ -181,8 +181,8 @@ def regress(y: ArrayLike, predictors: dict[str, ArrayLike], *,
     for k, c in zip(names, cols, strict=True):
         if np.ptp(c) == 0:
             raise InvalidInputError(f"predictor {k} does not vary (all {c[0]:g})", name=k)
-    if np.ptp(yv) == 0:
-        raise InvalidInputError(f"the response does not vary (all {yv[0]:g}): there is no "
+    if np.ptp(yv) <= 1e-12 * max(1.0, float(np.abs(yv).max())):
+        raise InvalidInputError(f"the response does not vary (all {yv[0]:.6g}): there is no "
                                 "variation to explain", name="y")
     if not 0.0 < confidence < 1.0:
         raise InvalidInputError(f"confidence must lie in (0, 1), got {confidence}",
@@ -195,6 +195,9 @@ def regress(y: ArrayLike, predictors: dict[str, ArrayLike], *,
                                 name="predictors")
     X = sm.add_constant(settings, has_constant="add")
     fit = sm.OLS(yv, X).fit()
+    if float(fit.mse_resid) <= 1e-24 * float(np.mean((yv - yv.mean()) ** 2)):
+        raise InvalidInputError("the plane fits every observation exactly (no residual "
+                                "variance): its t and F tests are undefined", name="y")
     h = np.asarray(fit.get_influence().hat_matrix_diag, dtype=np.float64)
     resid = np.asarray(fit.resid, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
