@@ -280,7 +280,7 @@ def test_given_levels_and_refusals():
     assert plan.levels == {"x": (-20.0, 20.0), "z": (-30.0, 30.0)} and len(plan.point) == 14
     with pytest.raises(kv.UnreachableError, match=r"\(home frame\)"):
         design_campaign(DEVICE, levels={"x": (-200, 20), "z": (-30, 30)})
-    with pytest.raises(InvalidInputError, match="at least 2 replicates"):
+    with pytest.raises(InvalidInputError, match="needs 2 to 10,000 replicates"):
         design_campaign(DEVICE, replicates=1)
     with pytest.raises(InvalidInputError, match="give the levels of both x and z"):
         design_campaign(DEVICE, levels={"x": (-20, 20), "y": (-30, 30)})
