@@ -35,7 +35,7 @@ def test_design_writes_a_plan_and_protects_it(capsys, tmp_path):
     d = run_json(capsys, "design", "--out", out, "--seed", "4", "--replicates", "3")
     assert d["runs"] == 15 and out.exists()
     code, _, err = run(capsys, "design", "--out", out)
-    assert code == 2 and "exists (it may hold measurements)" in err
+    assert code == 2 and "exists (it may hold someone's work)" in err
     assert run(capsys, "design", "--out", out, "--force")[0] == 0
     code, _, err = run(capsys, "analyze", out)
     assert code == 2 and "empty cell (not measured yet?)" in err

@@ -48,7 +48,7 @@ def iter_table(path: Path) -> tuple[list[str], Iterator[tuple[int, list[str]]], 
     first = next(numbered, None)
     if first is None:
         raise DatasetError("no header row and no data", path=source)
-    header = [h.strip() for h in next(csv.reader([first[1]]))]
+    header = [h.strip() for h in _cells(first[1], source, first[0])]
     for k, name in enumerate(header):
         if not name:
             raise DatasetError(f"column {k + 1} of the header has no name", path=source,
@@ -60,13 +60,21 @@ def iter_table(path: Path) -> tuple[list[str], Iterator[tuple[int, list[str]]], 
 
     def rows() -> Iterator[tuple[int, list[str]]]:
         for lineno, line in numbered:
-            cells = [c.strip() for c in next(csv.reader([line]))]
+            cells = [c.strip() for c in _cells(line, source, lineno)]
             if len(cells) != len(header):
                 raise DatasetError(f"{len(cells)} cells, the header has {len(header)}",
                                    path=source, line=lineno)
             yield lineno, cells
 
     return header, rows(), source
+
+
+def _cells(line: str, source: str, lineno: int) -> list[str]:
+    """One line's cells (csv's own parsing), a cell beyond csv's field limit refused."""
+    try:
+        return next(csv.reader([line]))
+    except csv.Error as e:
+        raise DatasetError(f"not a CSV line ({e})", path=source, line=lineno) from None
 
 
 def read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]], str]:
@@ -93,9 +101,12 @@ def number(cell: str, *, path: str, line: int, column: str) -> float:
     if cell == "":
         raise DatasetError("empty cell (not measured yet?)", path=path, line=line, column=column)
     try:
+        if "_" in cell:   # Python's float() reads "2_6.443" as 26.443: a typo, not a number
+            raise ValueError(cell)
         v = float(cell)
     except ValueError:
-        raise DatasetError(f"'{cell}' is not a number", path=path, line=line,
+        shown = cell if len(cell) <= 40 else cell[:40] + "..."
+        raise DatasetError(f"'{shown}' is not a number", path=path, line=line,
                            column=column) from None
     if not math.isfinite(v):
         raise DatasetError(f"'{cell}' is not a finite number", path=path, line=line,

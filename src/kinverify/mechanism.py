@@ -386,12 +386,14 @@ def as_points(points: ArrayLike, n: int, names: Sequence[str] = ()) -> Array:
 
 
 def _last_axis(value: ArrayLike, n: int, what: str, names: Sequence[str]) -> Array:
-    if np.iscomplexobj(value):
-        raise InvalidInputError(f"{what} must be real numbers, got complex ones", name=what)
     try:
+        if np.iscomplexobj(value):
+            raise InvalidInputError(f"{what} must be real numbers, got complex ones", name=what)
         a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"{what} must be numeric, got {value!r}", name=what) from None
+    except (TypeError, ValueError):   # text, None, ragged nested lists
+        shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:60] + "..."
+        raise InvalidInputError(f"{what} must be numeric, of one shape, got {shown}",
+                                name=what) from None
     if a.ndim == 0 or a.shape[-1] != n:
         listed = f" ({', '.join(names)})" if names else ""
         raise InvalidInputError(f"{what} must have shape (..., {n}){listed}, got {a.shape}",

@@ -243,8 +243,12 @@ def load_gauge_study(path: str | Path) -> GaugeStudy:
         a non-numeric or non-finite cell; with file, line and column.
     """
     header, rows, src = _rows(Path(path))
-    if "kind" not in header:
-        raise DatasetError("missing column 'kind'", path=src, column="kind")
+    for required in ("kind", "replicate"):
+        if required not in header:
+            near = difflib.get_close_matches(required, header, n=1, cutoff=0.75)
+            hint = f"; the header has '{near[0]}': misspelt?" if near else ""
+            raise DatasetError(f"missing column '{required}' (required: kind, replicate, then "
+                               f"one column per distance){hint}", path=src, column=required)
     names = [h for h in header if h not in ("kind", "replicate")]
     if not names:
         raise DatasetError("no distance columns besides 'kind' and 'replicate'", path=src)
@@ -252,6 +256,9 @@ def load_gauge_study(path: str | Path) -> GaugeStudy:
     measured: list[list[float]] = []
     for lineno, cells in rows:
         kind = cells[header.index("kind")].lower()
+        if cells[header.index("replicate")] != "" or kind != "actual":
+            _whole(cells[header.index("replicate")], path=src, line=lineno, column="replicate",
+                   positive=kind != "actual", maximum=MAX_INDEX)
         values = [_number(cells[header.index(n)], path=src, line=lineno, column=n)
                   for n in names]
         for n, v in zip(names, values, strict=True):

@@ -28,9 +28,11 @@ __all__ = [
     "device_option",
     "emit_json",
     "fail",
+    "force_option",
     "json_option",
     "names_option",
     "nonempty_path",
+    "refuse_existing",
     "shown_path",
     "split_locks",
     "split_names",
@@ -117,6 +119,17 @@ def split_locks(value: str) -> tuple[str, ...]:
     return tuple(x.strip() for x in value.split(",") if x.strip())
 
 
+force_option = click.option("--force", is_flag=True,
+                            help="Overwrite the output file if it exists.")
+
+
+def refuse_existing(path: Path | None, force: bool, flag: str) -> None:
+    """Refuse to replace an existing file without --force (it may be someone's work)."""
+    if path is not None and path.is_file() and not force:
+        raise click.ClickException(f"{path} exists (it may hold someone's work): choose another "
+                                   f"{flag}, or pass --force to overwrite it")
+
+
 def split_names(value: tuple[str, ...]) -> tuple[str, ...]:
     """``--fix a,b --fix c`` -> (a, b, c)."""
     return tuple(n.strip() for v in value for n in v.split(",") if n.strip())
@@ -150,6 +163,8 @@ class Triple(click.ParamType):
             nums = ()
         if len(nums) != 3 or not all(math.isfinite(v) for v in nums):
             self.fail(f"'{value}' is not three finite numbers x,y,z (mm)", param, ctx)
+        if max(abs(v) for v in nums) > 1e6:
+            self.fail(f"'{value}' has a coordinate beyond +-1e6 mm (a kilometre)", param, ctx)
         return nums[0], nums[1], nums[2]
 
 
@@ -167,6 +182,8 @@ class Pair(click.ParamType):
             nums = ()
         if len(nums) != 2 or not all(math.isfinite(v) for v in nums):
             self.fail(f"'{value}' is not two finite numbers a,b", param, ctx)
+        if max(abs(v) for v in nums) > 1e6:
+            self.fail(f"'{value}' has a value beyond +-1e6 (mm or deg)", param, ctx)
         return nums[0], nums[1]
 
 

@@ -11,12 +11,14 @@ from rich.table import Table
 from ..calibration.solver import Loss
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
+    FloatRange,
     console,
     device_note,
     device_option,
     emit_json,
     json_option,
     names_option,
+    nonempty_path,
     split_names,
     styled,
 )
@@ -31,7 +33,8 @@ __all__ = ["calibrate"]
 @click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="Gauge-study CSV: the instrument's uncertainty (default: the "
                                  "embedded one when DATA is not given).")
-@click.option("--instrument-sigma", type=float, default=None, metavar="MM",
+@click.option("--instrument-sigma", type=FloatRange(0, 1e3, min_open=True), default=None,
+              metavar="MM",
               help="The instrument's standard uncertainty per coordinate, mm (overrides "
                    "--gauge; without either it is estimated from the campaign).")
 @names_option("--fix", "Parameters to hold at their nominal values, comma-separated.")
@@ -41,10 +44,12 @@ __all__ = ["calibrate"]
               show_default=True, help="Robust loss (f_scale: the instrument's uncertainty), or "
                                       "linear least squares.")
 @click.option("--folds", type=click.IntRange(min=0), default=5, show_default=True,
+              callback=lambda _c, _p, v: _folds(v),
               help="k of the k-fold validation (0: leave-one-point-out only).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
               help="Seed of the k-fold split.")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+@click.option("--out", type=click.Path(dir_okay=False), default=None,
+              callback=lambda _c, _p, v: None if v is None else nonempty_path(v, "--out"),
               help="Write the corrected device file here (refused without a held-out gain, or "
                    "if it exists, unless --force).")
 @click.option("--force", is_flag=True, help="Write --out without a held-out gain, or over an "
@@ -195,3 +200,11 @@ def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str) -> None:
         ids = ", ".join(f"{cal.point_ids[i]} (observation {i + 1})" for i in cal.outliers)
         console.print(f"  outliers (kept, down-weighted by the robust loss): {ids}")
     console.print(f"  verdict: {cal.verdict}")
+
+
+def _folds(value: int) -> int:
+    """--folds: 0 (none) or at least 2 (a 1-fold split validates nothing)."""
+    if value == 1:
+        raise click.BadParameter("1 fold validates nothing: give 0 (no k-fold) or 2 or more",
+                                 param_hint="--folds")
+    return value

@@ -7,11 +7,20 @@ from typing import Any
 
 import click
 
-from ._common import FloatRange, Triple, console, emit_json, json_option
+from ._common import (
+    FloatRange,
+    Triple,
+    console,
+    emit_json,
+    force_option,
+    json_option,
+    refuse_existing,
+)
 
 _rapid_out_option = click.option(
     "--rapid-out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-    help="Also write the RAPID declaration to this file (atomically).")
+    help="Also write the RAPID declaration to this file (atomically; refused if it exists, "
+         "unless --force).")
 
 
 def _vec3(v: Any, digits: int = 4) -> str:
@@ -21,11 +30,13 @@ def _vec3(v: Any, digits: int = 4) -> str:
 @click.command()
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--name", default="tPointer", show_default=True, help="Name of the tooldata.")
-@click.option("--mass", type=FloatRange(min=0, min_open=True), default=1.0,
+@click.option("--mass", type=FloatRange(0.001, 1e4), default=1.0,
               show_default=True, help="Tool mass for the tooldata's load, kg (not measured).")
 @_rapid_out_option
+@force_option
 @json_option
-def tcp(file: Path, name: str, mass: float, rapid_out: Path | None, as_json: bool) -> None:
+def tcp(file: Path, name: str, mass: float, rapid_out: Path | None, force: bool,
+        as_json: bool) -> None:
     """TCP calibration (N-point method) from flange poses touching one fixed point.
 
     FILE: CSV with x,y,z,q1,q2,q3,q4 (flange poses in base, mm, RAPID quaternion), or a RAPID
@@ -42,6 +53,7 @@ def tcp(file: Path, name: str, mass: float, rapid_out: Path | None, as_json: boo
     cal = calibrate_tcp(rec.orientations, rec.positions)
     decl = tooldata_declaration(name, cal.tcp, mass=mass)
     if rapid_out:
+        refuse_existing(rapid_out, force, "--rapid-out")
         atomic_write_text(rapid_out, decl + "\n")
     if as_json:
         emit_json({"source": rec.source, "poses": list(rec.names)} | cal.as_dict()
@@ -66,8 +78,10 @@ def tcp(file: Path, name: str, mass: float, rapid_out: Path | None, as_json: boo
 @click.option("--y1", type=Triple(), help="Point Y1 towards +y, mm.")
 @click.option("--name", default="wobjDevice", show_default=True, help="Name of the wobjdata.")
 @_rapid_out_option
+@force_option
 @json_option
 def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Path | None,
+          force: bool,
           as_json: bool) -> None:
     """Work-object frame by the 3-point method (X1 origin, X2 on x, Y1 towards y).
 
@@ -94,6 +108,7 @@ def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Pa
     wo = workobject_from_points(x1, x2, y1)
     decl = wobjdata_declaration(name, wo.origin, wo.rapid_quaternion)
     if rapid_out:
+        refuse_existing(rapid_out, force, "--rapid-out")
         atomic_write_text(rapid_out, decl + "\n")
     if as_json:
         emit_json(wo.as_dict() | {"wobjdata": decl})
@@ -109,9 +124,9 @@ def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Pa
 
 @click.command(name="frame-check")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--long", "long_side", type=FloatRange(min=0, min_open=True),
+@click.option("--long", "long_side", type=FloatRange(0, 1e4, min_open=True),
               default=152.4, show_default=True, help="Gauge side |P1P2|, mm.")
-@click.option("--short", "short_side", type=FloatRange(min=0, min_open=True),
+@click.option("--short", "short_side", type=FloatRange(0, 1e4, min_open=True),
               default=41.275, show_default=True, help="Gauge side |P1P3|, mm.")
 @click.option("--confidence", type=FloatRange(0, 1, min_open=True, max_open=True),
               default=0.99, show_default=True, help="Confidence of the bounds.")

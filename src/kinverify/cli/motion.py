@@ -15,17 +15,20 @@ from ._common import (
     device_note,
     device_option,
     emit_json,
+    force_option,
     json_option,
     names_option,
     nonempty_path,
+    refuse_existing,
     split_names,
 )
 
 
 @click.command()
 @click.argument("path", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="Setpoints CSV to write.")
+@click.option("--out", type=click.Path(dir_okay=False), required=True,
+              callback=lambda _c, _p, v: nonempty_path(v, "--out"),
+              help="Setpoints CSV to write (refused if it exists, unless --force).")
 @click.option("--joint", type=Pair(), default=None, metavar="A,B",
               help="Joint location from the vision station, mm, in the path's frame (adapts a "
                    "template).")
@@ -36,19 +39,20 @@ from ._common import (
                    "else device).")
 @click.option("--profile", type=click.Choice(["s-curve", "trapezoid"]), default="s-curve",
               show_default=True, help="Speed profile along the path.")
-@click.option("--speed", type=FloatRange(min=0, min_open=True), default=40.0,
+@click.option("--speed", type=FloatRange(0, 1e5, min_open=True), default=40.0,
               show_default=True, help="Speed limit along the path, mm/s.")
-@click.option("--accel", type=FloatRange(min=0, min_open=True), default=400.0,
+@click.option("--accel", type=FloatRange(0, 1e7, min_open=True), default=400.0,
               show_default=True, help="Acceleration limit along the path, mm/s^2.")
-@click.option("--jerk", type=FloatRange(min=0, min_open=True), default=4000.0,
+@click.option("--jerk", type=FloatRange(0, 1e9, min_open=True), default=4000.0,
               show_default=True, help="Jerk limit (S-curve), mm/s^3.")
-@click.option("--rate", type=FloatRange(min=0, min_open=True), default=1000.0,
+@click.option("--rate", type=FloatRange(1.0, 1e5), default=1000.0,
               show_default=True, help="Control rate, Hz.")
+@force_option
 @device_option
 @json_option
 def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | None, profile: str,
-         speed: float, accel: float, jerk: float, rate: float, device_file: Path | None,
-         as_json: bool) -> None:
+         speed: float, accel: float, jerk: float, rate: float, force: bool,
+         device_file: Path | None, as_json: bool) -> None:
     """Turn a cutting path into setpoints at the control rate.
 
     PATH: a TOML or CSV path in the device's plane (see docs); with none, the embedded
@@ -83,6 +87,7 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
     check_path(mech, cut)
     motion = chain(cut.pieces(), profile, speed, accel, jerk)
     sp = plan_setpoints(mech, cut, motion, rate=rate)
+    refuse_existing(out, force, "--out")
     write_setpoints(sp, out)
     doc: dict[str, Any] = {
            "device": mech.name, "kind": mech.kind,
@@ -157,7 +162,8 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
 
 
 @click.command()
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+@click.option("--out", type=click.Path(dir_okay=False), required=True,
+              callback=lambda _c, _p, v: nonempty_path(v, "--out"),
               help="Plan CSV to write (refused if it exists, unless --force).")
 @click.option("--replicates", type=click.IntRange(2, 10_000), default=5, show_default=True,
               help="Runs per corner.")
@@ -183,11 +189,11 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
 @click.option("--criterion", type=click.Choice(["D", "A", "E"]), default="D", show_default=True,
               help="With --optimal: D (det), A (trace of the inverse) or E (smallest "
                    "eigenvalue) of the information matrix.")
-@click.option("--instrument-sigma", type=FloatRange(min=0, min_open=True), default=0.01,
+@click.option("--instrument-sigma", type=FloatRange(0, 1e3, min_open=True), default=0.01,
               show_default=True, metavar="MM",
               help="With --optimal: the instrument's standard uncertainty per coordinate, mm "
                    "(for the predicted sigmas).")
-@click.option("--candidates", type=click.IntRange(min=10), default=2000, show_default=True,
+@click.option("--candidates", type=click.IntRange(10, 200_000), default=2000, show_default=True,
               help="With --optimal: about this many candidate postures over the workspace.")
 @names_option("--fix", "With --optimal: parameters the calibration will hold, comma-separated.")
 @names_option("--free", "With --optimal: parameters to estimate even where the device file "
@@ -215,9 +221,7 @@ def design(ctx: click.Context, out: Path, replicates: int, center: int | None, s
     from ..campaign.files import write_plan
     from ..device_file import load_mechanism
 
-    if out.exists() and not force:
-        raise click.ClickException(f"{out} exists (it may hold measurements): choose another "
-                                   "--out, or pass --force to overwrite it")
+    refuse_existing(out, force, "--out")
     mech = load_mechanism(device_file)
     given_by_user = {name for name in ("replicates", "center", "x_levels", "y_levels",
                                        "z_levels", "criterion", "instrument_sigma",

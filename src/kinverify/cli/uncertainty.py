@@ -9,6 +9,7 @@ import click
 from rich.table import Table
 
 from ._common import (
+    FloatRange,
     Pair,
     console,
     device_note,
@@ -37,7 +38,8 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
 @click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="Gauge-study CSV: adds the instrument's repeatability and "
                                  "scale error (the measurement budget).")
-@click.option("--instrument-sigma", type=float, default=None, metavar="MM",
+@click.option("--instrument-sigma", type=FloatRange(0, 1e3, min_open=True), default=None,
+              metavar="MM",
               help="The instrument's repeatability per coordinate, mm (adds it, or replaces "
                    "the gauge's).")
 @click.option("--input", "inputs", multiple=True, metavar="NAME=U[:DIST]",

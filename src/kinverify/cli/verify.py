@@ -49,7 +49,8 @@ from ._common import (
 @click.option("--calibrate", "with_calibration", is_flag=True,
               help="Also calibrate the device on the campaign: the report gains a calibration "
                    "section (kinverify calibrate writes the corrected device file).")
-@click.option("--instrument-sigma", type=float, default=None, metavar="MM",
+@click.option("--instrument-sigma", type=FloatRange(0, 1e3, min_open=True), default=None,
+              metavar="MM",
               help="With --calibrate: the instrument's standard uncertainty per coordinate, mm "
                    "(default: from the gauge study, else estimated).")
 @names_option("--fix", "With --calibrate: parameters to hold, comma-separated.")

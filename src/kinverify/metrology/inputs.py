@@ -54,6 +54,10 @@ class Recorded:
                            path=self.source)
 
 
+#: The largest coordinate read, mm (a kilometre; as a campaign file's).
+MAX_COORDINATE = 1e6
+
+
 def is_csv(path: Path) -> bool:
     """Whether a file is read as CSV (by its suffix); anything else is RAPID."""
     return path.suffix.lower() == ".csv"
@@ -72,7 +76,7 @@ def _read_csv(path: Path, with_rotation: bool) -> Recorded:
     for i, (line, cells) in enumerate(rows):
         get = dict(zip(header, cells, strict=True))
         names.append(get.get("name") or str(i + 1))
-        pos.append([number(get[c], path=src, line=line, column=c) for c in "xyz"])
+        pos.append([_coordinate(get[c], src, line, c) for c in "xyz"])
         if with_rotation:
             q = [number(get[c], path=src, line=line, column=c) for c in ("q1", "q2", "q3", "q4")]
             try:
@@ -80,14 +84,42 @@ def _read_csv(path: Path, with_rotation: bool) -> Recorded:
             except InvalidInputError as e:
                 raise DatasetError(str(e), path=src, line=line, column="q1") from None
             quats.append(q)
+    if "name" in header:
+        first: dict[str, int] = {}
+        for (line, _), name in zip(rows, names, strict=True):
+            if name.lower() in first:
+                raise DatasetError(f"name '{name}' is also on line {first[name.lower()]}: each "
+                                   "recorded position needs its own name", path=src, line=line,
+                                   column="name")
+            first[name.lower()] = line
     rot = rotation_from_rapid_quaternion(np.array(quats)) if with_rotation else None
     return Recorded(tuple(names), np.array(pos), rot, src)
+
+
+def _coordinate(cell: str, src: str, line: int, column: str) -> float:
+    """A position cell: a finite number within +-MAX_COORDINATE mm."""
+    v = number(cell, path=src, line=line, column=column)
+    if abs(v) > MAX_COORDINATE:
+        raise DatasetError(f"'{cell}' mm is beyond +-{MAX_COORDINATE:g} mm: not a position in "
+                           "a robot cell", path=src, line=line, column=column)
+    return v
 
 
 def _robtargets(p: Path) -> tuple[RobTarget, ...]:
     module = load_rapid(p)
     if not module.robtargets:
         raise DatasetError("no initialized robtarget declarations", path=str(p))
+    seen: dict[str, RobTarget] = {}
+    for r in module.robtargets:
+        if r.name.lower() in seen:
+            raise DatasetError(f"robtarget {r.name} is declared twice (also on line "
+                               f"{seen[r.name.lower()].line}): RAPID refuses that, and so does "
+                               "kinverify", path=str(p), line=r.line)
+        seen[r.name.lower()] = r
+        if np.abs(r.trans).max() > MAX_COORDINATE:
+            raise DatasetError(f"robtarget {r.name}'s position {r.trans.tolist()} is beyond "
+                               f"+-{MAX_COORDINATE:g} mm: not a position in a robot cell",
+                               path=str(p), line=r.line)
     return module.robtargets
 
 

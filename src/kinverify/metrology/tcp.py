@@ -100,7 +100,20 @@ def calibrate_tcp(rotations: Rotation, positions: ArrayLike, *,
     IllConditionedPosesError
         Orientations too alike (condition number above ``max_condition``).
     """
-    p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    if isinstance(max_condition, bool) or not (isinstance(max_condition, int | float)
+                                               and max_condition >= 1):
+        raise InvalidInputError(f"max_condition must be a number >= 1 (a condition number is "
+                                f"never below 1), got {max_condition!r}", name="max_condition")
+    try:
+        p = np.asarray(positions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError("positions must be numeric, of shape (N, 3)",
+                                name="positions") from None
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise InvalidInputError(f"positions must have shape (N, 3), got {p.shape}",
+                                name="positions")
+    if not np.isfinite(p).all():
+        raise InvalidInputError("positions must be finite", name="positions")
     n = len(p)
     if n < MIN_POSES:
         raise InvalidInputError(f"the TCP calibration needs at least {MIN_POSES} poses, got {n}",

@@ -252,11 +252,24 @@ class CuttingPath:
                                    reference=(float(j[0]), float(j[1])), template=False)
 
 
+#: The largest coordinate of a path, mm (a kilometre).
+MAX_COORDINATE = 1e6
+
+
+def _coordinate(cell: str, src: str, line: int, column: str) -> float:
+    v = number(cell, path=src, line=line, column=column)
+    if abs(v) > MAX_COORDINATE:
+        raise DatasetError(f"'{cell}' mm is beyond +-{MAX_COORDINATE:g} mm", path=src,
+                           line=line, column=column)
+    return v
+
+
 def _pair(v: Any, where: str, source: str) -> tuple[float, float]:
     if not (isinstance(v, list) and len(v) == 2 and all(
             isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c)
-            for c in v)):
-        raise PathFileError(f"{source}, {where}: expected [x, z] in mm, got {v!r}")
+            and abs(c) <= MAX_COORDINATE for c in v)):
+        raise PathFileError(f"{source}, {where}: expected [x, z] in mm (each within "
+                            f"+-{MAX_COORDINATE:g}), got {v!r}")
     return (float(v[0]), float(v[1]))
 
 
@@ -314,8 +327,7 @@ def _from_csv(path: Path, frame: str, axes: tuple[str, str]) -> CuttingPath:
     for line, cells in rows:
         get = dict(zip(header, cells, strict=True))
         row_kind = get["type"].lower()
-        row_to = (number(get[a], path=src, line=line, column=a),
-                  number(get[b], path=src, line=line, column=b))
+        row_to = (_coordinate(get[a], src, line, a), _coordinate(get[b], src, line, b))
         if current is None:
             if row_kind != "start":
                 raise DatasetError("the first row must be 'start'", path=src, line=line,
@@ -323,8 +335,8 @@ def _from_csv(path: Path, frame: str, axes: tuple[str, str]) -> CuttingPath:
         elif row_kind == "line":
             segs.append(Line(current, row_to))
         elif row_kind == "arc":
-            centre = (number(get.get(f"c{a}", ""), path=src, line=line, column=f"c{a}"),
-                      number(get.get(f"c{b}", ""), path=src, line=line, column=f"c{b}"))
+            centre = (_coordinate(get.get(f"c{a}", ""), src, line, f"c{a}"),
+                      _coordinate(get.get(f"c{b}", ""), src, line, f"c{b}"))
             try:
                 segs.append(Arc.through(current, row_to, centre,
                                         get.get("direction", "").lower()))

@@ -61,6 +61,9 @@ def _check_target(out: Path, shown: str) -> None:
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         kind = "a symbolic link" if out.is_symlink() else "a file"
         raise WriteError(shown, f"it is {kind}, not a report folder")
+    if out.is_dir() and not os.access(out, os.W_OK):
+        raise WriteError(shown, "Permission denied: the folder is read-only (its protection "
+                                "is kept: a report does not replace it)")
     if out.is_dir():
         foreign = _foreign_entry(out)
         if foreign is not None:

@@ -135,6 +135,9 @@ def connect(db: str | Path, *, create: bool = False) -> Iterator[Engine]:
     url = engine_url(db)
     if url.startswith("sqlite"):
         path = Path(make_url(url).database or "")
+        if not create and path.is_file() and path.stat().st_size == 0:
+            raise StoreError(f"{db} is an empty file, not a campaign store (create one with "
+                             "kinverify campaign new; an empty file is never written into)")
         if not create and not path.is_file():
             raise StoreError(f"no campaign store at {db} (create one with kinverify campaign "
                              "new --db FILE)")
