@@ -187,7 +187,7 @@ def test_bad_dates_are_refused(date, env):
 @pytest.mark.parametrize(("args", "message"), [
     (["--fix", "nope"], "nope"),
     (["--free", "R,zzz"], "zzz"),
-    (["--instrument-sigma", "-1"], "positive length"),
+    (["--instrument-sigma", "-1"], "Invalid value for '--instrument-sigma'"),
     (["--loss", "cauchy"], "cauchy"),
     (["--date", "2026-13-01", "--out", "X"], "YYYY-MM-DD"),
 ])

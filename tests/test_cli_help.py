@@ -52,7 +52,7 @@ def test_the_command_list_does_not_cut_descriptions(capsys):
 def test_one_meaning_per_option_name():
     """--out is always a file and --out-dir a folder; --confidence an interval's level (never
     the tolerance bound's: --bound-confidence); --scale a bird's size (the registration's
-    scale is --fit-scale)."""
+    scale is --fit-scale); --campaign a store's campaign id, --device a device file."""
     seen: dict[str, set[str]] = {}
     for path, cmd in COMMANDS.items():
         for p in cmd.params:
@@ -65,6 +65,10 @@ def test_one_meaning_per_option_name():
                     assert isinstance(p.type, click.Path) and not p.type.file_okay, path
                 if name == "--scale":
                     assert not p.is_flag, path
+                if name == "--campaign":          # always a store's campaign id
+                    assert isinstance(p.type, click.IntRange), path
+                if name == "--device":            # always a device file
+                    assert isinstance(p.type, click.Path), path
                 seen.setdefault(name, set()).add(" ".join(path))
     assert seen["--confidence"] == {"gauge", "frame-check"}
     assert seen["--bound-confidence"] == seen["--fit-scale"] == {"analyze", "verify"}

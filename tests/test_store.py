@@ -457,10 +457,12 @@ def test_history_through_the_cli(tmp_path, capsys):
     for seed in range(1, 4):
         _measured_campaign(db, seed, 0.3)
     name = kv.load_mechanism(None).name
-    doc = run_json(capsys, "history", "--db", db, "--device", name, "--out-dir", tmp_path / "h")
+    doc = run_json(capsys, "history", "--db", db, "--device-name", name, "--out-dir",
+                   tmp_path / "h")
     assert len(doc["campaigns"]) == 3 and doc["drifted_at"] is None
     assert (tmp_path / "h" / "history_ewma.png").stat().st_size > 1000
-    code, _, err = run(capsys, "history", "--db", db, "--device", "x", "--out-dir", tmp_path / "h")
+    code, _, err = run(capsys, "history", "--db", db, "--device-name", "x", "--out-dir",
+                       tmp_path / "h")
     assert code == 2 and "no campaign of a device named 'x'" in err
 
 

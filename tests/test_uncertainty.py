@@ -366,7 +366,7 @@ def test_uncertainty_json_has_every_key(capsys):
 
 
 def test_uncertainty_over_a_campaign_with_the_gauge(capsys, tmp_path):
-    doc = run_json(capsys, "uncertainty", "--gauge", example_path(GAUGE_FILE), "--campaign",
+    doc = run_json(capsys, "uncertainty", "--gauge", example_path(GAUGE_FILE), "--campaign-csv",
                    "src/kinverify/data/paper_coordinate_measurements.csv", "--figures",
                    tmp_path)
     assert [p["point_id"] for p in doc["points"]] == ["6", "7", "8", "9", "10"]
@@ -384,15 +384,15 @@ def test_uncertainty_over_a_campaign_with_the_gauge(capsys, tmp_path):
     (["--frame", "moon"], "frame must be one of"),
     (["--trials", "20000"], "needs --monte-carlo"),
     (["--monte-carlo", "--trials", "100"], "10000"),
-    (["--at", "1,2", "--campaign", "x.csv"], "not both"),
-    (["--instrument-sigma", "0"], "positive length"),
+    (["--at", "1,2", "--campaign-csv", "x.csv"], "not both"),
+    (["--instrument-sigma", "0"], "Invalid value for '--instrument-sigma'"),
     (["--input", "R=1e308"], "within +/- 1e+09"),
     (["--input", "Rc=1e300"], "within +/- 1e+09"),
-    (["--instrument-sigma", "1e308"], "within +/- 1e+09"),
+    (["--instrument-sigma", "1e308"], "not in the range 0<x<=1000.0"),
     (["--input", "temperature=1e4"], "temperature deviation"),
     (["--monte-carlo", "--trials", "99999999999999"], "10000000"),
     (["--figures", ""], "--figures is empty"),
-    (["--campaign", "{one}", "--frame-fit"], "coincide"),
+    (["--campaign-csv", "{one}", "--frame-fit"], "coincide"),
     (["--gauge", "{gauge0}"], "a gauge distance is a length in (0, 10000] mm"),
     (["--device", "{hot}"], "temperature deviation from 20 degC"),
     (["--device", "{badcal}"], "calibration.std_errors must be 3 numbers"),
@@ -480,7 +480,7 @@ def test_the_registrations_covariance_enters_with_frame_fit(capsys):
     cov = frame_covariance_of(reg)
     k = reg.covariance_names.index("ry")
     assert cov[1, 1] == pytest.approx(reg.covariance[k, k] * math.radians(1) ** 2)
-    doc = run_json(capsys, "uncertainty", "--campaign", data, "--frame-fit")
+    doc = run_json(capsys, "uncertainty", "--campaign-csv", data, "--frame-fit")
     rows = {r["name"]: r for r in doc["points"][0]["budget"]}
     assert {"frame rx", "frame ty", "frame tz"} <= set(rows)
     # the frame's six inputs are correlated but of infinite degrees of freedom: W-S still holds
@@ -490,7 +490,7 @@ def test_the_registrations_covariance_enters_with_frame_fit(capsys):
     assert rows["frame tx"]["sensitivity"] == pytest.approx([1.0, 0.0])
     assert rows["frame ty"]["sensitivity"] == pytest.approx([0.0, 0.0])
     code, _, err = run(capsys, "uncertainty", "--frame-fit")
-    assert code == 2 and "needs --campaign" in err
+    assert code == 2 and "needs --campaign-csv" in err
 
 
 @pytest.mark.parametrize(("points", "replicates", "trials"), [(400, 3, 5), (5, 2, 400)])

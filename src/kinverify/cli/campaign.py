@@ -32,7 +32,8 @@ who_options = [
     click.option("--serial", default="", help="With --instrument: its serial number."),
     click.option("--certificate", default="", help="With --instrument: its calibration "
                                                    "certificate."),
-    click.option("--instrument-u", type=float, default=None, metavar="MM",
+    click.option("--instrument-sigma", "instrument_u", type=FloatRange(0, 1e3, min_open=True),
+                 default=None, metavar="MM",
                  help="With --instrument: its standard uncertainty per coordinate, mm."),
 ]
 
@@ -176,7 +177,7 @@ def _measure(db: str, campaign_id: int, device_file: Path | None, source: Path |
         who[key] = _text(who[key], flag)
     if who["instrument"] is None and (who["serial"] or who["certificate"] or
                                       who["instrument_u"] is not None):
-        raise click.UsageError("--serial, --certificate and --instrument-u describe an "
+        raise click.UsageError("--serial, --certificate and --instrument-sigma describe an "
                                "--instrument: name it")
     stream, interactive = _lines(source)
     try:
@@ -458,7 +459,7 @@ def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
 
 @click.command()
 @db_option
-@click.option("--device", "device_name", required=True, metavar="NAME",
+@click.option("--device-name", "device_name", required=True, metavar="NAME",
               help="The device's name (its device file's name = ...); every version counts.")
 @click.option("--out-dir", "out", type=click.Path(file_okay=False),
               default="kinverify-history", show_default=True,
@@ -476,7 +477,7 @@ def history(db: str, device_name: str, out: Path, lam: float, width: float, base
     """A device's campaigns over time: mean and largest error, AP/RP, calibrated parameters,
     and an EWMA control chart that says when it drifted.
 
-    Example: kinverify history --db line3.db --device "line 3 cutter"
+    Example: kinverify history --db line3.db --device-name "line 3 cutter"
     """
     from rich.table import Table
 

@@ -30,7 +30,7 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
 @click.option("--at", "at", type=Pair(), default=None, metavar="A,B",
               help="The point, mm, in --frame (the plane's coordinates: x,z for the joint "
                    "cutter, x,y for the five-bar). Default: the reference posture's point.")
-@click.option("--campaign", "campaign", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--campaign-csv", "campaign", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="A measurement CSV: the budget at each of its points (in the "
                                  "campaign's frame).")
 @click.option("--frame", default="device", show_default=True,
@@ -49,7 +49,7 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
                    "(mm, degrees, counts, K). NAME: a parameter, an input (e1, q1), encoders "
                    "or temperature. The device file's [uncertainty] table declares them too.")
 @click.option("--frame-fit", is_flag=True,
-              help="With --campaign: register the campaign's measured points on its nominal "
+              help="With --campaign-csv: register the campaign's measured points on its nominal "
                    "ones and add the measuring frame's covariance (six correlated inputs).")
 @click.option("--monte-carlo", "with_mc", is_flag=True,
               help="Also propagate by Monte Carlo (JCGM 101) and validate the GUM against it.")
@@ -91,13 +91,13 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
     given = {name for name in ("frame", "ndig", "seed")
              if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE}
     if at is not None and campaign is not None:
-        raise click.UsageError("give --at or --campaign, not both")
+        raise click.UsageError("give --at or --campaign-csv, not both")
     for name, flag in (("trials", trials is not None), ("ndig", "ndig" in given),
                        ("seed", "seed" in given)):
         if flag and not with_mc:
             raise click.UsageError(f"--{name} needs --monte-carlo")
     if frame_fit and campaign is None:
-        raise click.UsageError("--frame-fit needs --campaign")
+        raise click.UsageError("--frame-fit needs --campaign-csv")
     mech = load_mechanism(device_file)
     mech.frame_origin(frame)  # refuses a frame the device does not know
     budget = device_budget(mech, cli_table(inputs))
