@@ -11,7 +11,8 @@ from pathlib import Path
 from ._io import read_input
 from .errors import DatasetError
 
-__all__ = ["iter_table", "number", "read_table", "unknown_columns", "whole"]
+__all__ = ["iter_table", "number", "read_table", "refuse_unknown_columns", "unknown_columns",
+           "whole"]
 
 
 def iter_table(path: Path) -> tuple[list[str], Iterator[tuple[int, list[str]]], str]:
@@ -75,6 +76,18 @@ def _cells(line: str, source: str, lineno: int) -> list[str]:
         return next(csv.reader([line]))
     except csv.Error as e:
         raise DatasetError(f"not a CSV line ({e})", path=source, line=lineno) from None
+
+
+def refuse_unknown_columns(header: Sequence[str], known: Sequence[str], source: str) -> None:
+    """DatasetError for the first column a strict format (one kinverify defines) does not
+    have, with the known name it likely misspells."""
+    for name in header:
+        if name not in known:
+            near = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+            hint = f"did you mean '{near[0]}'? " if near else ""
+            raise DatasetError(f"column '{name}' is not one of this file's ({hint}the columns "
+                               f"are {', '.join(known)})", path=source, line=None,
+                               column=name)
 
 
 def read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]], str]:

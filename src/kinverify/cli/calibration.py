@@ -111,7 +111,7 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
     if as_json:
         emit_json(doc)
     else:
-        _print(cal, doc, data_path, device_note(mech, device_file))
+        _print(cal, doc, data_path, device_note(mech, device_file), m.notes)
     if refused is not None:
         raise refused
     if export is not None and out is not None:
@@ -131,11 +131,14 @@ def _shown(value: float | None, unit: str, digits: int = 6) -> str:
     return f"{value * factor:.{digits}g}"
 
 
-def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str) -> None:
+def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str,
+           notes: tuple[str, ...]) -> None:
     from ..mechanism import display_unit
 
     console.print(styled(("kinverify calibrate", "bold"), f": {cal.observations} observations "
                          f"of {cal.points} points ({data_path.name}); {device}"))
+    for note in notes:
+        console.print(f"  note: {note}")
     console.print(f"  inputs: {cal.inputs_from}")
     console.print(f"  instrument: {cal.instrument_sigma:.4g} mm per coordinate, "
                   f"{cal.sigma_from}")

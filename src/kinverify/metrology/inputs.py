@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from ..csvfile import number, read_table
+from ..csvfile import number, read_table, refuse_unknown_columns
 from ..errors import DatasetError, InvalidInputError
 from ..rotations import rotation_from_rapid_quaternion
 from .rapid import RobTarget, load_rapid
@@ -70,6 +70,8 @@ def _read_csv(path: Path, with_rotation: bool) -> Recorded:
         if c not in header:
             raise DatasetError(f"missing column '{c}' (needed: {', '.join(needed)})", path=src,
                                column=c)
+    refuse_unknown_columns(header, ["name", *needed] if with_rotation else
+                           ["name", *needed, "q1", "q2", "q3", "q4"], src)
     if not rows:
         raise DatasetError("no rows after the header", path=src)
     names, pos, quats = [], [], []

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._io import read_input
-from ..csvfile import number, read_table
+from ..csvfile import number, read_table, refuse_unknown_columns
 from ..errors import DatasetError, InvalidInputError, PathFileError
 
 __all__ = ["Arc", "CuttingPath", "Line", "PathFileError", "load_path"]
@@ -322,6 +322,7 @@ def _from_csv(path: Path, frame: str, axes: tuple[str, str]) -> CuttingPath:
     for c in ("type", a, b):
         if c not in header:
             raise DatasetError(f"missing column '{c}'", path=src, column=c)
+    refuse_unknown_columns(header, ("type", a, b, f"c{a}", f"c{b}", "direction"), src)
     segs: list[Segment] = []
     current: tuple[float, float] | None = None
     for line, cells in rows:

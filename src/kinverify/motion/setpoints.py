@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._io import atomic_write_text
-from ..csvfile import number, read_table
+from ..csvfile import number, read_table, refuse_unknown_columns
 from ..errors import (
     DatasetError,
     InvalidInputError,
@@ -259,6 +259,7 @@ def read_setpoints(path: str | Path, mech: PlanarMechanism) -> Setpoints:
         if c not in header:
             raise DatasetError(f"missing column '{c}' (needed: {', '.join(names)})", path=src,
                                column=c)
+    refuse_unknown_columns(header, names, src)
     if len(rows) < 2:
         raise DatasetError(f"{len(rows)} setpoint row(s); a simulation needs at least 2",
                            path=src)
