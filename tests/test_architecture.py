@@ -123,3 +123,19 @@ def test_every_command_is_registered_explicitly():
         module = importlib.import_module(f"kinverify.cli.{name}")
         defined |= {v for v in vars(module).values() if isinstance(v, click.Command)}
     assert defined == registered
+
+
+def test_the_command_line_starts_without_the_heavy_libraries():
+    """`kinverify --help` and every command's parsing import neither scipy.optimize,
+    scipy.stats, statsmodels, matplotlib, Jinja2 nor SQLAlchemy: they are imported where a
+    command uses them (issue 14, item 4: a fast start)."""
+    import subprocess
+    import sys
+
+    heavy = ("scipy.optimize", "scipy.stats", "statsmodels", "matplotlib", "jinja2",
+             "sqlalchemy")
+    code = ("import sys\nfrom kinverify.cli import main\nmain(['--help'])\n"
+            f"print(sorted(m for m in {heavy!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import click
 from rich.table import Table
 
-from ..calibration.solver import Loss
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
     FloatRange,
@@ -22,6 +21,9 @@ from ._common import (
     split_names,
     styled,
 )
+
+if TYPE_CHECKING:   # the calibration (scipy.optimize) is imported when the command runs
+    from ..calibration.solver import Loss
 
 __all__ = ["calibrate"]
 
@@ -95,7 +97,7 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
     gauge_path = gauge_file or (example_path(GAUGE_FILE) if data is None else None)
     m = load_measurements(data_path, inputs=mech.inputs)
     gauge = load_gauge_study(gauge_path) if gauge_path else None
-    cal = run(mech, m, gauge=gauge, instrument_sigma=instrument_sigma, loss=cast(Loss, loss),
+    cal = run(mech, m, gauge=gauge, instrument_sigma=instrument_sigma, loss=cast("Loss", loss),
               fix=split_names(fix), free=split_names(free), folds=folds,
               rng=np.random.default_rng(seed))
     export = None
