@@ -75,3 +75,28 @@ def test_every_observation_is_in_observations_csv_on_request(large):
     assert np.allclose(delta, m.measured - m.nominal, atol=1e-6)
     assert np.allclose(error, np.linalg.norm(delta, axis=1), atol=2e-6)
     assert [r["point"] for r in rows] == list(m.point)
+
+
+def test_many_points_are_analysed_in_linear_time():
+    """20,000 points x 5 replicates through analyze and its document (issue 14's check that no
+    analysis scans every observation once per point: quadratic, this took 15 minutes; linear,
+    a couple of seconds). The per-point summary is checked against a direct recount."""
+    from kinverify.verification.analysis import analyze
+
+    rng = np.random.default_rng(3)
+    points, reps = 20_000, 5
+    nominal = rng.uniform(-40, 40, (points, 3))
+    nominal[:, 1] = 0.0
+    idx = np.repeat(np.arange(points), reps)
+    measured = nominal[idx] + 0.1 + 0.05 * rng.standard_normal((points * reps, 3))
+    m = MeasurementSet.from_arrays([f"p{k}" for k in idx], ["other"] * len(idx), nominal[idx],
+                                   measured, replicate=np.tile(np.arange(1, reps + 1), points))
+    a = analyze(m)
+    doc = a.as_dict()
+    assert a.iso is not None and len(a.iso) == points
+    per = doc["per_point"]
+    assert len(per) == points and all(q["n"] == reps for q in per)
+    e = np.linalg.norm(measured - nominal[idx], axis=1).reshape(points, reps)
+    k = 12_345
+    assert per[k]["point"] == f"p{k}"
+    assert per[k]["max_error"] == pytest.approx(e[k].max(), rel=1e-12)

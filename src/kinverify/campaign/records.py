@@ -105,9 +105,9 @@ class MeasurementSet:
         """The role (corner, center, other) of a point."""
         return self.role[int(self.indices(point)[0])]
 
-    @property
+    @functools.cached_property
     def errors(self) -> NDArray[np.float64]:
-        """measured - nominal per observation, shape (n, 3), mm."""
+        """measured - nominal per observation, shape (n, 3), mm (computed once)."""
         return self.measured - self.nominal
 
     @functools.cached_property

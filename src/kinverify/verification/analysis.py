@@ -104,6 +104,7 @@ class Analysis:
         """Each point's observations summarised: count, mean, sd and largest error, mean
         error vector (mm)."""
         m = self.measurements
+        errors = m.errors
         out = []
         for p in m.points:
             k = m.indices(p)
@@ -113,7 +114,7 @@ class Analysis:
                         "mean_error": float(e.mean()),
                         "sd_error": float(e.std(ddof=1)) if k.size > 1 else None,
                         "max_error": float(e.max()),
-                        "mean_delta": m.errors[k].mean(axis=0).tolist()})
+                        "mean_delta": errors[k].mean(axis=0).tolist()})
         return out
 
     def _regression_dict(self) -> dict | None:
