@@ -9,9 +9,20 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["condition_number", "determinant", "inverse", "matrix"]
+from .errors import InvalidInputError
+
+__all__ = ["check_max_condition", "condition_number", "determinant", "inverse", "matrix"]
 
 Array = NDArray[np.float64]
+
+
+def check_max_condition(max_condition: object) -> None:
+    """InvalidInputError unless ``max_condition`` is a number >= 1 (a condition number is never
+    below 1: a smaller limit would call every matrix singular)."""
+    if isinstance(max_condition, bool) or not (isinstance(max_condition, int | float)
+                                               and max_condition >= 1):
+        raise InvalidInputError(f"max_condition must be a number >= 1 (a condition number is "
+                                f"never below 1), got {max_condition!r}", name="max_condition")
 
 
 def matrix(a: ArrayLike, b: ArrayLike, c: ArrayLike, d: ArrayLike) -> Array:

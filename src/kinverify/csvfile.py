@@ -11,8 +11,8 @@ from pathlib import Path
 from ._io import read_input
 from .errors import DatasetError
 
-__all__ = ["iter_table", "number", "read_table", "refuse_unknown_columns", "unknown_columns",
-           "whole"]
+__all__ = ["MAX_COORDINATE", "coordinate", "iter_table", "missing_column_hint", "number",
+           "read_table", "refuse_unknown_columns", "unknown_columns", "whole"]
 
 
 def iter_table(path: Path) -> tuple[list[str], Iterator[tuple[int, list[str]]], str]:
@@ -125,6 +125,28 @@ def number(cell: str, *, path: str, line: int, column: str) -> float:
         raise DatasetError(f"'{cell}' is not a finite number", path=path, line=line,
                            column=column)
     return v
+
+
+#: The largest coordinate any reader accepts, mm (a kilometre: beyond it a cell holds no
+#: measured point, and squares of it would overflow the statistics).
+MAX_COORDINATE = 1e6
+
+
+def coordinate(cell: str, *, path: str, line: int, column: str) -> float:
+    """A coordinate from a cell, mm: a finite number within +-MAX_COORDINATE; DatasetError
+    otherwise."""
+    v = number(cell, path=path, line=line, column=column)
+    if abs(v) > MAX_COORDINATE:
+        raise DatasetError(f"'{cell}' mm is beyond +-{MAX_COORDINATE:g} mm (a kilometre): not "
+                           "a coordinate of a measuring cell", path=path, line=line,
+                           column=column)
+    return v
+
+
+def missing_column_hint(name: str, header: Sequence[str]) -> str:
+    """``"; the header has 'X': misspelt?"`` when a header column likely misspells ``name``."""
+    near = difflib.get_close_matches(name, header, n=1, cutoff=0.75)
+    return f"; the header has '{near[0]}': misspelt?" if near else ""
 
 
 def whole(cell: str, *, path: str, line: int, column: str, positive: bool,

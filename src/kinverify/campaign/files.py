@@ -29,7 +29,6 @@ replicates ask :meth:`MeasurementSet.require_replicates`, which names the point.
 from __future__ import annotations
 
 import csv
-import difflib
 import io
 import math
 from collections.abc import Sequence
@@ -39,10 +38,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._io import atomic_write_text
+from ..csvfile import coordinate as _coordinate
 from ..csvfile import iter_table as _stream
+from ..csvfile import missing_column_hint, unknown_columns
 from ..csvfile import number as _number
 from ..csvfile import read_table as _rows
-from ..csvfile import unknown_columns
 from ..csvfile import whole as _whole
 from ..errors import DatasetError
 from ..mechanism import Coordinate
@@ -62,9 +62,6 @@ __all__ = ["DEFAULT_INPUTS", "input_cell", "load_gauge_study", "load_measurement
 
 #: The commanded inputs a campaign file carries by default: the joint cutter's encoder counts.
 DEFAULT_INPUTS = (Coordinate("e1", "count"), Coordinate("e2", "count"))
-#: The largest coordinate read, mm (a kilometre: beyond it a cell holds no measured point,
-#: and squares of it would overflow the statistics).
-MAX_COORDINATE = 1e6
 #: The largest replicate number and run order read (within a 32-bit integer).
 MAX_INDEX = 2**31 - 1
 #: The longest gauge distance read, mm (10 m: no deboning line's gauge is longer).
@@ -95,10 +92,9 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
     header, rows, src = _stream(Path(path))
     for name in _REQUIRED:
         if name not in header:
-            near = difflib.get_close_matches(name, header, n=1, cutoff=0.75)
-            hint = f"; the header has '{near[0]}': misspelt?" if near else ""
             raise DatasetError(f"missing column '{name}' (required: {', '.join(_REQUIRED)})"
-                               f"{hint}", path=src, line=None, column=name)
+                               f"{missing_column_hint(name, header)}", path=src, line=None,
+                               column=name)
     col: dict[str, int] = {name: header.index(name) for name in header}
     present = [c.name for c in wanted if c.name in col]
     if present and len(present) != len(wanted):
@@ -131,12 +127,13 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
                                path=src, line=lineno, column="role")
         rep = _whole(cell("replicate"), path=src, line=lineno, column="replicate", positive=True,
                      maximum=MAX_INDEX)
-        nom = [_coordinate(cell(f"nominal_{a}"), src, lineno, f"nominal_{a}") for a in AXES]
+        nom = [_coordinate(cell(f"nominal_{a}"), path=src, line=lineno, column=f"nominal_{a}")
+               for a in AXES]
         if unmeasured and all(cell(f"measured_{a}") == "" for a in AXES):
             mea = [math.nan] * 3
         else:
-            mea = [_coordinate(cell(f"measured_{a}"), src, lineno, f"measured_{a}")
-                   for a in AXES]
+            mea = [_coordinate(cell(f"measured_{a}"), path=src, line=lineno,
+                               column=f"measured_{a}") for a in AXES]
         if p in nominal_of:
             first_line, first_nom = nominal_of[p]
             for a, u, v in zip(AXES, first_nom, nom, strict=True):
@@ -188,16 +185,6 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
         description=tuple(desc), source=src, lines=tuple(lines.tolist()), notes=tuple(notes))
 
 
-def _coordinate(cell: str, src: str, line: int, column: str) -> float:
-    """A coordinate cell: a finite number within +-MAX_COORDINATE mm."""
-    v = _number(cell, path=src, line=line, column=column)
-    if abs(v) > MAX_COORDINATE:
-        raise DatasetError(f"'{cell}' mm is beyond +-{MAX_COORDINATE:g} mm (a kilometre): not "
-                           "a coordinate of a measuring cell", path=src, line=line,
-                           column=column)
-    return v
-
-
 class _Columns:
     """Rows of floats appended one by one into a growing (n, k) array (amortised doubling)."""
 
@@ -245,10 +232,9 @@ def load_gauge_study(path: str | Path) -> GaugeStudy:
     header, rows, src = _rows(Path(path))
     for required in ("kind", "replicate"):
         if required not in header:
-            near = difflib.get_close_matches(required, header, n=1, cutoff=0.75)
-            hint = f"; the header has '{near[0]}': misspelt?" if near else ""
             raise DatasetError(f"missing column '{required}' (required: kind, replicate, then "
-                               f"one column per distance){hint}", path=src, column=required)
+                               f"one column per distance){missing_column_hint(required, header)}",
+                               path=src, column=required)
     names = [h for h in header if h not in ("kind", "replicate")]
     if not names:
         raise DatasetError("no distance columns besides 'kind' and 'replicate'", path=src)

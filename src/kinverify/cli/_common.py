@@ -16,9 +16,11 @@ import click
 from rich.console import Console
 from rich.text import Text
 
+from ..csvfile import MAX_COORDINATE
 from ..mechanism import PlanarMechanism
 
 __all__ = [
+    "INSTRUMENT_SIGMA",
     "FloatRange",
     "Pair",
     "Triple",
@@ -69,6 +71,10 @@ class FloatRange(click.FloatRange):
         if v != v:   # NaN
             self.fail(f"{value!r} is not a number", param, ctx)
         return v
+
+
+#: The instrument's standard uncertainty per coordinate, mm, as every command takes it.
+INSTRUMENT_SIGMA = FloatRange(0, 1e3, min_open=True)
 
 
 def shown_path(label: str) -> str:
@@ -163,7 +169,7 @@ class Triple(click.ParamType):
             nums = ()
         if len(nums) != 3 or not all(math.isfinite(v) for v in nums):
             self.fail(f"'{value}' is not three finite numbers x,y,z (mm)", param, ctx)
-        if max(abs(v) for v in nums) > 1e6:
+        if max(abs(v) for v in nums) > MAX_COORDINATE:
             self.fail(f"'{value}' has a coordinate beyond +-1e6 mm (a kilometre)", param, ctx)
         return nums[0], nums[1], nums[2]
 
@@ -182,7 +188,7 @@ class Pair(click.ParamType):
             nums = ()
         if len(nums) != 2 or not all(math.isfinite(v) for v in nums):
             self.fail(f"'{value}' is not two finite numbers a,b", param, ctx)
-        if max(abs(v) for v in nums) > 1e6:
+        if max(abs(v) for v in nums) > MAX_COORDINATE:
             self.fail(f"'{value}' has a value beyond +-1e6 (mm or deg)", param, ctx)
         return nums[0], nums[1]
 

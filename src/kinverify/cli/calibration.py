@@ -10,7 +10,7 @@ from rich.table import Table
 
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
-    FloatRange,
+    INSTRUMENT_SIGMA,
     console,
     device_note,
     device_option,
@@ -35,7 +35,7 @@ __all__ = ["calibrate"]
 @click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="Gauge-study CSV: the instrument's uncertainty (default: the "
                                  "embedded one when DATA is not given).")
-@click.option("--instrument-sigma", type=FloatRange(0, 1e3, min_open=True), default=None,
+@click.option("--instrument-sigma", type=INSTRUMENT_SIGMA, default=None,
               metavar="MM",
               help="The instrument's standard uncertainty per coordinate, mm (overrides "
                    "--gauge; without either it is estimated from the campaign).")

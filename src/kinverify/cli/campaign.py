@@ -10,6 +10,7 @@ from typing import Any, TextIO
 import click
 
 from ._common import (
+    INSTRUMENT_SIGMA,
     FloatRange,
     console,
     device_option,
@@ -32,7 +33,7 @@ who_options = [
     click.option("--serial", default="", help="With --instrument: its serial number."),
     click.option("--certificate", default="", help="With --instrument: its calibration "
                                                    "certificate."),
-    click.option("--instrument-sigma", "instrument_u", type=FloatRange(0, 1e3, min_open=True),
+    click.option("--instrument-sigma", "instrument_u", type=INSTRUMENT_SIGMA,
                  default=None, metavar="MM",
                  help="With --instrument: its standard uncertainty per coordinate, mm."),
 ]

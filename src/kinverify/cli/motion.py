@@ -9,6 +9,7 @@ import click
 
 from ..examples import JOINT_CUT_FILE, example_path
 from ._common import (
+    INSTRUMENT_SIGMA,
     FloatRange,
     Pair,
     console,
@@ -69,6 +70,8 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
     from ..motion.profiles import chain
     from ..motion.setpoints import check_path, plan_setpoints, write_setpoints
 
+    refuse_existing(out, force, "--out")   # before the work, not after it
+
     mech = load_mechanism(device_file)
     if path is None and not isinstance(mech, JointCutter):
         raise click.UsageError(f"give a PATH: the embedded joint-cut template is the joint "
@@ -87,7 +90,6 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
     check_path(mech, cut)
     motion = chain(cut.pieces(), profile, speed, accel, jerk)
     sp = plan_setpoints(mech, cut, motion, rate=rate)
-    refuse_existing(out, force, "--out")
     write_setpoints(sp, out)
     doc: dict[str, Any] = {
            "device": mech.name, "kind": mech.kind,
@@ -189,7 +191,7 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
 @click.option("--criterion", type=click.Choice(["D", "A", "E"]), default="D", show_default=True,
               help="With --optimal: D (det), A (trace of the inverse) or E (smallest "
                    "eigenvalue) of the information matrix.")
-@click.option("--instrument-sigma", type=FloatRange(0, 1e3, min_open=True), default=0.01,
+@click.option("--instrument-sigma", type=INSTRUMENT_SIGMA, default=0.01,
               show_default=True, metavar="MM",
               help="With --optimal: the instrument's standard uncertainty per coordinate, mm "
                    "(for the predicted sigmas).")

@@ -9,7 +9,7 @@ import click
 from rich.table import Table
 
 from ._common import (
-    FloatRange,
+    INSTRUMENT_SIGMA,
     Pair,
     console,
     device_note,
@@ -38,7 +38,7 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
 @click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="Gauge-study CSV: adds the instrument's repeatability and "
                                  "scale error (the measurement budget).")
-@click.option("--instrument-sigma", type=FloatRange(0, 1e3, min_open=True), default=None,
+@click.option("--instrument-sigma", type=INSTRUMENT_SIGMA, default=None,
               metavar="MM",
               help="The instrument's repeatability per coordinate, mm (adds it, or replaces "
                    "the gauge's).")

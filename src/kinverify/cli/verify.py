@@ -11,6 +11,7 @@ from rich.console import Console
 from ..device_file import load_mechanism
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
+    INSTRUMENT_SIGMA,
     FloatRange,
     analysis_options,
     console,
@@ -49,7 +50,7 @@ from ._common import (
 @click.option("--calibrate", "with_calibration", is_flag=True,
               help="Also calibrate the device on the campaign: the report gains a calibration "
                    "section (kinverify calibrate writes the corrected device file).")
-@click.option("--instrument-sigma", type=FloatRange(0, 1e3, min_open=True), default=None,
+@click.option("--instrument-sigma", type=INSTRUMENT_SIGMA, default=None,
               metavar="MM",
               help="With --calibrate: the instrument's standard uncertainty per coordinate, mm "
                    "(default: from the gauge study, else estimated).")

@@ -22,7 +22,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._linalg import condition_number
+from .._linalg import check_max_condition, condition_number
 from .._linalg import inverse as _inverse2
 from .._linalg import matrix as _matrix
 from ..errors import InvalidInputError, SingularPostureError
@@ -155,10 +155,7 @@ def singularity(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike,
 
 
 def _solve_checked(j: Array, v: Array, what: str, max_condition: float) -> Array:
-    if isinstance(max_condition, bool) or not (isinstance(max_condition, int | float)
-                                               and max_condition >= 1):
-        raise InvalidInputError(f"max_condition must be a number >= 1 (a condition number is "
-                                f"never below 1), got {max_condition!r}", name="max_condition")
+    check_max_condition(max_condition)
     cond = condition_number(j)
     bad = ~(cond <= max_condition)
     if bad.any():

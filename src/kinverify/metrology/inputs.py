@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from ..csvfile import number, read_table, refuse_unknown_columns
+from ..csvfile import MAX_COORDINATE, coordinate, number, read_table, refuse_unknown_columns
 from ..errors import DatasetError, InvalidInputError
 from ..rotations import rotation_from_rapid_quaternion
 from .rapid import RobTarget, load_rapid
@@ -54,10 +54,6 @@ class Recorded:
                            path=self.source)
 
 
-#: The largest coordinate read, mm (a kilometre; as a campaign file's).
-MAX_COORDINATE = 1e6
-
-
 def is_csv(path: Path) -> bool:
     """Whether a file is read as CSV (by its suffix); anything else is RAPID."""
     return path.suffix.lower() == ".csv"
@@ -78,7 +74,7 @@ def _read_csv(path: Path, with_rotation: bool) -> Recorded:
     for i, (line, cells) in enumerate(rows):
         get = dict(zip(header, cells, strict=True))
         names.append(get.get("name") or str(i + 1))
-        pos.append([_coordinate(get[c], src, line, c) for c in "xyz"])
+        pos.append([coordinate(get[c], path=src, line=line, column=c) for c in "xyz"])
         if with_rotation:
             q = [number(get[c], path=src, line=line, column=c) for c in ("q1", "q2", "q3", "q4")]
             try:
@@ -96,15 +92,6 @@ def _read_csv(path: Path, with_rotation: bool) -> Recorded:
             first[name.lower()] = line
     rot = rotation_from_rapid_quaternion(np.array(quats)) if with_rotation else None
     return Recorded(tuple(names), np.array(pos), rot, src)
-
-
-def _coordinate(cell: str, src: str, line: int, column: str) -> float:
-    """A position cell: a finite number within +-MAX_COORDINATE mm."""
-    v = number(cell, path=src, line=line, column=column)
-    if abs(v) > MAX_COORDINATE:
-        raise DatasetError(f"'{cell}' mm is beyond +-{MAX_COORDINATE:g} mm: not a position in "
-                           "a robot cell", path=src, line=line, column=column)
-    return v
 
 
 def _robtargets(p: Path) -> tuple[RobTarget, ...]:

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from .._linalg import check_max_condition
 from ..errors import IllConditionedPosesError, InvalidInputError
 
 __all__ = ["MAX_CONDITION", "MIN_POSES", "IllConditionedPosesError", "TcpCalibration",
@@ -100,10 +101,7 @@ def calibrate_tcp(rotations: Rotation, positions: ArrayLike, *,
     IllConditionedPosesError
         Orientations too alike (condition number above ``max_condition``).
     """
-    if isinstance(max_condition, bool) or not (isinstance(max_condition, int | float)
-                                               and max_condition >= 1):
-        raise InvalidInputError(f"max_condition must be a number >= 1 (a condition number is "
-                                f"never below 1), got {max_condition!r}", name="max_condition")
+    check_max_condition(max_condition)
     try:
         p = np.asarray(positions, dtype=np.float64)
     except (TypeError, ValueError):

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._io import read_input
-from ..csvfile import number, read_table, refuse_unknown_columns
+from ..csvfile import MAX_COORDINATE, coordinate, read_table, refuse_unknown_columns
 from ..errors import DatasetError, InvalidInputError, PathFileError
 
 __all__ = ["Arc", "CuttingPath", "Line", "PathFileError", "load_path"]
@@ -252,18 +252,6 @@ class CuttingPath:
                                    reference=(float(j[0]), float(j[1])), template=False)
 
 
-#: The largest coordinate of a path, mm (a kilometre).
-MAX_COORDINATE = 1e6
-
-
-def _coordinate(cell: str, src: str, line: int, column: str) -> float:
-    v = number(cell, path=src, line=line, column=column)
-    if abs(v) > MAX_COORDINATE:
-        raise DatasetError(f"'{cell}' mm is beyond +-{MAX_COORDINATE:g} mm", path=src,
-                           line=line, column=column)
-    return v
-
-
 def _pair(v: Any, where: str, source: str) -> tuple[float, float]:
     if not (isinstance(v, list) and len(v) == 2 and all(
             isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c)
@@ -328,7 +316,8 @@ def _from_csv(path: Path, frame: str, axes: tuple[str, str]) -> CuttingPath:
     for line, cells in rows:
         get = dict(zip(header, cells, strict=True))
         row_kind = get["type"].lower()
-        row_to = (_coordinate(get[a], src, line, a), _coordinate(get[b], src, line, b))
+        row_to = (coordinate(get[a], path=src, line=line, column=a),
+                  coordinate(get[b], path=src, line=line, column=b))
         if current is None:
             if row_kind != "start":
                 raise DatasetError("the first row must be 'start'", path=src, line=line,
@@ -336,8 +325,8 @@ def _from_csv(path: Path, frame: str, axes: tuple[str, str]) -> CuttingPath:
         elif row_kind == "line":
             segs.append(Line(current, row_to))
         elif row_kind == "arc":
-            centre = (_coordinate(get.get(f"c{a}", ""), src, line, f"c{a}"),
-                      _coordinate(get.get(f"c{b}", ""), src, line, f"c{b}"))
+            centre = (coordinate(get.get(f"c{a}", ""), path=src, line=line, column=f"c{a}"),
+                      coordinate(get.get(f"c{b}", ""), path=src, line=line, column=f"c{b}"))
             try:
                 segs.append(Arc.through(current, row_to, centre,
                                         get.get("direction", "").lower()))

@@ -30,7 +30,7 @@ from .stats.descriptive import Descriptive, describe
 from .stats.factorial import Factorial, analyze_factorial, design_from_data
 from .stats.iso9283 import PoseStatistics, iso9283
 from .stats.normality import Normality, anderson_darling
-from .stats.regression import Regression, regress
+from .stats.regression import Regression, independent, regress
 from .stats.tolerance import ToleranceBound, upper_tolerance_bound
 
 __all__ = ["OBSERVATIONS_LISTED", "Analysis", "analyze"]
@@ -279,9 +279,7 @@ def _independent_axes(m: MeasurementSet, varying: tuple[str, ...]) -> tuple[str,
     """The varying nominal axes, without any that is a linear function of those before it."""
     keep: list[str] = []
     for axis in varying:
-        cols = m.nominal[:, [AXES.index(a) for a in (*keep, axis)]]
-        centred = (cols - cols.mean(axis=0)) / np.ptp(cols, axis=0)
-        if np.linalg.matrix_rank(centred, tol=1e-9 * np.sqrt(len(m))) == len(keep) + 1:
+        if independent(m.nominal[:, [AXES.index(a) for a in (*keep, axis)]]):
             keep.append(axis)
     return tuple(keep)
 

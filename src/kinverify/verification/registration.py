@@ -19,7 +19,7 @@ The fit is the **global** constrained optimum, and the scale is positive:
 - over the free angles: none, the closed form; all three with every translation free,
   Umeyama's closed form (1991), itself the global optimum; otherwise a grid over the
   free angles (720 steps for one, 72^2 for two, 12^3 for three, plus the closed form's angles
-  as a start), the best cells refined by Gauss-Newton on the whole problem (from the sums),
+  as a start), the best cells refined by Levenberg-Marquardt on the whole problem (from the sums),
   so that a locked angle far from its free value cannot leave the fit in a local minimum.
 
 The parameters' covariance is sigma^2 (J^T J)^-1 with J^T J from the same sums and analytic
@@ -238,21 +238,17 @@ def register(nominal: ArrayLike, measured: ArrayLike, *, scale: bool = False,
         raise DegenerateRegistrationError(
             "no rotation with a positive scale fits the points (the nominal and measured "
             "points are mirror images under these locks): lock the scale or free a rotation")
-    x_angles = best
-    rot = _rotation(dict(zip(angles, x_angles, strict=True)))
-    t_vec, s_val, _ = _fit_given_rotation(stats, rot, t_free, with_scale)
-    final = ({d: 0.0 for d in ("rx", "ry", "rz")} | dict(zip(angles, x_angles, strict=True))
-             | dict(zip(("tx", "ty", "tz"), t_vec.tolist(), strict=True)) | {"scale": s_val})
-    sol_success, sol_message = True, ("global optimum: closed form" if len(angles) in (0,) or
-                                      _closed_form_applies(angles, t_free) else
-                                      "global optimum: grid over the free angles, refined")
-    s = s_val
-    t = t_vec
+    rot = _rotation(dict(zip(angles, best, strict=True)))
+    t, s, _ = _fit_given_rotation(stats, rot, t_free, with_scale)
+    final = ({d: 0.0 for d in ("rx", "ry", "rz")} | dict(zip(angles, best, strict=True))
+             | dict(zip(("tx", "ty", "tz"), t.tolist(), strict=True)) | {"scale": s})
+    how = ("global optimum: closed form" if not angles or _closed_form_applies(angles, t_free)
+           else "global optimum: grid over the free angles, refined")
     res = q - (s * p @ rot.T + t)
     dof = 3 * len(p) - len(free)
     sigma2 = float(np.sum(res**2)) / dof
     to_user = np.array([np.degrees(1.0) if d in ("rx", "ry", "rz") else 1.0 for d in free])
-    jtj = _normal_matrix(stats, final, free)
+    jtj, _ = _normal_equations(stats, final, free)
     try:
         cov = np.asarray(sigma2 * np.linalg.inv(jtj) * np.outer(to_user, to_user),
                          dtype=np.float64)
@@ -264,7 +260,7 @@ def register(nominal: ArrayLike, measured: ArrayLike, *, scale: bool = False,
     errors = {d: float(e) for d, e in zip(free, se, strict=True)}
     return Registration(rot, t, float(s), locked, reported, errors, cov, tuple(free), res,
                         np.linalg.norm(q - p, axis=1), np.linalg.norm(res, axis=1), dof,
-                        sol_success, sol_message)
+                        True, how)
 
 
 class _Sums:
@@ -350,7 +346,7 @@ def _best_angles(st: _Sums, angles: list[str], t_free: list[int], with_scale: bo
     for k in np.argsort(values)[:3 if len(angles) < 3 else 8]:
         if not np.isfinite(values[k]):
             break
-        x = _gauss_newton(st, angles, starts[k], t_free, with_scale)
+        x = _levenberg_marquardt(st, angles, starts[k], t_free, with_scale)
         if x is None:
             continue
         v = cost(np.asarray(x))
@@ -370,7 +366,7 @@ def _full_cost(st: _Sums, v: dict[str, float]) -> float:
                  + st.n * bias @ bias)
 
 
-def _gauss_newton(st: _Sums, angles: list[str], x0: NDArray[np.float64], t_free: list[int],
+def _levenberg_marquardt(st: _Sums, angles: list[str], x0: NDArray[np.float64], t_free: list[int],
                   with_scale: bool, iterations: int = 200) -> list[float] | None:
     """Levenberg-Marquardt on the whole problem (free angles, translations, scale) from a
     start near the optimum, every step from the sums; the free angles at convergence (None
@@ -428,11 +424,6 @@ def _grid_costs(st: _Sums, angles: list[str], x: NDArray[np.float64], t_free: li
         s = np.ones(len(x))
     cost = st.sqq - 2 * s * a + s * s * b + st.n * np.sum((cq - s[:, None] * rl) ** 2, axis=1)
     return np.where(s > 0, cost, np.inf)
-
-
-def _normal_matrix(st: _Sums, v: dict[str, float], free: list[str]) -> NDArray[np.float64]:
-    """J^T J of the residuals in the free parameters at ``v`` (:func:`_normal_equations`)."""
-    return _normal_equations(st, v, free)[0]
 
 
 def _normal_equations(st: _Sums, v: dict[str, float], free: list[str]

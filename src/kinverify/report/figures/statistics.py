@@ -11,23 +11,15 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy import stats
 
+from ..._sampling import evenly_spaced
 from ...verification.stats.factorial import Factorial
 from ...verification.stats.regression import Regression
 
-__all__ = ["effects_normal_figure", "effects_pareto_figure", "evenly_spaced",
-           "residual_plots_figure"]
+__all__ = ["effects_normal_figure", "effects_pareto_figure", "residual_plots_figure"]
 
 #: Above this many points a scatter is drawn as an image inside the vector figure.
 RASTER_ABOVE = 2000
 _EFFECTS = ("A", "B", "AB")
-
-
-def evenly_spaced(n: int, most: int) -> np.ndarray:
-    """Indices 0..n-1, or ``most`` of them evenly spaced (both ends kept) when n is larger:
-    what a figure of a large campaign draws point by point, without randomness."""
-    if n <= most:
-        return np.arange(n)
-    return np.unique(np.round(np.linspace(0, n - 1, most)).astype(np.intp))
 
 
 def residual_plots_figure(r: Regression, order: np.ndarray) -> Figure:

@@ -11,11 +11,12 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from ..._sampling import evenly_spaced
 from ...campaign.records import AXES
 from ...verification.analysis import Analysis
 from ...verification.stats.factorial import Factorial
 from ...verification.stats.normality import Normality
-from .statistics import RASTER_ABOVE, evenly_spaced
+from .statistics import RASTER_ABOVE
 
 __all__ = [
     "effects_figure",

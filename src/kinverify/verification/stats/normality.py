@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 from statsmodels.stats.diagnostic import normal_ad
 
+from ..._sampling import evenly_spaced
 from ...errors import InvalidInputError
 
 __all__ = ["Normality", "anderson_darling"]
@@ -53,9 +54,7 @@ class Normality:
     def plotted(self, most: int = 2000) -> NDArray[np.intp]:
         """Indices of the order statistics a plot draws: all of them up to ``most``, else
         ``most`` evenly spaced ranks (both ends kept): the plot's shape, not its ink."""
-        if self.n <= most:
-            return np.arange(self.n)
-        return np.unique(np.round(np.linspace(0, self.n - 1, most)).astype(np.intp))
+        return evenly_spaced(self.n, most)
 
     def as_dict(self) -> dict:
         """A^2, p and the plot data as a JSON-ready dict (at most 2000 plotted ranks:

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from ...errors import InvalidInputError
 from .anova import AnovaRow, anova_row, lack_of_fit
 
-__all__ = ["Regression", "Term", "Unusual", "regress"]
+__all__ = ["Regression", "Term", "Unusual", "independent", "regress"]
 
 #: Minitab's limits for an unusual observation: |standardized residual| and leverage factor.
 LARGE_RESIDUAL = 2.0
@@ -149,6 +149,14 @@ class Regression:
         }
 
 
+def independent(columns: NDArray[np.float64]) -> bool:
+    """Whether the (n, k) columns, each varying, are linearly independent once centred (none
+    a linear function of the others over the data), scaled to their ranges."""
+    centred = (columns - columns.mean(axis=0)) / np.ptp(columns, axis=0)
+    tol = 1e-9 * np.sqrt(len(columns))
+    return bool(np.linalg.matrix_rank(centred, tol=tol) == columns.shape[1])
+
+
 def regress(y: ArrayLike, predictors: dict[str, ArrayLike], *,
             confidence: float = 0.95) -> Regression:
     """Fit ``y = const + sum(b_k * x_k)`` by ordinary least squares.
@@ -188,8 +196,7 @@ def regress(y: ArrayLike, predictors: dict[str, ArrayLike], *,
         raise InvalidInputError(f"confidence must lie in (0, 1), got {confidence}",
                                 name="confidence")
     settings = np.column_stack(cols)
-    centred = (settings - settings.mean(axis=0)) / np.ptp(settings, axis=0)
-    if np.linalg.matrix_rank(centred, tol=1e-9 * np.sqrt(n)) < len(names):
+    if not independent(settings):
         raise InvalidInputError(f"the predictors {', '.join(names)} are collinear over the "
                                 "data (a linear function of one another): regress on fewer",
                                 name="predictors")
