@@ -132,6 +132,15 @@ def test_fast_paths_agree_with_the_posture_record(e):
     assert kv.counts_from_lengths(G, p.r1, p.r2) == pytest.approx(e, abs=1e-9)
 
 
+@given(counts_in_stroke())
+def test_scalar_path_gives_the_vectorized_bits(e):
+    """The scalar path writes the kernels out inline: it must keep their operations exactly."""
+    x, z = kv.centre_from_counts(G, *e)
+    assert scalar.centre_from_counts(G, *e) == (float(x), float(z))
+    assert scalar.counts_from_centre(G, float(x), float(z)) == \
+        tuple(float(v) for v in kv.counts_from_centre(G, x, z))
+
+
 # ------------------------------------------------------------------ independent loop closure
 def _loop_closure_centre(g, r1, r2):
     """Solve |O1P1| = r1, |O2P2| = r2 for the angles numerically, then C by eq. 1."""

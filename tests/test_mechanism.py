@@ -76,6 +76,24 @@ def test_is_a_mechanism_with_named_parts(mech):
     assert len(mech.inputs) == 2 and all(c.unit for c in (*mech.inputs, *mech.outputs))
 
 
+def test_single_point_path_matches_the_batch(mech):
+    q = valid_inputs(mech, 50, seed=11)
+    points, _ = mech.forward(q)
+    inputs, _ = mech.inverse(points)
+    for i in range(len(q)):
+        one = mech.forward_one(float(q[i, 0]), float(q[i, 1]))
+        assert type(one[0]) is float and one == tuple(points[i])  # the batch's bits
+        assert mech.inverse_one(*one) == tuple(inputs[i])
+
+
+def test_single_point_path_raises_the_batch_error(mech):
+    with pytest.raises(kv.KinverifyError) as batch:
+        mech.checked_inverse(np.array([1e5, 1e5]))
+    with pytest.raises(type(batch.value)) as one:
+        mech.inverse_one(1e5, 1e5)
+    assert str(one.value) == str(batch.value)
+
+
 def test_jacobian_inputs_against_central_differences(mech):
     q = valid_inputs(mech, 300)
     j = mech.jacobian_inputs(q)

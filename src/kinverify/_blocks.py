@@ -13,12 +13,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BLOCK", "evaluate_broadcast", "evaluate_pairs"]
+__all__ = ["BLOCK", "evaluate_broadcast", "evaluate_pairs", "fill_pairs"]
 
 #: Blocks of this many points keep a kernel's temporaries in the CPU's cache.
 BLOCK = 8192
 
 PairKernel = Callable[[Any, Any], tuple[Any, Any, Any]]
+#: ``fill(pairs, out, ok)``: a compiled loop writing its outputs into (n, 2) and (n,) arrays.
+PairFill = Callable[[Any, Any, Any], None]
 
 
 def evaluate_pairs(kernel: PairKernel, pairs: NDArray[np.float64]
@@ -37,6 +39,20 @@ def evaluate_pairs(kernel: PairKernel, pairs: NDArray[np.float64]
             out[sl, 0] = u
             out[sl, 1] = v
             ok[sl] = good
+    if not ok.all():
+        out[~ok] = np.nan
+    return out.reshape(*shape, 2), ok.reshape(shape)
+
+
+def fill_pairs(fill: PairFill, pairs: NDArray[np.float64]
+               ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """:func:`evaluate_pairs` by a compiled loop: ``fill`` writes the outputs (..., 2) and
+    ``ok`` (...) in one pass; outputs are NaN where ``ok`` is False."""
+    shape = pairs.shape[:-1]
+    flat = np.ascontiguousarray(pairs).reshape(-1, 2)
+    out = np.empty(flat.shape)
+    ok = np.empty(flat.shape[0], dtype=bool)
+    fill(flat, out, ok)
     if not ok.all():
         out[~ok] = np.nan
     return out.reshape(*shape, 2), ok.reshape(shape)

@@ -741,6 +741,22 @@ class PlanarMechanism(abc.ABC):
         that raises, naming the point (in that frame) and the limit, where a target is
         unreachable (for the command line)."""
 
+    def forward_one(self, q1: float, q2: float) -> tuple[float, float]:
+        """The point (two floats, mm, device frame) of one posture's inputs, with the nominal
+        parameters: the single-point path, raising as :meth:`checked_forward` does.
+
+        A mechanism may answer faster than a batch of one (the joint cutter does, in about
+        half a microsecond); this default goes through :meth:`checked_forward`.
+        """
+        u, v = self.checked_forward(np.array([q1, q2], dtype=np.float64))
+        return float(u), float(v)
+
+    def inverse_one(self, u: float, v: float) -> tuple[float, float]:
+        """The inputs (two floats) that place the point at (u, v), mm in the device frame, with
+        the nominal parameters: the single-point path, raising as :meth:`checked_inverse`."""
+        q1, q2 = self.checked_inverse(np.array([u, v], dtype=np.float64))
+        return float(q1), float(q2)
+
     @abc.abstractmethod
     def with_parameters(self, params: Params) -> PlanarMechanism:
         """A copy whose nominal parameters are ``params`` (one vector or ParameterSet), every

@@ -1,8 +1,9 @@
 """Closed-form kernels of the device's kinematics, free of trigonometric calls.
 
 Each kernel is plain arithmetic on floats *or* numpy arrays, with the square
-root passed in (``numpy.sqrt`` for arrays, ``math.sqrt`` for scalars), so one
-formula serves the vectorized API and the scalar fast path. No kernel validates
+root passed in (``numpy.sqrt`` for arrays, ``math.sqrt`` for scalars, a compiled
+square root for :mod:`kinverify.joint_cutter._compiled`), so one formula serves the
+vectorized API, the scalar fast path and the compiled loops. No kernel validates
 anything: an impossible posture gives NaN (numpy) or ValueError (math), which the
 callers turn into an error or a mask.
 
@@ -92,3 +93,31 @@ def centre_from_trig(k: _Constants, s1: Any, c1: Any, s2: Any, c2: Any) -> tuple
 def edge_from_trig(k: _Constants, s1: Any, c1: Any, s2: Any, c2: Any) -> tuple[Any, Any]:
     """Blade edge E, (x, z) mm in the device frame: paper eq. 2, i.e. C + Rc (s2, c2)."""
     return (k.R * s1 + k.L * c2 + k.Rc * s2, k.R * c1 - k.L * s2 + k.Rc * c2)
+
+
+def in_stroke(k: _Constants, r1: Any, r2: Any) -> Any:
+    """Both lengths (mm) inside their strokes, widened by STROKE_TOLERANCE (NaN is outside)."""
+    return (r1 >= k.r1_lo) & (r1 <= k.r1_hi) & (r2 >= k.r2_lo) & (r2 <= k.r2_hi)
+
+
+def centre_from_counts(k: _Constants, e1: Any, e2: Any, sqrt: Sqrt) -> tuple[Any, Any, Any]:
+    """C = (x, z), mm in the device frame, from encoder counts, and whether it is valid.
+
+    The paper's direct kinematics (eq. 17, 12, 16, 1): valid where both lengths are in their
+    strokes and the linkage can be assembled.
+    """
+    r1 = k.r1_zero + k.kappa1 * e1
+    r2 = k.r2_zero + k.kappa2 * e2
+    s1, c1, s2, c2 = trig_from_lengths(k, r1, r2, sqrt)
+    x, z = centre_from_trig(k, s1, c1, s2, c2)
+    return x, z, in_stroke(k, r1, r2) & (s2 == s2)
+
+
+def counts_from_centre(k: _Constants, x: Any, z: Any, sqrt: Sqrt) -> tuple[Any, Any, Any]:
+    """Float counts (E1, E2) that put C at (x, z), mm in the device frame, and whether valid.
+
+    Valid where C is within reach (else NaN) and both lengths are in their strokes.
+    """
+    s1, c1, s2, c2 = trig_from_centre(k, x, z, sqrt)
+    r1, r2 = lengths_from_trig(k, s1, c1, s2, c2, sqrt)
+    return ((r1 - k.r1_zero) / k.kappa1, (r2 - k.r2_zero) / k.kappa2, in_stroke(k, r1, r2))

@@ -74,8 +74,12 @@ class _Constants(NamedTuple):
     r1_hi: float
     r2_lo: float
     r2_hi: float
-    # (R, L2, K1, K2, cos0, sin0, D0, inv2L2) packed once: the scalar path unpacks it in one step
+    # (R, L2, K1, K2, cos0, sin0, D0, inv2L2) packed once for trig_from_lengths
     lengths_trig: tuple[Any, ...]
+    # the single-point path's constants, packed so that it unpacks them in one step
+    scalar_forward: tuple[Any, ...]  # r1_zero, kappa1, r2_zero, kappa2, strokes, lengths_trig, L
+    scalar_inverse: tuple[Any, ...]  # R, R^2, 1/R, L, K1, K2, cos0, sin0, L2, zeros, kappas,
+    #                                  strokes
 
 
 def kernel_constants(values: Any, stroke: tuple[tuple[float, float], tuple[float, float]],
@@ -104,11 +108,17 @@ def kernel_constants(values: Any, stroke: tuple[tuple[float, float], tuple[float
     inv2L2 = 0.5 / L2
     (a0, a1), (b0, b1) = stroke
     tol = STROKE_TOLERANCE
+    r1_zero, r2_zero = r1h + k1 * o1, R + k2 * o2
+    strokes = (a0 - tol, a1 + tol, b0 - tol, b1 + tol)
     return _Constants(
         R=R, L=L, L2=L2, Rc=Rc, K1=K1, K2=K2, cos0=cos0, sin0=sin0, cos3=L / Lc, sin3=Rc / Lc,
-        Lc=Lc, D0=D0, inv2L2=inv2L2, r1_zero=r1h + k1 * o1, r2_zero=R + k2 * o2, kappa1=k1,
-        kappa2=k2, r1_lo=a0 - tol, r1_hi=a1 + tol, r2_lo=b0 - tol, r2_hi=b1 + tol,
-        lengths_trig=(R, L2, K1, K2, cos0, sin0, D0, inv2L2))
+        Lc=Lc, D0=D0, inv2L2=inv2L2, r1_zero=r1_zero, r2_zero=r2_zero, kappa1=k1,
+        kappa2=k2, r1_lo=strokes[0], r1_hi=strokes[1], r2_lo=strokes[2], r2_hi=strokes[3],
+        lengths_trig=(R, L2, K1, K2, cos0, sin0, D0, inv2L2),
+        scalar_forward=(r1_zero, k1, r2_zero, k2, *strokes, R, L2, K1, K2, cos0, sin0, D0,
+                        inv2L2, L),
+        scalar_inverse=(R, R * R, 1.0 / R, L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, k1, k2,
+                        *strokes))
 
 
 @dataclasses.dataclass(frozen=True)

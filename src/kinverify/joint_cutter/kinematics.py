@@ -11,7 +11,9 @@ Conventions: ``docs/conventions.md``.
 
 Every function takes scalars or numpy arrays that broadcast against each other,
 and works without a Python loop over points (large batches are evaluated in
-cache-sized blocks). Scalar inputs give numpy scalars back.
+cache-sized blocks). Scalar inputs give numpy scalars back. :func:`centre_from_counts` and
+:func:`counts_from_centre` evaluate large batches with compiled loops on every core when numba
+is there (:mod:`kinverify.backend`), to the same bits.
 
 Validity. A posture can fail in three ways: a target out of the two links' reach,
 actuator lengths that cannot be assembled, or a length outside an actuator's
@@ -33,6 +35,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import backend
 from ..errors import InvalidInputError
 from . import _kernels as kernels
 from . import _validity as validity
@@ -124,9 +127,20 @@ def _finish(outs: tuple[Array, ...], ok: Mask, on_invalid: OnInvalid,
     return tuple(np.where(ok, o, np.nan) for o in outs)
 
 
-def in_stroke(k: _Constants, r1: Any, r2: Any) -> Any:
-    """Both lengths inside their strokes (NaN is outside)."""
-    return (r1 >= k.r1_lo) & (r1 <= k.r1_hi) & (r2 >= k.r2_lo) & (r2 <= k.r2_hi)
+in_stroke = kernels.in_stroke
+
+
+def _evaluate_compiled(name: str, k: _Constants, arrays: list[Array]) -> tuple[Any, ...] | None:
+    """The compiled backend's (u, v, ok) of kernel ``name`` on two equally shaped arrays, or
+    None when the backend's settings choose numpy for a batch of this size."""
+    compiled = backend.compiled("kinverify.joint_cutter._compiled", arrays[0].size)
+    if compiled is None:
+        return None
+    shape = arrays[0].shape
+    a, b = (np.ascontiguousarray(x).reshape(-1) for x in arrays)
+    u, v, ok = np.empty(a.size), np.empty(a.size), np.empty(a.size, dtype=bool)
+    compiled.evaluate(name, k, a, b, u, v, ok)
+    return u.reshape(shape), v.reshape(shape), ok.reshape(shape)
 
 
 def _lengths(k: _Constants, e1: Array, e2: Array) -> tuple[Array, Array]:
@@ -401,16 +415,14 @@ def centre_from_counts(g: DeviceGeometry, e1: ArrayLike, e2: ArrayLike, *,
     k = g.constants
 
     def kernel(e1: Array, e2: Array) -> tuple[Any, ...]:
-        r1, r2 = _lengths(k, e1, e2)
-        s1, c1, s2, c2 = kernels.trig_from_lengths(k, r1, r2, np.sqrt)
-        x, z = kernels.centre_from_trig(k, s1, c1, s2, c2)
-        return x, z, in_stroke(k, r1, r2) & (s2 == s2)
+        return kernels.centre_from_counts(k, e1, e2, np.sqrt)
 
     def explain(raise_all: bool) -> None:
         _explain_lengths(g, *_lengths(k, a1, a2), validity.describe_counts(a1, a2), raise_all,
                          {"e1": a1, "e2": a2})
 
-    x, z, ok = _evaluate(kernel, [a1, a2])
+    compiled = _evaluate_compiled("centre_from_counts", k, [a1, a2])
+    x, z, ok = compiled if compiled is not None else _evaluate(kernel, [a1, a2])
     return _scalarize(_finish((x, z), ok, on_invalid, explain, "centre_from_counts"))
 
 
@@ -428,13 +440,13 @@ def counts_from_centre(g: DeviceGeometry, x: ArrayLike, z: ArrayLike, *,
     k = g.constants
 
     def kernel(a: Array, b: Array) -> tuple[Any, ...]:
-        r1, r2 = kernels.lengths_from_trig(k, *kernels.trig_from_centre(k, a, b, np.sqrt), np.sqrt)
-        return (*_counts(k, r1, r2), in_stroke(k, r1, r2))
+        return kernels.counts_from_centre(k, a, b, np.sqrt)
 
     def explain(raise_all: bool) -> None:
         _explain_target(g, ax, az, "C", "device", raise_all, stroke=True)
 
-    e1, e2, ok = _evaluate(kernel, [ax, az])
+    compiled = _evaluate_compiled("counts_from_centre", k, [ax, az])
+    e1, e2, ok = compiled if compiled is not None else _evaluate(kernel, [ax, az])
     return _scalarize(_finish((e1, e2), ok, on_invalid, explain, "counts_from_centre"))
 
 

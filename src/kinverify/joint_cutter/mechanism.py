@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._blocks import evaluate_broadcast, evaluate_pairs
+from .. import backend
+from .._blocks import evaluate_broadcast, evaluate_pairs, fill_pairs
 from .._linalg import condition_number
 from ..errors import InvalidInputError
 from ..mechanism import (
@@ -45,7 +46,7 @@ from ..mechanism import (
     resolve_parameters,
 )
 from . import _kernels as kernels
-from . import kinematics
+from . import kinematics, scalar
 from .drive import ServoParameters
 from .geometry import PARAMETER_NAMES, DeviceGeometry, _Constants, kernel_constants
 
@@ -80,23 +81,21 @@ def _finite_range(values: Array) -> list[float] | None:
     return [float(finite.min()), float(finite.max())] if finite.size else None
 
 
-def _forward_kernel(k: _Constants) -> Any:
-    def kernel(e1: Any, e2: Any) -> tuple[Any, Any, Any]:
-        r1 = k.r1_zero + k.kappa1 * e1
-        r2 = k.r2_zero + k.kappa2 * e2
-        s1, c1, s2, c2 = kernels.trig_from_lengths(k, r1, r2, np.sqrt)
-        x, z = kernels.centre_from_trig(k, s1, c1, s2, c2)
-        return x, z, kinematics.in_stroke(k, r1, r2) & (s2 == s2)
-    return kernel
+_COMPILED = "kinverify.joint_cutter._compiled"
 
 
-def _inverse_kernel(k: _Constants) -> Any:
-    def kernel(x: Any, z: Any) -> tuple[Any, Any, Any]:
-        r1, r2 = kernels.lengths_from_trig(k, *kernels.trig_from_centre(k, x, z, np.sqrt),
-                                           np.sqrt)
-        return ((r1 - k.r1_zero) / k.kappa1, (r2 - k.r2_zero) / k.kappa2,
-                kinematics.in_stroke(k, r1, r2))
-    return kernel
+def _pairs(name: str, k: _Constants, values: Array, pairs: Array) -> tuple[Array, Mask]:
+    """Kernel ``name`` of :mod:`._kernels` on ``pairs`` (..., 2): compiled for a large batch of
+    one parameter vector (the backend's settings permitting), else numpy in blocks."""
+    def kernel(a: Any, b: Any) -> tuple[Any, Any, Any]:
+        return getattr(kernels, name)(k, a, b, np.sqrt)
+    if values.ndim > 1:
+        return evaluate_broadcast(kernel, pairs[..., 0], pairs[..., 1])
+    compiled = backend.compiled(_COMPILED, pairs.size // 2)
+    if compiled is None:
+        return evaluate_pairs(kernel, pairs)
+    return fill_pairs(lambda flat, out, ok: compiled.evaluate_pairs(name, k, flat, out, ok),
+                      pairs)
 
 
 class JointCutter(PlanarMechanism):
@@ -181,9 +180,7 @@ class JointCutter(PlanarMechanism):
         """
         q = as_inputs(q, 2, ("e1", "e2"))
         k, values = self._constants(params, q)
-        if values.ndim == 1:
-            return evaluate_pairs(_forward_kernel(k), q)
-        return evaluate_broadcast(_forward_kernel(k), q[..., 0], q[..., 1])
+        return _pairs("centre_from_counts", k, values, q)
 
     def inverse(self, points: ArrayLike, params: Params = None) -> tuple[Array, Mask]:
         """Float counts (..., 2) that put C at ``points`` (..., 2) = [x, z], mm, device frame.
@@ -192,9 +189,7 @@ class JointCutter(PlanarMechanism):
         """
         p = as_points(points, 2, ("x", "z"))
         k, values = self._constants(params, p)
-        if values.ndim == 1:
-            return evaluate_pairs(_inverse_kernel(k), p)
-        return evaluate_broadcast(_inverse_kernel(k), p[..., 0], p[..., 1])
+        return _pairs("counts_from_centre", k, values, p)
 
     def jacobian_inputs(self, q: ArrayLike, params: Params = None) -> Array:
         """d(x, z)/d(e1, e2), mm per count, shape (..., 2, 2) (NaN at invalid postures)."""
@@ -426,6 +421,14 @@ class JointCutter(PlanarMechanism):
         given = as_points(points, 2, ("x", "z"))
         post = kinematics.inverse(self.geometry, given[..., 0], given[..., 1], frame="home")
         return np.stack([post.e1, post.e2], axis=-1)
+
+    def forward_one(self, q1: float, q2: float) -> tuple[float, float]:
+        """C (x, z), mm in the device frame, of counts (E1, E2): :mod:`.scalar`'s fast path."""
+        return scalar.centre_from_counts(self.geometry, q1, q2)
+
+    def inverse_one(self, u: float, v: float) -> tuple[float, float]:
+        """Float counts (E1, E2) that put C at (x, z) = (u, v), mm in the device frame."""
+        return scalar.counts_from_centre(self.geometry, u, v)
 
     def replace(self, **changes: Any) -> JointCutter:
         """A copy with some of ``geometry, limits, servo, parameters, description, source``

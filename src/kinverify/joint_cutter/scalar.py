@@ -1,11 +1,14 @@
 """Single-point kinematics at Python-float speed (the ``math`` module, no numpy).
 
-For a controller loop or an interactive tool that asks one point at a time: the
-same closed-form kernels as :mod:`kinverify.joint_cutter.kinematics` (one source of truth),
-evaluated on floats, a few hundred nanoseconds a call. Inputs must be finite
-floats; a posture out of reach or out of stroke raises the same errors, with the
-same messages, as the vectorized functions (by asking them to explain it).
-Points are (x, z) in mm in the device frame.
+For a controller loop or an interactive tool that asks one point at a time: about 0.5 us a
+call. The closed-form kernels of :mod:`kinverify.joint_cutter._kernels` are written out here
+inline, on local floats unpacked in one step from the geometry's constants, because a Python
+function call and an attribute lookup each cost as much as several of the formula's
+operations. The operations and their order are the kernels', so the results are the vectorized
+functions' to the last bit (a property test holds them to it). Inputs must be finite floats; a
+posture out of reach or out of stroke raises the same errors, with the same messages, as the
+vectorized functions (by asking them to explain it). Points are (x, z) in mm in the device
+frame.
 """
 
 from __future__ import annotations
@@ -14,16 +17,12 @@ import math
 import numbers
 
 from ..errors import InvalidInputError
-from . import _kernels as kernels
 from . import kinematics
 from .geometry import DeviceGeometry
 
 __all__ = ["centre_from_counts", "counts_from_centre"]
 
 _sqrt = math.sqrt  # raises ValueError on a negative radicand: the slow path explains
-_trig_from_lengths = kernels.trig_from_lengths
-_trig_from_centre = kernels.trig_from_centre
-_lengths_from_trig = kernels.lengths_from_trig
 
 
 def _refuse_non_scalar(function: str, **values: object) -> None:
@@ -39,23 +38,29 @@ def _refuse_non_scalar(function: str, **values: object) -> None:
 def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, float]:
     """Blade centre C (x, z), mm in the device frame, from encoder counts E1, E2.
 
+    The kernels ``trig_from_lengths`` and ``centre_from_trig``, inline.
+
     Raises
     ------
     StrokeLimitError, UnreachableError, InvalidInputError
     """
-    k = g.constants
+    (r1_zero, kappa1, r2_zero, kappa2, r1_lo, r1_hi, r2_lo, r2_hi, R, L2, K1, K2, cos0, sin0,
+     D0, inv2L2, L) = g.constants.scalar_forward
     try:
-        r1 = k.r1_zero + k.kappa1 * e1
-        r2 = k.r2_zero + k.kappa2 * e2
-        if k.r1_lo <= r1 <= k.r1_hi and k.r2_lo <= r2 <= k.r2_hi:
-            try:
-                s1, c1, s2, c2 = _trig_from_lengths(k, r1, r2, _sqrt)
-            except ValueError:  # negative radicand (cannot be assembled) or NaN input
-                pass
-            else:
-                return k.R * s1 + k.L * c2, k.R * c1 - k.L * s2
-    except (TypeError, ValueError):   # not one number each (a list, an array, a text)
-        _refuse_non_scalar("centre_from_counts", e1=e1, e2=e2)
+        r1 = r1_zero + kappa1 * e1
+        r2 = r2_zero + kappa2 * e2
+        if r1_lo <= r1 <= r1_hi and r2_lo <= r2 <= r2_hi:
+            s = (r1 * r1 - K1) / K2
+            c = _sqrt(1.0 - s * s)
+            Rs1 = R * (s * cos0 + c * sin0)  # R s1, used thrice: one product, the same bits
+            b = R * (c * cos0 - s * sin0)    # R c1
+            a = L2 - Rs1
+            n2 = a * a + b * b
+            d = D0 - r2 * r2 * inv2L2 - Rs1
+            q = _sqrt(n2 - d * d)
+            return Rs1 + L * ((a * d + b * q) / n2), b - L * ((b * d - a * q) / n2)
+    except (TypeError, ValueError):   # not one number each; cannot be assembled; NaN
+        pass
     _refuse_non_scalar("centre_from_counts", e1=e1, e2=e2)
     kinematics.centre_from_counts(g, e1, e2)  # raises the detailed error
     raise AssertionError("unreachable")  # pragma: no cover
@@ -64,16 +69,28 @@ def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, 
 def counts_from_centre(g: DeviceGeometry, x: float, z: float) -> tuple[float, float]:
     """Float encoder counts (E1, E2) that put the blade centre C at (x, z), mm, device frame.
 
+    The kernels ``elbow_from_point``, ``trig_from_centre`` and ``lengths_from_trig``, inline.
+
     Raises
     ------
     UnreachableError, StrokeLimitError, InvalidInputError
     """
-    k = g.constants
+    (R, R2, inv_r, L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, kappa1, kappa2, r1_lo, r1_hi,
+     r2_lo, r2_hi) = g.constants.scalar_inverse
     try:
-        s1, c1, s2, c2 = _trig_from_centre(k, x, z, _sqrt)
-        r1, r2 = _lengths_from_trig(k, s1, c1, s2, c2, _sqrt)
-        if k.r1_lo <= r1 <= k.r1_hi and k.r2_lo <= r2 <= k.r2_hi:
-            return (r1 - k.r1_zero) / k.kappa1, (r2 - k.r2_zero) / k.kappa2
+        rho2 = x * x + z * z
+        a = (rho2 + R2 - L * L) / (2.0 * rho2)
+        h = _sqrt(R2 / rho2 - a * a)
+        px = a * x - h * z
+        pz = a * z + h * x
+        s1 = px * inv_r
+        c1 = pz * inv_r
+        r1 = _sqrt(K1 + K2 * (s1 * cos0 - c1 * sin0))
+        u = R * s1 + L2 * ((x - px) / L) - L2   # c2 = ux
+        w = R * c1 + L2 * ((z - pz) / L)        # - L2 s2 with s2 = -uz: exactly + L2 uz
+        r2 = _sqrt(u * u + w * w)
+        if r1_lo <= r1 <= r1_hi and r2_lo <= r2 <= r2_hi:
+            return (r1 - r1_zero) / kappa1, (r2 - r2_zero) / kappa2
     except (ValueError, ZeroDivisionError, TypeError):  # out of reach, O itself, not numbers
         pass
     _refuse_non_scalar("counts_from_centre", x=x, z=z)
