@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import difflib
+import gc
 import math
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -11,8 +13,26 @@ from pathlib import Path
 from ._io import read_input
 from .errors import DatasetError
 
-__all__ = ["MAX_COORDINATE", "coordinate", "iter_table", "missing_column_hint", "number",
-           "read_table", "refuse_unknown_columns", "unknown_columns", "whole"]
+__all__ = ["MAX_COORDINATE", "collector_paused", "coordinate", "iter_table",
+           "missing_column_hint", "number", "read_table", "refuse_unknown_columns",
+           "unknown_columns", "whole"]
+
+
+@contextlib.contextmanager
+def collector_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector paused while a large table is read.
+
+    A reader makes a few container objects per row (a row's list of cells) and frees them
+    again, with no reference cycles; each 700 of them start a collection that walks every
+    container still alive, which made reading 500,000 rows 5 times slower than the parsing.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def iter_table(path: Path) -> tuple[list[str], Iterator[tuple[int, list[str]]], str]:
@@ -61,13 +81,20 @@ def iter_table(path: Path) -> tuple[list[str], Iterator[tuple[int, list[str]]], 
 
     def rows() -> Iterator[tuple[int, list[str]]]:
         for lineno, line in numbered:
-            cells = [c.strip() for c in _cells(line, source, lineno)]
+            # a line without quotes, NUL or an overlong field is split as csv would split it
+            plain = '"' not in line and "\x00" not in line and len(line) <= _FIELD_LIMIT
+            cells = [c.strip() for c in (line.split(",") if plain
+                                         else _cells(line, source, lineno))]
             if len(cells) != len(header):
                 raise DatasetError(f"{len(cells)} cells, the header has {len(header)}",
                                    path=source, line=lineno)
             yield lineno, cells
 
     return header, rows(), source
+
+
+#: csv's field size limit (131,072 characters): a longer field is refused by csv's parser.
+_FIELD_LIMIT = csv.field_size_limit()
 
 
 def _cells(line: str, source: str, lineno: int) -> list[str]:

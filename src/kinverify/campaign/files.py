@@ -29,18 +29,20 @@ replicates ask :meth:`MeasurementSet.require_replicates`, which names the point.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
+import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .._io import atomic_write_text
+from ..csvfile import MAX_COORDINATE, collector_paused, missing_column_hint, unknown_columns
 from ..csvfile import coordinate as _coordinate
 from ..csvfile import iter_table as _stream
-from ..csvfile import missing_column_hint, unknown_columns
 from ..csvfile import number as _number
 from ..csvfile import read_table as _rows
 from ..csvfile import whole as _whole
@@ -53,6 +55,7 @@ from .records import (
     AXES,
     ROLES,
     GaugeStudy,
+    Grouping,
     MeasurementSet,
     Plan,
 )
@@ -64,6 +67,8 @@ __all__ = ["DEFAULT_INPUTS", "input_cell", "load_gauge_study", "load_measurement
 DEFAULT_INPUTS = (Coordinate("e1", "count"), Coordinate("e2", "count"))
 #: The largest replicate number and run order read (within a 32-bit integer).
 MAX_INDEX = 2**31 - 1
+#: A point's nominal coordinates may differ between its rows by this much, mm (rounding).
+NOMINAL_DRIFT = 1e-9
 #: The longest gauge distance read, mm (10 m: no deboning line's gauge is longer).
 MAX_GAUGE_DISTANCE = 1e4
 
@@ -104,10 +109,57 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
                            column=missing)
     has_inputs = bool(present)
     notes = unknown_columns(header, (*_REQUIRED, *_OPTIONAL, *(c.name for c in wanted)), src)
-    # one pass over the rows; numbers into growing arrays, texts shared (a campaign of 10^6
-    # observations of a few points holds a few distinct strings, not millions)
-    shared: dict[str, str] = {}
-    points: list[str] = []
+    layout = _Layout(col, wanted if has_inputs else (), unmeasured, src)
+    with collector_paused():
+        parsed = _read_columns(rows, layout)
+        if parsed is None:   # something the columnar reader does not vouch for: the row-by-row
+            _, rows, _ = _stream(Path(path))     # reader finds the first problem and words it
+            parsed = _read_rows(rows, layout)
+    points, roles, desc, frame0, table = parsed
+    has_order = "run_order" in col
+    reps = table[:, 0].astype(np.int64)
+    lines = table[:, 1].astype(np.int64)
+    _refuse_duplicates(points, reps, lines, src)
+    order = table[:, 2].astype(np.int64) if has_order else None
+    if order is not None:
+        ranked = np.argsort(order, kind="stable")
+        same = np.flatnonzero(order[ranked][1:] == order[ranked][:-1])
+        if same.size:
+            k = int(ranked[same[0]])
+            raise DatasetError(f"run_order {order[k]} appears more than once", path=src,
+                               line=int(lines[k]), column="run_order")
+    return MeasurementSet(
+        point=tuple(points), role=tuple(roles), replicate=reps,
+        nominal=np.ascontiguousarray(table[:, 3:6]),
+        measured=np.ascontiguousarray(table[:, 6:9]), run_order=order,
+        inputs=np.ascontiguousarray(table[:, 9:]) if has_inputs else None,
+        input_names=tuple(c.name for c in wanted) if has_inputs else (), frame=frame0[0],
+        description=tuple(desc), source=src, lines=tuple(lines.tolist()), notes=tuple(notes))
+
+
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    """Where a measurement file's columns are and what its rows must hold."""
+
+    col: dict[str, int]
+    inputs: tuple[Coordinate, ...]   # the commanded inputs read (none: the file has none)
+    unmeasured: bool
+    src: str
+
+
+#: What a reader of a measurement file gives: point ids, roles, descriptions (shared strings),
+#: the frame and the line it was first given on, and the numbers (n, 9 + inputs): replicate,
+#: line, run order, nominal (3), measured (3), commanded inputs.
+_Parsed = tuple[list[str], list[str], list[str], tuple[str, int],
+                NDArray[np.float64]]
+
+
+def _read_rows(rows: Iterator[tuple[int, list[str]]], layout: _Layout) -> _Parsed:
+    """The reference reader: row by row, every cell checked where it stands, the first
+    problem in the file raised with its line and column."""
+    col, src, wanted = layout.col, layout.src, layout.inputs
+    shared: dict[str, str] = {}   # a campaign of 10^6 observations of a few points holds a few
+    points: list[str] = []        # distinct strings, not millions
     roles: list[str] = []
     desc: list[str] = []
     frame0: tuple[str, int] | None = None
@@ -129,7 +181,7 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
                      maximum=MAX_INDEX)
         nom = [_coordinate(cell(f"nominal_{a}"), path=src, line=lineno, column=f"nominal_{a}")
                for a in AXES]
-        if unmeasured and all(cell(f"measured_{a}") == "" for a in AXES):
+        if layout.unmeasured and all(cell(f"measured_{a}") == "" for a in AXES):
             mea = [math.nan] * 3
         else:
             mea = [_coordinate(cell(f"measured_{a}"), path=src, line=lineno,
@@ -137,7 +189,7 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
         if p in nominal_of:
             first_line, first_nom = nominal_of[p]
             for a, u, v in zip(AXES, first_nom, nom, strict=True):
-                if abs(u - v) > 1e-9:
+                if abs(u - v) > NOMINAL_DRIFT:
                     raise DatasetError(f"point {p} has nominal_{a} = {v:g} here but {u:g} on "
                                        f"line {first_line}", path=src, line=lineno,
                                        column=f"nominal_{a}")
@@ -145,10 +197,9 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
             nominal_of[p] = (lineno, nom)
         run = (_whole(cell("run_order"), path=src, line=lineno, column="run_order",
                       positive=False, maximum=MAX_INDEX) if has_order else 0)
-        commanded = ([float(c.from_display(_number(cell(c.name), path=src, line=lineno,
-                                                   column=c.name)))
-                      if cell(c.name) != "" else math.nan for c in wanted]
-                     if has_inputs else [math.nan] * len(wanted))
+        commanded = [float(c.from_display(_number(cell(c.name), path=src, line=lineno,
+                                                  column=c.name)))
+                     if cell(c.name) != "" else math.nan for c in wanted]
         frame = cell("frame") if "frame" in col and cell("frame") else "home"
         if frame0 is None:
             frame0 = (frame, lineno)
@@ -161,28 +212,145 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
         text = cell("description") if "description" in col else ""
         desc.append(shared.setdefault(text, text))
         numbers.append([rep, lineno, run, *nom, *mea, *commanded])
-    table = numbers.array()
-    if table.shape[0] == 0:
+    if frame0 is None:
         raise DatasetError("no observations after the header", path=src)
-    reps = table[:, 0].astype(np.int64)
-    lines = table[:, 1].astype(np.int64)
-    _refuse_duplicates(points, reps, lines, src)
-    order = table[:, 2].astype(np.int64) if has_order else None
-    if order is not None:
-        ranked = np.argsort(order, kind="stable")
-        same = np.flatnonzero(order[ranked][1:] == order[ranked][:-1])
-        if same.size:
-            k = int(ranked[same[0]])
-            raise DatasetError(f"run_order {order[k]} appears more than once", path=src,
-                               line=int(lines[k]), column="run_order")
-    assert frame0 is not None
-    return MeasurementSet(
-        point=tuple(points), role=tuple(roles), replicate=reps,
-        nominal=np.ascontiguousarray(table[:, 3:6]),
-        measured=np.ascontiguousarray(table[:, 6:9]), run_order=order,
-        inputs=np.ascontiguousarray(table[:, 9:]) if has_inputs else None,
-        input_names=tuple(c.name for c in wanted) if has_inputs else (), frame=frame0[0],
-        description=tuple(desc), source=src, lines=tuple(lines.tolist()), notes=tuple(notes))
+    return points, roles, desc, frame0, numbers.array()
+
+
+#: Rows the columnar reader converts at once (bounds its memory: a chunk's cells as strings).
+_CHUNK = 65_536
+
+
+class _UnvouchedError(Exception):
+    """The columnar reader cannot vouch for a chunk: the reference reader is to judge it."""
+
+
+def _floats(cells: Sequence[str], limit: float) -> NDArray[np.float64]:
+    """The cells as floats, each finite and within +-limit; _UnvouchedError when any cell is not
+    such a number as :func:`~kinverify.csvfile.number` reads (numpy's conversion reads what
+    Python's ``float`` reads; ``_`` is refused before it)."""
+    if "_" in "".join(cells):
+        raise _UnvouchedError
+    try:
+        v = np.array(cells, dtype=np.float64)
+    except ValueError:   # an empty cell, a text
+        raise _UnvouchedError from None
+    with np.errstate(invalid="ignore"):
+        if not np.all(np.abs(v) <= limit):   # NaN compares False
+            raise _UnvouchedError
+    return v
+
+
+def _whole_numbers(cells: Sequence[str], positive: bool) -> NDArray[np.float64]:
+    v = _floats(cells, MAX_INDEX)
+    if np.any(v != np.trunc(v)) or (positive and np.any(v < 1)):
+        raise _UnvouchedError
+    return v
+
+
+def _optional(cells: Sequence[str], limit: float) -> NDArray[np.float64]:
+    """Floats with an empty cell read as NaN."""
+    if "" not in cells:
+        return _floats(cells, limit)
+    out = np.full(len(cells), np.nan)
+    out[np.array([c != "" for c in cells])] = _floats([c for c in cells if c != ""], limit)
+    return out
+
+
+def _measured(cells: Sequence[str], unmeasured: bool) -> NDArray[np.float64]:
+    """A measured column; with ``unmeasured`` (a plan), empty cells read as NaN."""
+    return _optional(cells, MAX_COORDINATE) if unmeasured else _floats(cells, MAX_COORDINATE)
+
+
+def _read_columns(rows: Iterator[tuple[int, list[str]]], layout: _Layout) -> _Parsed | None:
+    """The fast reader: a chunk of rows at a time, each column converted by numpy. Gives the
+    reference reader's result, or None wherever that reader would refuse the file (or might:
+    every check here is at least as strict), so that the reference reader then words it."""
+    state = _ColumnarState()
+    try:
+        while chunk := list(itertools.islice(rows, _CHUNK)):
+            state.add(chunk, layout)
+    except _UnvouchedError:
+        return None
+    return state.parsed()
+
+
+class _ColumnarState:
+    """What the columnar reader has read so far."""
+
+    def __init__(self) -> None:
+        self.shared: dict[str, str] = {}
+        self.code_of: dict[str, int] = {}     # point id -> its code, in order of appearance
+        self.first_nominal = np.empty((0, 3))  # each code's nominal on its first row
+        self.points: list[str] = []
+        self.roles: list[str] = []
+        self.desc: list[str] = []
+        self.frame0: tuple[str, int] | None = None
+        self.tables: list[NDArray[np.float64]] = []
+        self.role_of: dict[str, str] = {}
+
+    def add(self, chunk: list[tuple[int, list[str]]], layout: _Layout) -> None:
+        """Read a chunk of rows; _UnvouchedError when the reference reader is to judge it."""
+        col = layout.col
+        lines = np.fromiter((lineno for lineno, _ in chunk), dtype=np.float64, count=len(chunk))
+        cells = list(zip(*(c for _, c in chunk), strict=True))
+
+        def column(name: str) -> tuple[str, ...]:
+            return cells[col[name]]
+
+        ids = column("point")
+        if "" in ids:
+            raise _UnvouchedError
+        for r in set(column("role")) - self.role_of.keys():
+            self.role_of[r] = _ROLE_ALIASES.get(r.lower(), r.lower())
+            if self.role_of[r] not in ROLES:
+                raise _UnvouchedError
+        rep = _whole_numbers(column("replicate"), positive=True)
+        nom = np.column_stack([_floats(column(f"nominal_{a}"), MAX_COORDINATE) for a in AXES])
+        measured = [_measured(column(f"measured_{a}"), layout.unmeasured) for a in AXES]
+        if layout.unmeasured:   # a row with some measured cells empty, not all, is refused
+            blank = np.isnan(np.column_stack(measured))
+            if np.any(blank.any(axis=1) != blank.all(axis=1)):
+                raise _UnvouchedError
+        run = (_whole_numbers(column("run_order"), positive=False) if "run_order" in col
+               else np.zeros(len(ids)))
+        commanded = [np.asarray(c.from_display(_optional(column(c.name), math.inf)),
+                                dtype=np.float64) for c in layout.inputs]
+        self._check_nominal(ids, nom)
+        self._check_frame(column("frame") if "frame" in col else ("",), int(lines[0]))
+        shared = self.shared
+        self.points.extend([shared.setdefault(p, p) for p in ids])
+        self.roles.extend([shared.setdefault(self.role_of[r], self.role_of[r])
+                           for r in column("role")])
+        self.desc.extend([shared.setdefault(t, t) for t in column("description")]
+                         if "description" in col else [""] * len(ids))
+        self.tables.append(np.column_stack([rep, lines, run, nom, *measured, *commanded]))
+
+    def _check_nominal(self, ids: tuple[str, ...], nom: NDArray[np.float64]) -> None:
+        """Every row of a point has the nominal of its first row (within NOMINAL_DRIFT)."""
+        codes = np.fromiter((self.code_of.setdefault(p, len(self.code_of)) for p in ids),
+                            dtype=np.intp, count=len(ids))
+        seen, first = np.unique(codes, return_index=True)
+        fresh = first[seen >= len(self.first_nominal)]   # codes are given in order of appearance
+        self.first_nominal = np.concatenate([self.first_nominal, nom[fresh]])
+        if np.any(np.abs(nom - self.first_nominal[codes]) > NOMINAL_DRIFT):
+            raise _UnvouchedError
+
+    def _check_frame(self, cells: tuple[str, ...], line: int) -> None:
+        frames = set(cells)
+        if len(frames) != 1:
+            raise _UnvouchedError
+        frame = frames.pop()
+        frame = frame if frame != "" else "home"
+        if self.frame0 is None:
+            self.frame0 = (frame, line)
+        elif frame != self.frame0[0]:
+            raise _UnvouchedError
+
+    def parsed(self) -> _Parsed | None:
+        if self.frame0 is None:   # no rows: the reference reader words it
+            return None
+        return self.points, self.roles, self.desc, self.frame0, np.concatenate(self.tables)
 
 
 class _Columns:
@@ -205,8 +373,7 @@ class _Columns:
 def _refuse_duplicates(points: list[str], reps: NDArray[np.int64], lines: NDArray[np.int64],
                        src: str) -> None:
     """Refuse a (point, replicate) given twice, naming both lines (sorted once: n log n)."""
-    _, code = np.unique(np.asarray(points, dtype=object), return_inverse=True)
-    code = code.ravel()
+    code = Grouping.of(points).code
     by = np.lexsort((lines, reps, code))
     same = (code[by][1:] == code[by][:-1]) & (reps[by][1:] == reps[by][:-1])
     if same.any():

@@ -20,6 +20,7 @@ from ..mechanism import Coordinate
 __all__ = [
     "ROLES",
     "GaugeStudy",
+    "Grouping",
     "MeasurementSet",
     "Plan",
 ]
@@ -30,6 +31,54 @@ _REQUIRED = ("point", "role", "replicate", "nominal_x", "nominal_y", "nominal_z"
              "measured_x", "measured_y", "measured_z")
 _OPTIONAL = ("run_order", "frame", "description")
 AXES = ("x", "y", "z")
+
+
+@dataclasses.dataclass(frozen=True)
+class Grouping:
+    """Observations grouped by a key (a point id): each group's sums in one pass.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The groups' keys, in order of first appearance.
+    code : ndarray of int, shape (n,)
+        Each observation's group (an index into ``names``).
+    order : ndarray of int, shape (n,)
+        The observations sorted by group, ascending within a group.
+    bounds : ndarray of int, shape (k + 1,)
+        Group k is ``order[bounds[k]:bounds[k + 1]]``.
+    """
+
+    names: tuple[str, ...]
+    code: NDArray[np.intp]
+    order: NDArray[np.intp]
+    bounds: NDArray[np.intp]
+
+    @classmethod
+    def of(cls, keys: Sequence[str]) -> Grouping:
+        """Group observations by their keys (one pass to code them, one integer sort)."""
+        code_of: dict[str, int] = {}   # key -> its code, in order of first appearance
+        code = np.fromiter((code_of.setdefault(str(k), len(code_of)) for k in keys),
+                           dtype=np.intp, count=len(keys))
+        order = np.argsort(code, kind="stable").astype(np.intp)
+        bounds = np.searchsorted(code[order], np.arange(len(code_of) + 1)).astype(np.intp)
+        return cls(tuple(code_of), code, order, bounds)
+
+    @property
+    def counts(self) -> NDArray[np.intp]:
+        """Observations per group, shape (k,)."""
+        return np.diff(self.bounds)
+
+    def sums(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Each group's sum of ``values`` (n, ...) over its observations, shape (k, ...)."""
+        if len(self.names) == 0:
+            return np.zeros((0, *values.shape[1:]))
+        return np.add.reduceat(values[self.order], self.bounds[:-1], axis=0)
+
+    def means(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Each group's mean of ``values`` (n, ...), shape (k, ...)."""
+        n = self.counts.reshape(-1, *([1] * (values.ndim - 1)))
+        return self.sums(values) / n
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,16 +129,16 @@ class MeasurementSet:
         return len(self.point)
 
     @functools.cached_property
+    def grouping(self) -> Grouping:
+        """The observations grouped by point, once (n log n), for every per-point question."""
+        return Grouping.of(self.point)
+
+    @functools.cached_property
     def _groups(self) -> dict[str, NDArray[np.intp]]:
-        """Each point's observation indices, ascending, by point in order of first appearance:
-        the observations grouped once (n log n), for every per-point question after."""
-        names, inverse = np.unique(np.asarray(self.point, dtype=object), return_inverse=True)
-        inverse = inverse.ravel()
-        order = np.argsort(inverse, kind="stable")
-        bounds = np.searchsorted(inverse[order], np.arange(len(names) + 1))
-        groups = {str(names[k]): order[bounds[k]:bounds[k + 1]].astype(np.intp)
-                  for k in range(len(names))}
-        return dict(sorted(groups.items(), key=lambda kv: int(kv[1][0])))
+        """Each point's observation indices, ascending, by point in order of first appearance."""
+        g = self.grouping
+        return {name: g.order[g.bounds[k]:g.bounds[k + 1]]
+                for k, name in enumerate(g.names)}
 
     @property
     def points(self) -> list[str]:
@@ -119,13 +168,14 @@ class MeasurementSet:
 
     def require_replicates(self, minimum: int, analysis: str) -> None:
         """Refuse a point with fewer than ``minimum`` replicates, naming it and its line."""
-        for p in self.points:
-            idx = self.indices(p)
-            if len(idx) < minimum:
-                line = self.lines[int(idx[0])] if self.lines else None
-                raise DatasetError(f"point {p} has {len(idx)} replicate(s); {analysis} needs at "
-                                   f"least {minimum}", path=self.source, line=line,
-                                   column="replicate")
+        g = self.grouping
+        few = np.flatnonzero(g.counts < minimum)
+        if few.size:
+            k = int(few[0])   # the first such point in the file
+            line = self.lines[int(g.order[g.bounds[k]])] if self.lines else None
+            raise DatasetError(f"point {g.names[k]} has {g.counts[k]} replicate(s); {analysis} "
+                               f"needs at least {minimum}", path=self.source, line=line,
+                               column="replicate")
 
     @classmethod
     def from_arrays(cls, point: Iterable[object], role: Iterable[str],

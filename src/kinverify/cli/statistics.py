@@ -104,6 +104,10 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
     console.print(styled((f"{prediction.note}; {device_note(mech, device_file)}", "dim")))
 
 
+#: The terminal's ISO 9283 table lists at most this many points (the largest AP first).
+TERMINAL_POINTS = 20
+
+
 def _print_analysis(a: Any, path: Path) -> None:
     s = a.error_stats
     console.print(styled(("Verification statistics", "bold"), f" of {path.name}: {s.count} "
@@ -139,10 +143,16 @@ def _print_analysis(a: Any, path: Path) -> None:
                      f"{a.factorial.r_squared:.1%}")
         console.print(t)
     if a.iso is not None:
-        t = Table(title="ISO 9283 (commanded = nominal)", title_justify="left")
+        shown = list(a.iso.items())
+        title = "ISO 9283 (commanded = nominal)"
+        if len(shown) > TERMINAL_POINTS:  # a table a person reads: the worst points
+            shown = sorted(shown, key=lambda item: -item[1].ap)[:TERMINAL_POINTS]
+            title += (f": the {TERMINAL_POINTS} of {len(a.iso):,} points with the largest AP "
+                      "(--json lists every point)")
+        t = Table(title=title, title_justify="left")
         for c in ("point", "n", "AP", "APx", "APy", "APz", "RP"):
             t.add_column(c, justify="right")
-        for p, v in a.iso.items():
+        for p, v in shown:
             t.add_row(p, str(v.n), f"{v.ap:.3f}", *[f"{c:+.3f}" for c in v.ap_xyz], f"{v.rp:.3f}")
         console.print(t)
     if a.registration is not None:

@@ -9,7 +9,17 @@
 
 from __future__ import annotations
 
-from .build import Report, build_report
-from .document import results_document
+import importlib
+from typing import Any
 
 __all__ = ["Report", "build_report", "results_document"]
+
+_WHERE = {"Report": ".build", "build_report": ".build", "results_document": ".document"}
+
+
+def __getattr__(name: str) -> Any:
+    """Import :mod:`.build` (matplotlib, Jinja2) only when a report is built, not when a
+    command needs only the document (``analyze --json``)."""
+    if name in _WHERE:
+        return getattr(importlib.import_module(_WHERE[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -253,6 +253,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         for name, (caption, fig) in drawn.items():
             step(f"figure {name}")
             png = figure_bytes(fig, "png")
+            fig.set_layout_engine("none")   # the layout the PNG found serves the SVG: once
             atomic_write_bytes(work / "figures" / f"{name}.png", png)
             atomic_write_bytes(work / "figures" / f"{name}.svg", figure_bytes(fig, "svg"))
             images[name] = {"caption": caption, "src": "data:image/png;base64,"

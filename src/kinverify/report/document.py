@@ -26,9 +26,8 @@ __all__ = ["analysis_document", "calibration_document", "commands_document",
 
 def first_observations(m: MeasurementSet) -> NDArray[np.intp]:
     """Index of each point's first observation, in the order of ``m.points``."""
-    names, first = np.unique(np.asarray(m.point, dtype=object), return_index=True)
-    where = dict(zip(names.tolist(), first.tolist(), strict=True))
-    return np.array([where[p] for p in m.points], dtype=np.intp)
+    g = m.grouping
+    return g.order[g.bounds[:-1]]
 
 
 def observations_table(m: MeasurementSet, error: NDArray[np.float64]) -> str:

@@ -40,7 +40,7 @@ def uncertainty_map_figure(mech: PlanarMechanism, ws: PlanarWorkspace,
     finite = u[np.isfinite(u)]
     top = float(np.percentile(finite, 95)) if finite.size else 1.0
     mesh = ax.pcolormesh(grid[..., 0], grid[..., 1], np.ma.masked_invalid(u), shading="auto",
-                         cmap="viridis", vmax=top)
+                         cmap="viridis", vmax=top, rasterized=True)  # an SVG holds one image
     fig.colorbar(mesh, ax=ax, extend="max" if finite.size and finite.max() > top else
                  "neither", label="U, least certain direction (mm)")
     _outline(ax, ws)

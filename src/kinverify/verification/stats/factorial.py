@@ -18,8 +18,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import statsmodels.api as sm
 from numpy.typing import NDArray
+from statsmodels.regression.linear_model import OLS
+from statsmodels.tools.tools import add_constant
 
 from ...campaign.records import MeasurementSet
 from ...errors import NotFactorialError
@@ -175,7 +176,7 @@ def analyze_factorial(y: NDArray[np.float64], design: FactorialDesign, *,
     if has_center:
         names.append("ct_pt")
         columns["ct_pt"] = design.center.astype(float)
-    X = sm.add_constant(np.column_stack([columns[k] for k in names]), has_constant="add")
+    X = add_constant(np.column_stack([columns[k] for k in names]), has_constant="add")
     n = yv.size
     if n <= X.shape[1]:
         raise InvalidInputError(f"the factorial model has {X.shape[1]} terms and only {n} "
@@ -183,7 +184,7 @@ def analyze_factorial(y: NDArray[np.float64], design: FactorialDesign, *,
     if np.ptp(yv) <= 1e-12 * max(1.0, float(np.abs(yv).max())):
         raise InvalidInputError(f"the response is the same in every run ({yv[0]:.6g}): there "
                                 "is no variation for the factorial to explain", name="y")
-    fit = sm.OLS(yv, X).fit()
+    fit = OLS(yv, X).fit()
     mse, df_e = float(fit.mse_resid), int(fit.df_resid)
     if mse <= 1e-24 * float(np.mean((yv - yv.mean()) ** 2)):
         raise InvalidInputError("the model fits every run exactly (no error variance, e.g. "

@@ -61,12 +61,12 @@ def spread(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np
     return bary, dist, float(np.std(dist, ddof=1)), 3.0 * points.std(axis=0, ddof=1)
 
 
-def _triple(v: NDArray[np.float64]) -> tuple[float, float, float]:
-    return float(v[0]), float(v[1]), float(v[2])
+def _triple(v: list[float]) -> tuple[float, float, float]:
+    return v[0], v[1], v[2]
 
 
 def iso9283(m: MeasurementSet) -> dict[str, PoseStatistics]:
-    """AP and RP of every point of a campaign.
+    """AP and RP of every point of a campaign (each point's sums in one pass over all).
 
     Raises
     ------
@@ -74,14 +74,20 @@ def iso9283(m: MeasurementSet) -> dict[str, PoseStatistics]:
         A point with fewer than 2 replicates (RP needs a spread).
     """
     m.require_replicates(2, "ISO 9283 repeatability")
-    out = {}
-    for p in m.points:
-        idx = m.indices(p)
-        c = m.nominal[idx[0]]
-        bary, dist, s_l, axes = spread(m.measured[idx])
-        out[p] = PoseStatistics(
-            point=p, n=len(idx), ap=float(np.linalg.norm(bary - c)),
-            ap_xyz=_triple(bary - c), rp=float(dist.mean() + 3.0 * s_l),
-            l_mean=float(dist.mean()), l_sd=s_l, spread_xyz=_triple(axes),
-            barycentre=_triple(bary))
-    return out
+    g = m.grouping
+    n = g.counts
+    c = m.nominal[g.order[g.bounds[:-1]]]                # each point's first nominal
+    bary = g.means(m.measured)
+    deviation = m.measured - bary[g.code]
+    dist = np.linalg.norm(deviation, axis=1)
+    l_mean = g.means(dist)
+    s_l = np.sqrt(g.sums((dist - l_mean[g.code]) ** 2) / (n - 1))
+    axes = 3.0 * np.sqrt(g.sums(deviation ** 2) / (n - 1)[:, None])
+    ap_xyz = bary - c
+    ap = np.linalg.norm(ap_xyz, axis=1)
+    rp = l_mean + 3.0 * s_l
+    columns = zip(g.names, n.tolist(), ap.tolist(), ap_xyz.tolist(), rp.tolist(),
+                  l_mean.tolist(), s_l.tolist(), axes.tolist(), bary.tolist(), strict=True)
+    return {p: PoseStatistics(point=p, n=k, ap=a, ap_xyz=_triple(axyz), rp=r, l_mean=lm,
+                              l_sd=sl, spread_xyz=_triple(ax), barycentre=_triple(b))
+            for p, k, a, axyz, r, lm, sl, ax, b in columns}

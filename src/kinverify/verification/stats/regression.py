@@ -20,8 +20,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import statsmodels.api as sm
 from numpy.typing import ArrayLike, NDArray
+from statsmodels.regression.linear_model import OLS
+from statsmodels.tools.tools import add_constant
 
 from ...errors import InvalidInputError
 from .anova import AnovaRow, anova_row, lack_of_fit
@@ -200,8 +201,8 @@ def regress(y: ArrayLike, predictors: dict[str, ArrayLike], *,
         raise InvalidInputError(f"the predictors {', '.join(names)} are collinear over the "
                                 "data (a linear function of one another): regress on fewer",
                                 name="predictors")
-    X = sm.add_constant(settings, has_constant="add")
-    fit = sm.OLS(yv, X).fit()
+    X = add_constant(settings, has_constant="add")
+    fit = OLS(yv, X).fit()
     if float(fit.mse_resid) <= 1e-24 * float(np.mean((yv - yv.mean()) ** 2)):
         raise InvalidInputError("the plane fits every observation exactly (no residual "
                                 "variance): its t and F tests are undefined", name="y")
