@@ -180,3 +180,24 @@ def test_machine_code_is_cached_between_processes(tmp_path):
     folders = list((tmp_path / "kinverify" / "numba").iterdir())
     assert len(folders) == 1 and len(folders[0].name) == 16  # named for the kernels' source
     assert any(p.suffix == ".nbi" for p in folders[0].rglob("*"))
+
+
+def test_one_parameter_vector_per_point_compiled_matches_numpy(restore_backend):
+    """The Monte Carlo's case: each trial's constants derived inside the compiled loop."""
+    rng = np.random.default_rng(6)
+    mechanism = JointCutter(GEOMETRY)
+    n = 50_000
+    nominal = mechanism.parameters.to_vector()
+    values = nominal * (1.0 + 1e-3 * rng.standard_normal((n, len(nominal))))
+    values[:, 8:] = rng.normal(0.0, 5.0, (n, 2))               # encoder offsets, counts
+    values[7] = nominal * np.array([1, 1, 0, 1, 1, 1, 1, 1, 1, 1])   # L2 = 0: degenerate
+    q = np.stack(_counts(rng, n, non_finite=True), axis=-1)
+    for params in (values, np.asfortranarray(values)):           # the Monte Carlo's layout
+        reference, compiled = _both(mechanism.forward, q, params)
+        _assert_agree(reference[:1], compiled[:1], atol=1e-9)
+        np.testing.assert_array_equal(reference[1], compiled[1])
+        assert not compiled[1][7] and 0.3 < compiled[1].mean() < 0.9
+        points = np.where(np.isfinite(reference[0]), reference[0], 100.0)
+        reference, compiled = _both(mechanism.inverse, points, params)
+        _assert_agree(reference[:1], compiled[:1], atol=1e-6)
+        np.testing.assert_array_equal(reference[1], compiled[1])

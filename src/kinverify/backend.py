@@ -39,7 +39,7 @@ Backend = Literal["auto", "numpy", "numba"]
 BACKENDS: tuple[Backend, ...] = ("auto", "numpy", "numba")
 
 #: Batches of this many points or more take the compiled loops under ``auto``.
-COMPILED_FROM = 65_536
+COMPILED_FROM = 32_768
 
 #: Batches smaller than this many points per thread run on one thread (a hand-off costs
 #: tens of microseconds; a compiled point a few nanoseconds).

@@ -9,8 +9,8 @@ the same bits. Each loop releases the GIL, so :func:`kinverify.backend.split_ove
 runs it on every core.
 
 Machine code is cached under :func:`kinverify.backend.cache_folder`, in a subfolder named for
-the hash of this file and of ``_kernels.py`` (numba's own cache checks only the file of the
-function it caches, not the kernels that function calls).
+the hash of this file, ``_kernels.py`` and ``geometry.py`` (numba's own cache checks only the
+file of the function it caches, not the kernels that function calls).
 """
 
 from __future__ import annotations
@@ -27,22 +27,22 @@ from numpy.typing import NDArray
 
 from .. import backend
 from . import _kernels as kernels
-from .geometry import _Constants
+from .geometry import _Constants, derive_constants
 
-__all__ = ["evaluate", "evaluate_pairs"]
+__all__ = ["evaluate", "evaluate_each", "evaluate_pairs"]
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
 
 for _kernel in (kernels.trig_from_lengths, kernels.lengths_from_trig, kernels.elbow_from_point,
                 kernels.trig_from_centre, kernels.centre_from_trig, kernels.in_stroke,
-                kernels.centre_from_counts, kernels.counts_from_centre):
+                kernels.centre_from_counts, kernels.counts_from_centre, derive_constants):
     register_jitable(_kernel)
 
 
 def _source_hash() -> str:
     digest = hashlib.sha256(numba.__version__.encode())
-    for name in ("_kernels.py", "_compiled.py"):
+    for name in ("_kernels.py", "_compiled.py", "geometry.py"):
         digest.update((Path(__file__).parent / name).read_bytes())
     return digest.hexdigest()[:16]
 
@@ -112,6 +112,21 @@ try:
             m = stop - start
             _counts_from_centre(k, a[:m], b[:m], u[:m], v[:m], ok[start:stop])
             _scatter(u, v, start, stop, out)
+
+    @numba.njit(**_OPTIONS)
+    def _each_vector(forward: bool, values: Array, pairs: Array, stroke: Array, out: Array,
+                     ok: Mask) -> None:  # pragma: no cover - compiled
+        a0, a1, b0, b1 = stroke[0], stroke[1], stroke[2], stroke[3]
+        for i in range(pairs.shape[0]):
+            v = values[i]
+            k = derive_constants(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9],
+                                 a0, a1, b0, b1, _sqrt)
+            if forward:
+                out[i, 0], out[i, 1], ok[i] = kernels.centre_from_counts(k, pairs[i, 0],
+                                                                         pairs[i, 1], _sqrt)
+            else:
+                out[i, 0], out[i, 1], ok[i] = kernels.counts_from_centre(k, pairs[i, 0],
+                                                                         pairs[i, 1], _sqrt)
 finally:
     numba.config.CACHE_DIR = _saved_cache_dir
 
@@ -133,3 +148,14 @@ def evaluate_pairs(name: str, k: _Constants, pairs: Array, out: Array, ok: Mask)
     loop = _PAIRS[name]
     backend.split_over_threads(lambda *chunks: loop(k, *chunks), pairs.shape[0], pairs, out,
                                ok)
+
+
+def evaluate_each(name: str, values: Array, stroke: tuple[tuple[float, float], ...],
+                  pairs: Array, out: Array, ok: Mask) -> None:
+    """Kernel ``name`` on ``pairs`` (n, 2), point i with its own parameter vector
+    ``values[i]`` (n, 10), into ``out`` (n, 2) and ``ok`` (n,): the Monte Carlo's case, each
+    trial's constants derived in the loop by :func:`~.geometry.derive_constants`."""
+    forward = name == "centre_from_counts"
+    bounds = np.array([stroke[0][0], stroke[0][1], stroke[1][0], stroke[1][1]])
+    backend.split_over_threads(lambda v, p, o, g: _each_vector(forward, v, p, bounds, o, g),
+                               pairs.shape[0], values, pairs, out, ok)

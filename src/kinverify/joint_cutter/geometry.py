@@ -99,26 +99,35 @@ def kernel_constants(values: Any, stroke: tuple[tuple[float, float], tuple[float
     parts: tuple[Any, ...] = (tuple(values[..., i] for i in range(10)) if batch
                               else tuple(np.float64(x) if numpy_scalars else float(x)
                                          for x in values))
+    sqrt: Any = np.sqrt if batch or numpy_scalars else math.sqrt
+    (a0, a1), (b0, b1) = stroke
     R, L, L2, R1, r1h, Rc, k1, k2, o1, o2 = parts
-    hypot: Any = np.hypot if batch or numpy_scalars else math.hypot
-    L1, Lc = hypot(r1h, R1), hypot(L, Rc)
+    return derive_constants(R, L, L2, R1, r1h, Rc, k1, k2, o1, o2, a0, a1, b0, b1, sqrt)
+
+
+def derive_constants(R: Any, L: Any, L2: Any, R1: Any, r1h: Any, Rc: Any, k1: Any, k2: Any,
+                     o1: Any, o2: Any, a0: float, a1: float, b0: float, b1: float,
+                     sqrt: Any) -> _Constants:
+    """The kernels' constants from the ten parameters (floats or arrays) and the strokes
+    [a0, a1], [b0, b1] (mm), with ``sqrt`` given (numpy's, math's, or a compiled one: the
+    compiled backend derives each trial's constants with this very function). Lengths are
+    ``sqrt(a^2 + b^2)``, not ``hypot`` (four times faster compiled; no overflow below 1e150
+    mm)."""
+    L1, Lc = sqrt(r1h * r1h + R1 * R1), sqrt(L * L + Rc * Rc)
     K1, K2 = L1 * L1 + R1 * R1, 2.0 * L1 * R1
     cos0, sin0 = r1h / L1, R1 / L1
     D0 = (R * R + 2.0 * L2 * L2) / (2.0 * L2)
     inv2L2 = 0.5 / L2
-    (a0, a1), (b0, b1) = stroke
     tol = STROKE_TOLERANCE
     r1_zero, r2_zero = r1h + k1 * o1, R + k2 * o2
-    strokes = (a0 - tol, a1 + tol, b0 - tol, b1 + tol)
+    r1_lo, r1_hi, r2_lo, r2_hi = a0 - tol, a1 + tol, b0 - tol, b1 + tol
     return _Constants(
-        R=R, L=L, L2=L2, Rc=Rc, K1=K1, K2=K2, cos0=cos0, sin0=sin0, cos3=L / Lc, sin3=Rc / Lc,
-        Lc=Lc, D0=D0, inv2L2=inv2L2, r1_zero=r1_zero, r2_zero=r2_zero, kappa1=k1,
-        kappa2=k2, r1_lo=strokes[0], r1_hi=strokes[1], r2_lo=strokes[2], r2_hi=strokes[3],
-        lengths_trig=(R, L2, K1, K2, cos0, sin0, D0, inv2L2),
-        scalar_forward=(r1_zero, k1, r2_zero, k2, *strokes, R, L2, K1, K2, cos0, sin0, D0,
-                        inv2L2, L),
-        scalar_inverse=(R, R * R, 1.0 / R, L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, k1, k2,
-                        *strokes))
+        R, L, L2, Rc, K1, K2, cos0, sin0, L / Lc, Rc / Lc, Lc, D0, inv2L2, r1_zero, r2_zero, k1,
+        k2, r1_lo, r1_hi, r2_lo, r2_hi, (R, L2, K1, K2, cos0, sin0, D0, inv2L2),
+        (r1_zero, k1, r2_zero, k2, r1_lo, r1_hi, r2_lo, r2_hi, R, L2, K1, K2, cos0, sin0, D0,
+         inv2L2, L),
+        (R, R * R, 1.0 / R, L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, k1, k2, r1_lo, r1_hi,
+         r2_lo, r2_hi))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -81,21 +81,8 @@ def _finite_range(values: Array) -> list[float] | None:
     return [float(finite.min()), float(finite.max())] if finite.size else None
 
 
+#: The compiled backend's module for this mechanism's kernels.
 _COMPILED = "kinverify.joint_cutter._compiled"
-
-
-def _pairs(name: str, k: _Constants, values: Array, pairs: Array) -> tuple[Array, Mask]:
-    """Kernel ``name`` of :mod:`._kernels` on ``pairs`` (..., 2): compiled for a large batch of
-    one parameter vector (the backend's settings permitting), else numpy in blocks."""
-    def kernel(a: Any, b: Any) -> tuple[Any, Any, Any]:
-        return getattr(kernels, name)(k, a, b, np.sqrt)
-    if values.ndim > 1:
-        return evaluate_broadcast(kernel, pairs[..., 0], pairs[..., 1])
-    compiled = backend.compiled(_COMPILED, pairs.size // 2)
-    if compiled is None:
-        return evaluate_pairs(kernel, pairs)
-    return fill_pairs(lambda flat, out, ok: compiled.evaluate_pairs(name, k, flat, out, ok),
-                      pairs)
 
 
 class JointCutter(PlanarMechanism):
@@ -178,18 +165,38 @@ class JointCutter(PlanarMechanism):
         Invalid where a length leaves its stroke, the linkage cannot be assembled, or a count
         is not finite.
         """
-        q = as_inputs(q, 2, ("e1", "e2"))
-        k, values = self._constants(params, q)
-        return _pairs("centre_from_counts", k, values, q)
+        return self._evaluate("centre_from_counts", params, as_inputs(q, 2, ("e1", "e2")))
 
     def inverse(self, points: ArrayLike, params: Params = None) -> tuple[Array, Mask]:
         """Float counts (..., 2) that put C at ``points`` (..., 2) = [x, z], mm, device frame.
 
         The elbow branch of the home posture; invalid out of reach or out of stroke.
         """
-        p = as_points(points, 2, ("x", "z"))
-        k, values = self._constants(params, p)
-        return _pairs("counts_from_centre", k, values, p)
+        return self._evaluate("counts_from_centre", params, as_points(points, 2, ("x", "z")))
+
+    def _evaluate(self, name: str, params: Params, pairs: Array) -> tuple[Array, Mask]:
+        """Kernel ``name`` of :mod:`._kernels` on ``pairs`` (..., 2): compiled for a large batch
+        of one parameter vector or of one vector per point (the backend's settings permitting;
+        each trial's constants then derived inside the loop), else numpy (in blocks for one
+        vector, broadcast for many)."""
+        compiled = backend.compiled(_COMPILED, pairs.size // 2)
+        if compiled is not None and params is not None:
+            values = resolve_parameters(self._parameters, params)
+            if values.ndim > 1 and values.shape[:-1] == pairs.shape[:-1]:   # the Monte Carlo's
+                v = values.reshape(-1, values.shape[-1])   # rows of any layout: no copy
+                stroke = self.geometry.stroke
+                return fill_pairs(lambda flat, out, ok: compiled.evaluate_each(
+                    name, v, stroke, flat, out, ok), pairs)
+        k, values = self._constants(params, pairs)
+        if compiled is not None and values.ndim == 1:
+            return fill_pairs(lambda flat, out, ok: compiled.evaluate_pairs(
+                name, k, flat, out, ok), pairs)
+
+        def kernel(a: Any, b: Any) -> tuple[Any, Any, Any]:
+            return getattr(kernels, name)(k, a, b, np.sqrt)
+        if values.ndim == 1:
+            return evaluate_pairs(kernel, pairs)
+        return evaluate_broadcast(kernel, pairs[..., 0], pairs[..., 1])
 
     def jacobian_inputs(self, q: ArrayLike, params: Params = None) -> Array:
         """d(x, z)/d(e1, e2), mm per count, shape (..., 2, 2) (NaN at invalid postures)."""
