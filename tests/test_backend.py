@@ -155,7 +155,7 @@ def test_environment_chooses_and_is_checked(tmp_path):
     assert _python(code, {"KINVERIFY_BACKEND": "NumPy", "KINVERIFY_THREADS": "3"}
                    ).stdout.split() == ["numpy", "3"]
     bad = _python(code, {"KINVERIFY_THREADS": "many"})
-    assert "KINVERIFY_threads must be a whole number, got 'many'" in bad.stderr
+    assert "KINVERIFY_THREADS must be a whole number, got 'many'" in bad.stderr
 
 
 def test_small_batches_never_import_numba():

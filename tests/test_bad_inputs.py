@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from clitools import run
+from kinverify import backend
 from kinverify.examples import example_path
 
 CATALOGUE = Path(__file__).with_name("bad_inputs.toml")
@@ -85,6 +86,9 @@ def test_bad_input(case, tmp_path, monkeypatch, capsys):
     if case.get("skip_root") and os.geteuid() == 0:
         pytest.skip("file permissions do not bind the superuser")
     monkeypatch.chdir(tmp_path)
+    for key, value in case.get("env", {}).items():   # read again: the settings are per process
+        monkeypatch.setenv(key, value)
+        monkeypatch.setattr(backend, "_settings", None)
     paths = {name: make_file(tmp_path, name, spec)
              for name, spec in case.get("files", {}).items()}
     subst = {"tmp": str(tmp_path), "repo": str(REPO)} | {k: str(v) for k, v in paths.items()}

@@ -63,20 +63,21 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _checked(backend: object, threads: object, source: str) -> Settings:
+def _checked(backend: object, threads: object, names: tuple[str, str]) -> Settings:
+    """The settings, checked; ``names``: how the two are called in messages."""
     if backend not in BACKENDS:
-        raise InvalidInputError(f"{source}backend must be one of {', '.join(BACKENDS)}, got "
+        raise InvalidInputError(f"{names[0]} must be one of {', '.join(BACKENDS)}, got "
                                 f"{backend!r}", name="backend")
     if isinstance(threads, str):
         try:
             threads = int(threads)
         except ValueError:
-            raise InvalidInputError(f"{source}threads must be a whole number, got {threads!r}",
+            raise InvalidInputError(f"{names[1]} must be a whole number, got {threads!r}",
                                     name="threads") from None
     if isinstance(threads, bool) or not isinstance(threads, int) or not \
             1 <= threads <= _MAX_THREADS:
-        raise InvalidInputError(f"{source}threads must be a whole number from 1 to "
-                                f"{_MAX_THREADS}, got {threads!r}", name="threads")
+        raise InvalidInputError(f"{names[1]} must be a whole number from 1 to {_MAX_THREADS}, "
+                                f"got {threads!r}", name="threads")
     return Settings(backend, threads)
 
 
@@ -97,7 +98,8 @@ def settings() -> Settings:
     if _settings is None:
         _settings = _checked(os.environ.get("KINVERIFY_BACKEND", "auto").strip().lower(),
                              os.environ.get("KINVERIFY_THREADS", str(_cores())).strip(),
-                             "the environment variable KINVERIFY_")
+                             ("the environment variable KINVERIFY_BACKEND",
+                              "the environment variable KINVERIFY_THREADS"))
     return _settings
 
 
@@ -119,7 +121,8 @@ def use(backend: Backend = "auto", *, threads: int | None = None) -> Settings:
     """
     global _settings, _pool
     before = settings()
-    _settings = _checked(backend, _cores() if threads is None else threads, "")
+    _settings = _checked(backend, _cores() if threads is None else threads,
+                         ("backend", "threads"))
     if _pool is not None and _settings.threads != before.threads:
         _pool.shutdown()
         _pool = None

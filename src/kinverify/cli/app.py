@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import click
 import numpy as np
 
+from .. import backend
 from .._version import __version__
 from ..errors import KinverifyError
 from . import (
@@ -87,6 +88,7 @@ def _run(args: list[str]) -> int:
     try:
         if not args:   # bare kinverify: its help, not an error
             args = ["--help"]
+        backend.settings()   # a bad KINVERIFY_BACKEND or _THREADS: said before any work
         code = cli.main(args=args, prog_name="kinverify", standalone_mode=False)
         if isinstance(code, int) and code:   # a command's own exit code (--fail-on-reject)
             return code

@@ -53,9 +53,13 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
                    "ones and add the measuring frame's covariance (six correlated inputs).")
 @click.option("--monte-carlo", "with_mc", is_flag=True,
               help="Also propagate by Monte Carlo (JCGM 101) and validate the GUM against it.")
-@click.option("--trials", type=click.IntRange(min=10_000, max=10_000_000), default=None,
-              help="With --monte-carlo: a fixed number of trials, 10,000 to 10,000,000 "
-                   "(default: adaptive).")
+@click.option("--trials", type=click.IntRange(min=10_000, max=10**12), default=None,
+              help="With --monte-carlo: a fixed number of trials, 10,000 to 10^12 (default: "
+                   "adaptive); beyond 10,000,000 (a multiple of 10,000) they are streamed in "
+                   "blocks of 10^6, in the memory of a block.")
+@click.option("--dask", "on_dask", is_flag=True,
+              help="With --trials beyond 10,000,000: offer the blocks to Dask's configured "
+                   "scheduler (needs kinverify[dask]); the same result as without.")
 @click.option("--ndig", type=click.IntRange(1, 4), default=2, show_default=True,
               help="With --monte-carlo: significant digits the adaptive procedure aims at.")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
@@ -70,7 +74,7 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
 def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Path | None,
                 frame: str, gauge_file: Path | None, instrument_sigma: float | None,
                 inputs: tuple[str, ...], frame_fit: bool, with_mc: bool, trials: int | None,
-                ndig: int, seed: int, figures: Path | None, device_file: Path | None,
+                on_dask: bool, ndig: int, seed: int, figures: Path | None, device_file: Path | None,
                 as_json: bool) -> None:
     """The uncertainty of the device's point: a GUM budget (JCGM 100) and, with
     --monte-carlo, a JCGM 101 Monte Carlo that validates it.
@@ -86,6 +90,8 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
     from ..device_file import load_mechanism
     from ..errors import UnreachableError
     from ..uncertainty import gum, instrument_budget, monte_carlo, validate
+    from ..uncertainty.montecarlo import BLOCK, MAX_TRIALS
+    from ..uncertainty.streamed import monte_carlo_streamed
     from ..uncertainty.table import cli_table, device_budget
 
     given = {name for name in ("frame", "ndig", "seed")
@@ -93,9 +99,15 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
     if at is not None and campaign is not None:
         raise click.UsageError("give --at or --campaign-csv, not both")
     for name, flag in (("trials", trials is not None), ("ndig", "ndig" in given),
-                       ("seed", "seed" in given)):
+                       ("seed", "seed" in given), ("dask", on_dask)):
         if flag and not with_mc:
             raise click.UsageError(f"--{name} needs --monte-carlo")
+    streamed = trials is not None and trials > MAX_TRIALS
+    if streamed and trials is not None and trials % BLOCK:
+        raise click.UsageError(f"--trials beyond {MAX_TRIALS:,} are streamed in blocks of "
+                               f"{BLOCK:,}: give a multiple of {BLOCK:,}, got {trials:,}")
+    if on_dask and not streamed:
+        raise click.UsageError(f"--dask needs --trials beyond {MAX_TRIALS:,} (a streamed run)")
     if frame_fit and campaign is None:
         raise click.UsageError("--frame-fit needs --campaign-csv")
     mech = load_mechanism(device_file)
@@ -152,8 +164,11 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
             "nominal_point": [float(v) for v in targets[k]],
             "inputs": {c.name: float(c.to_display(q[k, i])) for i, c in enumerate(mech.inputs)}}
         if with_mc:
-            mc = monte_carlo(mech, budget, q[k], frame=frame, seed=seed, trials=trials,
-                             ndig=ndig)
+            mc = (monte_carlo_streamed(mech, budget, q[k], frame=frame, seed=seed,
+                                       trials=trials, ndig=ndig, dask=on_dask)
+                  if streamed and trials is not None else
+                  monte_carlo(mech, budget, q[k], frame=frame, seed=seed, trials=trials,
+                              ndig=ndig))
             v = validate(r, mc)
             doc |= {"monte_carlo": mc.as_dict(), "gum_valid": v.valid,
                     "validation": v.as_dict()}

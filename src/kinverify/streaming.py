@@ -1,0 +1,290 @@
+"""Samples too many to hold at once, streamed in blocks into reducers, in process or on Dask.
+
+A streamed computation is a number of **blocks**, each a pure function of its index (its
+random draws come from its own ``numpy.random.SeedSequence`` child), that returns a
+fixed-length float vector: its **partial** (a count, sums, a histogram). The partials are
+combined in block order, always the same way, so that a run gives the same bits whether its
+blocks ran one after another, on threads, or on a Dask cluster.
+
+Reducers:
+
+- :class:`Moments`: count, mean and the matrix of centred cross-products (Chan, Golub and
+  LeVeque's pairwise update), from which the covariance;
+- :func:`histogram_partial`: counts per bin over fixed edges (and the counts below and above);
+- :func:`exact_quantiles`: the order statistics a quantile needs, found in three passes over
+  the blocks (extremes, a histogram of 65,536 bins between them, then only the values in the
+  bins that hold the wanted ranks), so that a quantile of 10^9 samples is the one
+  ``numpy.quantile`` (method ``linear``) would give with all of them in memory.
+
+The runner, :func:`run_blocks`, maps the blocks on threads or, with ``dask=True``, as the
+chunks of a ``dask.array`` (``map_blocks``) computed by Dask's configured scheduler: local
+threads by default, a cluster when the user has a ``dask.distributed`` client. Dask is an
+optional extra (``pip install kinverify[dask]``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import InvalidInputError
+
+__all__ = ["QUANTILE_BINS", "Moments", "bin_of", "exact_quantiles", "fold_blocks",
+           "histogram_partial", "run_blocks"]
+
+Array = NDArray[np.float64]
+Block = Callable[[int], Array]
+
+#: Bins of the histogram that brackets the wanted ranks (the second pass).
+QUANTILE_BINS = 65_536
+
+
+def run_blocks(block: Block, n_blocks: int, width: int, *, workers: int = 1,
+               dask: bool = False) -> Array:
+    """Every block's partial, in block order, shape (n_blocks, width).
+
+    Parameters
+    ----------
+    block : callable
+        ``block(b)`` -> the partial of block b, a float vector of ``width`` entries.
+    n_blocks, width : int
+    workers : int
+        Threads in process (at most the machine's cores); ignored with ``dask``.
+    dask : bool
+        Offer the blocks to Dask: one chunk of a ``dask.array`` per block (``map_blocks``),
+        computed by Dask's configured scheduler.
+
+    Raises
+    ------
+    InvalidInputError
+        ``dask`` without Dask installed.
+    """
+    if dask:
+        da = _dask_array()
+
+        def chunk(index: NDArray[np.int64]) -> Array:
+            return np.asarray(block(int(index[0])), dtype=np.float64).reshape(1, width)
+
+        blocks = da.arange(n_blocks, chunks=1, dtype=np.int64)
+        return np.asarray(da.map_blocks(chunk, blocks, new_axis=1, chunks=(1, width),
+                                        dtype=np.float64).compute())
+    threads = max(1, min(workers, os.cpu_count() or 1))
+    if threads == 1:
+        return np.array([block(b) for b in range(n_blocks)], dtype=np.float64).reshape(
+            n_blocks, width)
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        return np.array(list(pool.map(block, range(n_blocks))), dtype=np.float64).reshape(
+            n_blocks, width)
+
+
+def fold_blocks(block: Block, n_blocks: int, width: int, sums: int, *, workers: int = 1,
+                dask: bool = False) -> Array:
+    """The blocks' partials folded into one (width,): the first ``sums`` entries summed (exact,
+    in any order, while they are whole numbers below 2^53: counts), the rest the largest of
+    each (a minimum is folded as the largest of its negatives). Nothing order-dependent is
+    folded, so a Dask reduction gives the in-process bits; only one partial per thread is
+    held at a time in process.
+
+    Raises
+    ------
+    InvalidInputError
+        ``dask`` without Dask installed.
+    """
+    if dask:
+        da = _dask_array()
+
+        def chunk(index: NDArray[np.int64]) -> Array:
+            return np.asarray(block(int(index[0])), dtype=np.float64).reshape(1, width)
+
+        parts = da.map_blocks(chunk, da.arange(n_blocks, chunks=1, dtype=np.int64),
+                              new_axis=1, chunks=(1, width), dtype=np.float64)
+        total, top = da.compute(parts[:, :sums].sum(axis=0), parts[:, sums:].max(axis=0))
+        return np.concatenate([total, top])
+    out = np.concatenate([np.zeros(sums), np.full(width - sums, -np.inf)])
+    threads = max(1, min(workers, os.cpu_count() or 1))
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        for part in pool.map(block, range(n_blocks)):
+            out[:sums] += part[:sums]
+            np.maximum(out[sums:], part[sums:], out=out[sums:])
+    return out
+
+
+def _dask_array() -> Any:
+    """``dask.array``, or the error that says how to install it."""
+    try:
+        import dask.array as da
+    except ImportError:
+        raise InvalidInputError("dask=True needs Dask (pip install 'kinverify[dask]')",
+                                name="dask") from None
+    return da
+
+
+@dataclasses.dataclass(frozen=True)
+class Moments:
+    """Count, mean (d,) and centred cross-products (d, d) of samples of d coordinates."""
+
+    n: int
+    mean: Array
+    m2: Array
+
+    @classmethod
+    def of(cls, values: Array) -> Moments:
+        """The moments of values (n, d)."""
+        n = len(values)
+        if n == 0:
+            d = values.shape[1]
+            return cls(0, np.zeros(d), np.zeros((d, d)))
+        mean = values.mean(axis=0)
+        centred = values - mean
+        return cls(n, mean, centred.T @ centred)
+
+    def partial(self) -> Array:
+        """As a partial: [n, mean..., m2...]."""
+        return np.concatenate([[float(self.n)], self.mean, self.m2.ravel()])
+
+    @classmethod
+    def from_partial(cls, p: Array, d: int) -> Moments:
+        return cls(int(p[0]), p[1:1 + d].copy(), p[1 + d:1 + d + d * d].reshape(d, d).copy())
+
+    def merge(self, other: Moments) -> Moments:
+        """The moments of both samples together (Chan, Golub and LeVeque 1979)."""
+        if other.n == 0:
+            return self
+        if self.n == 0:
+            return other
+        n = self.n + other.n
+        delta = other.mean - self.mean
+        mean = self.mean + delta * (other.n / n)
+        m2 = self.m2 + other.m2 + np.outer(delta, delta) * (self.n * other.n / n)
+        return Moments(n, mean, m2)
+
+    @property
+    def covariance(self) -> Array:
+        """The sample covariance (d, d) (n - 1 in the denominator; NaN for n < 2)."""
+        return self.m2 / (self.n - 1) if self.n > 1 else np.full_like(self.m2, np.nan)
+
+
+def bin_of(values: Array, lo: float, hi: float, bins: int) -> NDArray[np.intp]:
+    """The bin of each value in ``bins`` equal bins over [lo, hi] (hi in the last bin; values
+    outside are clipped into the end bins). The same arithmetic in every pass."""
+    if hi <= lo:
+        return np.zeros(values.shape, dtype=np.intp)
+    k = np.floor((values - lo) * (bins / (hi - lo)))
+    return np.clip(k, 0, bins - 1).astype(np.intp)
+
+
+def histogram_partial(values: Array, lo: float, hi: float, bins: int) -> Array:
+    """Counts of values in ``bins`` equal bins over [lo, hi], as floats (exact below 2^53)."""
+    return np.bincount(bin_of(values, lo, hi, bins), minlength=bins).astype(np.float64)
+
+
+def _ranks(n: int, p: float) -> tuple[int, int, float]:
+    """The order statistics (0-based) and weight numpy's ``linear`` quantile uses."""
+    virtual = (n - 1) * p
+    below = math.floor(virtual)
+    return below, min(below + 1, n - 1), virtual - below
+
+
+def exact_quantiles(sample: Callable[[int], Array], n_blocks: int,
+                    probabilities: Sequence[float], *, workers: int = 1, dask: bool = False,
+                    extremes: tuple[Array, Array] | None = None) -> Array:
+    """Quantiles of each coordinate of a streamed sample, exactly as ``numpy.quantile`` gives
+    them (``linear``, along axis 0) on the whole sample, without holding it.
+
+    Parameters
+    ----------
+    sample : callable
+        ``sample(b)`` -> block b's values, shape (m_b, d) (the same every time it is asked).
+    probabilities : sequence of float
+        In [0, 1].
+    extremes : (ndarray, ndarray), optional
+        Each coordinate's minimum and maximum (d,) when already known (else a first pass over
+        the blocks finds them).
+
+    Returns
+    -------
+    ndarray, shape (d, len(probabilities))
+
+    Raises
+    ------
+    InvalidInputError
+        An empty sample.
+    """
+    if extremes is None:
+        first = sample(0)
+        d = first.shape[1]
+        ends = run_blocks(lambda b: _extremes(sample(b)), n_blocks, 2 * d, workers=workers,
+                          dask=dask)
+        lo, hi = ends[:, :d].min(axis=0), ends[:, d:].max(axis=0)
+    else:
+        lo, hi = (np.asarray(e, dtype=np.float64) for e in extremes)
+        d = lo.size
+    bins = QUANTILE_BINS
+
+    def histograms(b: int) -> Array:
+        v = sample(b)
+        return np.concatenate([histogram_partial(v[:, j], lo[j], hi[j], bins)
+                               for j in range(d)])
+
+    counts = run_blocks(histograms, n_blocks, d * bins, workers=workers,
+                        dask=dask).reshape(n_blocks, d, bins)
+    total = counts.sum(axis=0)                                  # (d, bins)
+    n = int(total[0].sum())
+    if n == 0:
+        raise InvalidInputError("no values to take quantiles of", name="values")
+    wanted = [_ranks(n, p) for p in probabilities]
+    ranks = sorted({r for below, above, _ in wanted for r in (below, above)})
+    cumulative = np.cumsum(total, axis=1)                       # (d, bins)
+    # per coordinate, the bins that hold the wanted ranks, and the most any block has in them
+    held = [sorted({int(np.searchsorted(cumulative[j], r, side="right")) for r in ranks})
+            for j in range(d)]
+    widths = [int(counts[:, j, held[j]].sum(axis=1).max()) for j in range(d)]
+
+    def gather(b: int) -> Array:
+        v = sample(b)
+        parts = []
+        for j in range(d):
+            picked = v[:, j][np.isin(bin_of(v[:, j], lo[j], hi[j], bins), held[j])]
+            part = np.full(widths[j], np.nan)
+            part[:picked.size] = picked
+            parts.append(part)
+        return np.concatenate(parts)
+
+    found = run_blocks(gather, n_blocks, sum(widths), workers=workers, dask=dask)
+    out = np.empty((d, len(wanted)))
+    start = 0
+    for j in range(d):
+        values = found[:, start:start + widths[j]].ravel()
+        start += widths[j]
+        values = np.sort(values[~np.isnan(values)])   # the chosen bins' values, in order
+        below_bin = {k: (int(cumulative[j, k - 1]) if k > 0 else 0) for k in held[j]}
+        before, offset = 0, {}
+        for k in held[j]:
+            offset[k] = before
+            before += int(total[j, k])
+
+        def value(r: int, j: int = j, values: Array = values,
+                  below_bin: dict[int, int] = below_bin, offset: dict[int, int] = offset
+                  ) -> float:
+            k = int(np.searchsorted(cumulative[j], r, side="right"))
+            return float(values[offset[k] + r - below_bin[k]])
+
+        for i, (below, above, weight) in enumerate(wanted):
+            # numpy's own interpolation between the two order statistics
+            out[j, i] = np.quantile(np.array([value(below), value(above)]), weight)
+    return out
+
+
+def _extremes(values: Array) -> Array:
+    """[minimum (d), maximum (d)] of values (m, d) (inf, -inf for no values)."""
+    if len(values) == 0:
+        d = values.shape[1]
+        return np.concatenate([np.full(d, np.inf), np.full(d, -np.inf)])
+    return np.concatenate([values.min(axis=0), values.max(axis=0)])
