@@ -4,7 +4,9 @@
     python3 dev.py verify [ARGS]   run `kinverify verify` (the main job) on the embedded example
     python3 dev.py test [ARGS]     run the test suite (pytest ARGS)
     python3 dev.py lint            run ruff and the type checker (mypy)
-    python3 dev.py bench           run every benchmark in bench/ (by hand, never in CI)
+    python3 dev.py bench           print the score: every performance goal in one table
+                                   (bench/score.py; by hand, never in CI)
+    python3 dev.py bench --all     the score, then every other benchmark in bench/
     python3 dev.py kinverify ARGS  run any kinverify command
 
 Each creates `.venv` beside this file on first use and installs the package into it
@@ -61,9 +63,12 @@ def main(argv: list[str]) -> int:
         return (_run([str(BIN / "ruff"), "check", ".", *rest])
                 or _run([str(BIN / "python"), "-m", "mypy"]))
     if what == "bench":
+        code = _run([str(BIN / "python"), str(ROOT / "bench" / "score.py")])
+        if code or rest != ["--all"]:
+            return code
         for script in sorted((ROOT / "bench").glob("bench_*.py")):
             print(f"== {script.name}", flush=True)
-            code = _run([str(BIN / "python"), str(script), *rest])
+            code = _run([str(BIN / "python"), str(script)])
             if code:
                 return code
         return 0

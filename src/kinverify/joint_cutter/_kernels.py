@@ -30,8 +30,8 @@ def trig_from_lengths(k: _Constants, r1: Any, r2: Any, sqrt: Sqrt) -> tuple[Any,
     with a = L2 - R s1, b = R c1 and N^2 = a^2 + b^2, eq. 14 reads a c2 + b s2 = d and
     ``(c2, s2) = (a d + b q, b d - a q) / N^2`` with ``q = sqrt(N^2 - d^2)``.
     """
-    R, L2, K1, K2, cos0, sin0, D0, inv2L2 = k.lengths_trig
-    s = (r1 * r1 - K1) / K2
+    R, L2, K1, inv_K2, cos0, sin0, D0, inv2L2 = k.lengths_trig
+    s = (r1 * r1 - K1) * inv_K2
     c = sqrt(1.0 - s * s)
     s1 = s * cos0 + c * sin0
     c1 = c * cos0 - s * sin0
@@ -40,40 +40,42 @@ def trig_from_lengths(k: _Constants, r1: Any, r2: Any, sqrt: Sqrt) -> tuple[Any,
     n2 = a * a + b * b
     d = D0 - r2 * r2 * inv2L2 - R * s1
     q = sqrt(n2 - d * d)
-    return s1, c1, (b * d - a * q) / n2, (a * d + b * q) / n2
+    inv_n2 = 1.0 / n2   # one division, two products: divisions are the kernel's slowest step
+    return s1, c1, (b * d - a * q) * inv_n2, (a * d + b * q) * inv_n2
 
 
 def lengths_from_trig(k: _Constants, s1: Any, c1: Any, s2: Any, c2: Any,
                       sqrt: Sqrt) -> tuple[Any, Any]:
     """Actuator lengths (r1, r2), mm, from a posture: paper eq. 7 and eq. 9."""
-    R, L2, K1, K2, cos0, sin0, _, _ = k.lengths_trig
+    R, L2, K1, K2, cos0, sin0 = k.R, k.L2, k.K1, k.K2, k.cos0, k.sin0
     r1 = sqrt(K1 + K2 * (s1 * cos0 - c1 * sin0))
     u = R * s1 + L2 * c2 - L2
     w = R * c1 - L2 * s2
     return r1, sqrt(u * u + w * w)
 
 
-def elbow_from_point(k: _Constants, x: Any, z: Any, length: float,
+def elbow_from_point(k: _Constants, x: Any, z: Any, length: float, inv_length: float,
                      sqrt: Sqrt) -> tuple[Any, Any, Any, Any]:
-    """Joint P = (px, pz) and the unit vector (ux, uz) from P to a point at ``length`` from P.
+    """Joint P = (px, pz) and the unit vector (ux, uz) from P to a point at ``length`` from P
+    (``inv_length`` = 1 / length).
 
     Intersects |OP| = R with |P - (x, z)| = length on the branch that holds the home
     posture (P to the left of the ray O -> point, seen with +X right and +Z up).
     """
     R2 = k.R * k.R
     rho2 = x * x + z * z
-    a = (rho2 + R2 - length * length) / (2.0 * rho2)
-    h = sqrt(R2 / rho2 - a * a)
+    inv_rho2 = 1.0 / rho2
+    a = (rho2 + R2 - length * length) * (0.5 * inv_rho2)
+    h = sqrt(R2 * inv_rho2 - a * a)
     px = a * x - h * z
     pz = a * z + h * x
-    return px, pz, (x - px) / length, (z - pz) / length
+    return px, pz, (x - px) * inv_length, (z - pz) * inv_length
 
 
 def trig_from_centre(k: _Constants, x: Any, z: Any, sqrt: Sqrt) -> tuple[Any, Any, Any, Any]:
     """(s1, c1, s2, c2) from the blade centre C = (x, z), mm, device frame."""
-    px, pz, ux, uz = elbow_from_point(k, x, z, k.L, sqrt)
-    inv_r = 1.0 / k.R
-    return px * inv_r, pz * inv_r, -uz, ux
+    px, pz, ux, uz = elbow_from_point(k, x, z, k.L, k.inv_L, sqrt)
+    return px * k.inv_R, pz * k.inv_R, -uz, ux
 
 
 def trig_from_edge(k: _Constants, x: Any, z: Any, sqrt: Sqrt) -> tuple[Any, Any, Any, Any]:
@@ -81,8 +83,8 @@ def trig_from_edge(k: _Constants, x: Any, z: Any, sqrt: Sqrt) -> tuple[Any, Any,
 
     E - P = Lc (cos w, -sin w) with w = theta2 - theta3, so theta2 = w + theta3.
     """
-    px, pz, ux, uz = elbow_from_point(k, x, z, k.Lc, sqrt)
-    return px / k.R, pz / k.R, k.sin3 * ux - k.cos3 * uz, k.cos3 * ux + k.sin3 * uz
+    px, pz, ux, uz = elbow_from_point(k, x, z, k.Lc, k.inv_Lc, sqrt)
+    return px * k.inv_R, pz * k.inv_R, k.sin3 * ux - k.cos3 * uz, k.cos3 * ux + k.sin3 * uz
 
 
 def centre_from_trig(k: _Constants, s1: Any, c1: Any, s2: Any, c2: Any) -> tuple[Any, Any]:
@@ -120,4 +122,5 @@ def counts_from_centre(k: _Constants, x: Any, z: Any, sqrt: Sqrt) -> tuple[Any, 
     """
     s1, c1, s2, c2 = trig_from_centre(k, x, z, sqrt)
     r1, r2 = lengths_from_trig(k, s1, c1, s2, c2, sqrt)
-    return ((r1 - k.r1_zero) / k.kappa1, (r2 - k.r2_zero) / k.kappa2, in_stroke(k, r1, r2))
+    return ((r1 - k.r1_zero) * k.inv_kappa1, (r2 - k.r2_zero) * k.inv_kappa2,
+            in_stroke(k, r1, r2))

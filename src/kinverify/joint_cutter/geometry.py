@@ -74,12 +74,18 @@ class _Constants(NamedTuple):
     r1_hi: float
     r2_lo: float
     r2_hi: float
-    # (R, L2, K1, K2, cos0, sin0, D0, inv2L2) packed once for trig_from_lengths
+    # reciprocals: the kernels multiply by them (a division costs several products)
+    inv_R: Any
+    inv_L: Any
+    inv_Lc: Any
+    inv_kappa1: Any
+    inv_kappa2: Any
+    # (R, L2, K1, 1/K2, cos0, sin0, D0, inv2L2) packed once for trig_from_lengths
     lengths_trig: tuple[Any, ...]
     # the single-point path's constants, packed so that it unpacks them in one step
     scalar_forward: tuple[Any, ...]  # r1_zero, kappa1, r2_zero, kappa2, strokes, lengths_trig, L
-    scalar_inverse: tuple[Any, ...]  # R, R^2, 1/R, L, K1, K2, cos0, sin0, L2, zeros, kappas,
-    #                                  strokes
+    scalar_inverse: tuple[Any, ...]  # R, R^2, 1/R, L, 1/L, K1, K2, cos0, sin0, L2, zeros,
+    #                                  1/kappas, strokes
 
 
 def kernel_constants(values: Any, stroke: tuple[tuple[float, float], tuple[float, float]],
@@ -121,13 +127,16 @@ def derive_constants(R: Any, L: Any, L2: Any, R1: Any, r1h: Any, Rc: Any, k1: An
     tol = STROKE_TOLERANCE
     r1_zero, r2_zero = r1h + k1 * o1, R + k2 * o2
     r1_lo, r1_hi, r2_lo, r2_hi = a0 - tol, a1 + tol, b0 - tol, b1 + tol
+    inv_R, inv_L, inv_Lc, inv_K2 = 1.0 / R, 1.0 / L, 1.0 / Lc, 1.0 / K2
+    inv_k1, inv_k2 = 1.0 / k1, 1.0 / k2
     return _Constants(
         R, L, L2, Rc, K1, K2, cos0, sin0, L / Lc, Rc / Lc, Lc, D0, inv2L2, r1_zero, r2_zero, k1,
-        k2, r1_lo, r1_hi, r2_lo, r2_hi, (R, L2, K1, K2, cos0, sin0, D0, inv2L2),
-        (r1_zero, k1, r2_zero, k2, r1_lo, r1_hi, r2_lo, r2_hi, R, L2, K1, K2, cos0, sin0, D0,
-         inv2L2, L),
-        (R, R * R, 1.0 / R, L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, k1, k2, r1_lo, r1_hi,
-         r2_lo, r2_hi))
+        k2, r1_lo, r1_hi, r2_lo, r2_hi, inv_R, inv_L, inv_Lc, inv_k1, inv_k2,
+        (R, L2, K1, inv_K2, cos0, sin0, D0, inv2L2),
+        (r1_zero, k1, r2_zero, k2, r1_lo, r1_hi, r2_lo, r2_hi, R, L2, K1, inv_K2, cos0, sin0,
+         D0, inv2L2, L),
+        (R, R * R, inv_R, L, inv_L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, inv_k1, inv_k2,
+         r1_lo, r1_hi, r2_lo, r2_hi))
 
 
 @dataclasses.dataclass(frozen=True)

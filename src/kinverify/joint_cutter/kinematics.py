@@ -148,7 +148,7 @@ def _lengths(k: _Constants, e1: Array, e2: Array) -> tuple[Array, Array]:
 
 
 def _counts(k: _Constants, r1: Array, r2: Array) -> tuple[Array, Array]:
-    return (r1 - k.r1_zero) / k.kappa1, (r2 - k.r2_zero) / k.kappa2
+    return (r1 - k.r1_zero) * k.inv_kappa1, (r2 - k.r2_zero) * k.inv_kappa2
 
 
 def _explain_lengths(g: DeviceGeometry, r1: Array, r2: Array, describe: validity.Describe,

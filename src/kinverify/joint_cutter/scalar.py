@@ -44,13 +44,13 @@ def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, 
     ------
     StrokeLimitError, UnreachableError, InvalidInputError
     """
-    (r1_zero, kappa1, r2_zero, kappa2, r1_lo, r1_hi, r2_lo, r2_hi, R, L2, K1, K2, cos0, sin0,
-     D0, inv2L2, L) = g.constants.scalar_forward
+    (r1_zero, kappa1, r2_zero, kappa2, r1_lo, r1_hi, r2_lo, r2_hi, R, L2, K1, inv_K2, cos0,
+     sin0, D0, inv2L2, L) = g.constants.scalar_forward
     try:
         r1 = r1_zero + kappa1 * e1
         r2 = r2_zero + kappa2 * e2
         if r1_lo <= r1 <= r1_hi and r2_lo <= r2 <= r2_hi:
-            s = (r1 * r1 - K1) / K2
+            s = (r1 * r1 - K1) * inv_K2
             c = _sqrt(1.0 - s * s)
             Rs1 = R * (s * cos0 + c * sin0)  # R s1, used thrice: one product, the same bits
             b = R * (c * cos0 - s * sin0)    # R c1
@@ -58,7 +58,9 @@ def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, 
             n2 = a * a + b * b
             d = D0 - r2 * r2 * inv2L2 - Rs1
             q = _sqrt(n2 - d * d)
-            return Rs1 + L * ((a * d + b * q) / n2), b - L * ((b * d - a * q) / n2)
+            inv_n2 = 1.0 / n2
+            return (Rs1 + L * ((a * d + b * q) * inv_n2),
+                    b - L * ((b * d - a * q) * inv_n2))
     except (TypeError, ValueError):   # not one number each; cannot be assembled; NaN
         pass
     _refuse_non_scalar("centre_from_counts", e1=e1, e2=e2)
@@ -75,22 +77,23 @@ def counts_from_centre(g: DeviceGeometry, x: float, z: float) -> tuple[float, fl
     ------
     UnreachableError, StrokeLimitError, InvalidInputError
     """
-    (R, R2, inv_r, L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, kappa1, kappa2, r1_lo, r1_hi,
-     r2_lo, r2_hi) = g.constants.scalar_inverse
+    (R, R2, inv_r, L, inv_L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, inv_kappa1, inv_kappa2,
+     r1_lo, r1_hi, r2_lo, r2_hi) = g.constants.scalar_inverse
     try:
         rho2 = x * x + z * z
-        a = (rho2 + R2 - L * L) / (2.0 * rho2)
-        h = _sqrt(R2 / rho2 - a * a)
+        inv_rho2 = 1.0 / rho2
+        a = (rho2 + R2 - L * L) * (0.5 * inv_rho2)
+        h = _sqrt(R2 * inv_rho2 - a * a)
         px = a * x - h * z
         pz = a * z + h * x
         s1 = px * inv_r
         c1 = pz * inv_r
         r1 = _sqrt(K1 + K2 * (s1 * cos0 - c1 * sin0))
-        u = R * s1 + L2 * ((x - px) / L) - L2   # c2 = ux
-        w = R * c1 + L2 * ((z - pz) / L)        # - L2 s2 with s2 = -uz: exactly + L2 uz
+        u = R * s1 + L2 * ((x - px) * inv_L) - L2   # c2 = ux
+        w = R * c1 + L2 * ((z - pz) * inv_L)        # - L2 s2 with s2 = -uz: exactly + L2 uz
         r2 = _sqrt(u * u + w * w)
         if r1_lo <= r1 <= r1_hi and r2_lo <= r2 <= r2_hi:
-            return (r1 - r1_zero) / kappa1, (r2 - r2_zero) / kappa2
+            return (r1 - r1_zero) * inv_kappa1, (r2 - r2_zero) * inv_kappa2
     except (ValueError, ZeroDivisionError, TypeError):  # out of reach, O itself, not numbers
         pass
     _refuse_non_scalar("counts_from_centre", x=x, z=z)
