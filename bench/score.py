@@ -172,16 +172,18 @@ def _write_campaign(path: Path, points: np.ndarray, reps: int, rng: np.random.Ge
 
 
 def _run(args: list[str]) -> tuple[float, float]:
-    """Wall time (s) and peak memory (GB) of a kinverify command in a fresh process."""
-    t = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "kinverify", *args],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
-        sys.exit(f"kinverify {' '.join(args)} failed: {proc.stderr.read().decode().strip()}")
-    return wall, usage.ru_maxrss / 1024**2
+    """Wall time (s) and peak memory (GB: the process's own high-water mark, bench/_peak.py)
+    of a kinverify command in a fresh process."""
+    with tempfile.NamedTemporaryFile("r", suffix=".peak") as peak:
+        t = time.perf_counter()
+        proc = subprocess.run([sys.executable, str(Path(__file__).with_name("_peak.py")), *args],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                              env={**os.environ, "KINVERIFY_PEAK_FILE": peak.name},
+                              check=False)
+        wall = time.perf_counter() - t
+        if proc.returncode != 0:
+            sys.exit(f"kinverify {' '.join(args)} failed: {proc.stderr.strip()}")
+        return wall, int(peak.read().split()[-1]) / 1024**2
 
 
 def analysis_rows(folder: Path) -> None:

@@ -1,7 +1,8 @@
 """How numbers are written for people: one module for the terminal, the report and sentences.
 
 The JSON documents carry full-precision numbers; these functions only decide how a number is
-shown. A p-value below 0.001 is written ``< 0.001``, never ``0``; a missing value is ``-``.
+shown. A p-value below 0.001 is written ``< 0.001``, never ``0``, and one above 0.999
+``> 0.999``, never ``1``; a missing value is ``-``.
 """
 
 from __future__ import annotations
@@ -11,8 +12,9 @@ from typing import Any
 
 __all__ = ["fixed", "number", "p_clause", "p_value", "percent", "significant"]
 
-#: p-values below this are written as "< P_FLOOR".
+#: p-values below this are written as "< P_FLOOR"; those that would round to 1 as "> 0.999".
 P_FLOOR = 0.001
+_P_CEILING = 0.9995
 
 
 def number(v: Any, digits: int = 3) -> str:
@@ -54,12 +56,17 @@ def p_value(p: float | None) -> str:
     """A p-value for a table cell: ``< 0.001``, ``0.123``, or ``-`` when there is none."""
     if p is None or math.isnan(p):
         return "-"
-    return f"< {P_FLOOR:g}" if p < P_FLOOR else f"{p:.3f}"
+    if p < P_FLOOR:
+        return f"< {P_FLOOR:g}"
+    return f"> {1.0 - P_FLOOR:g}" if p >= _P_CEILING else f"{p:.3f}"
 
 
-def p_clause(p: float) -> str:
-    """A p-value inside a sentence: ``p < 0.001`` or ``p = 0.123``."""
-    return f"p < {P_FLOOR:g}" if p < P_FLOOR else f"p = {p:.3f}"
+def p_clause(p: float | None) -> str:
+    """A p-value inside a sentence: ``p < 0.001``, ``p = 0.123``, ``p > 0.999``, or ``p not
+    defined`` (no spread to test against)."""
+    if p is None or math.isnan(p):
+        return "p not defined"
+    return "p " + (p_value(p) if p < P_FLOOR or p >= _P_CEILING else f"= {p:.3f}")
 
 
 def percent(v: float | None, digits: int = 1) -> str:

@@ -159,6 +159,12 @@ class Parameter:
             return None
         return self.tolerance / math.sqrt(3.0) if self.tolerance_kind == "band" else self.tolerance
 
+    @property
+    def uncertain(self) -> bool:
+        """Whether a standard uncertainty above 0 is stated (a tolerance of 0 states none)."""
+        u = self.standard_uncertainty
+        return u is not None and u > 0.0
+
     def display(self) -> tuple[float, float | None, str]:
         """Nominal value, tolerance and unit at the user's edge (degrees for radians)."""
         unit, factor = display_unit(self.unit)

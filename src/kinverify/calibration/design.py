@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from ..campaign.records import Plan
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism, display_unit
+from ..mechanism import Parameter, PlanarMechanism, display_unit
 from .identifiability import analyse
 from .problem import (
     FRAME_DOF,
@@ -129,7 +129,8 @@ def _robust(mech: PlanarMechanism, q: Array) -> NDArray[np.bool_]:
     params = mech.parameters
     nominal = params.to_vector()
     half = np.array([(p.tolerance if p.tolerance_kind == "band" else p.tolerance * math.sqrt(3))
-                     if p.tolerance else default_scale(p) * math.sqrt(3.0) for p in params])
+                     if p.tolerance is not None and p.tolerance > 0
+                     else default_scale(p) * math.sqrt(3.0) for p in params])
     half = np.where([p.fixed or p.tolerance == 0 for p in params], 0.0, half) * ROBUST_BANDS
     gen = np.random.default_rng(0)
     trials = [nominal + s * half[k] * np.eye(len(nominal))[k] for k in range(len(nominal))
@@ -331,7 +332,7 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
     params = mech.parameters
     gauge = mech.calibration_gauge()
     uncertain = [i for i, p in enumerate(params) if p.name in held and p.name not in gauge
-                 and (p.standard_uncertainty or 0.0) > 0]
+                 and p.uncertain]
     obs = Observations(q=q, measured=mech.embed(placed - origin),
                        point=tuple(map(str, range(len(q)))), origin=mech.embed(origin),
                        inputs_from="the candidate grid", source="<candidate grid>")
@@ -377,9 +378,8 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
     chosen = _choose(blocks, n, criterion)  # the final base set, with the exchange passes
     consider_cols = [k for k, name in enumerate(probe.names)
                      if name in held and name not in gauge
-                     and (params[name].standard_uncertainty or 0.0) > 0]
-    variances = np.array([(params[probe.names[k]].standard_uncertainty or 0.0) ** 2
-                          for k in consider_cols])
+                     and params[name].uncertain]
+    variances = np.array([_variance(params[probe.names[k]]) for k in consider_cols])
     jc = unscaled[chosen][:, :, base_cols].reshape(-1, len(base_cols))
     inv = np.asarray(np.linalg.pinv(jc.T @ jc), dtype=np.float64)
     cov = instrument_sigma**2 * inv
@@ -434,3 +434,9 @@ def _predicted_holdout(blocks: Array, base_cols: list[int], consider_cols: list[
             effect = jh[i] + jb[i] @ gain                               # (3, h)
             total += float(np.sum(effect**2 * variances))
     return math.sqrt(total / n)
+
+
+def _variance(p: Parameter) -> float:
+    """A parameter's stated variance (0 when it states none)."""
+    u = p.standard_uncertainty
+    return 0.0 if u is None else u * u

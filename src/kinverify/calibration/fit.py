@@ -431,7 +431,7 @@ def _consider_covariance(result: FitResult, mech: PlanarMechanism, obs: Observat
     rigid motion exactly.
     """
     params = mech.parameters
-    uncertain = [i for i in held if (params[i].standard_uncertainty or 0.0) > 0]
+    uncertain = [i for i in held if params[i].uncertain]
     if not uncertain:
         return np.zeros_like(result.covariance)
     problem = result.problem

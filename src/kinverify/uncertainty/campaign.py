@@ -165,7 +165,7 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
         source = "the gauge study's repeatability and scale error"
     else:
         sigma, n_dof = _replicate_sigma(m)
-        dof = float(n_dof) if n_dof else math.inf
+        dof = float(n_dof) if n_dof > 0 else math.inf
         if sigma == 0.0:   # identical replicates: a scatter below the instrument's resolution
             sigma = None
             source = ("unknown: the campaign's replicates are identical, their scatter below "

@@ -161,7 +161,8 @@ def apply_table(budget: Budget, mech: PlanarMechanism,
                 inputs, correlation = _put(inputs, correlation, item)
         else:
             u, dist = _spread(entry, where, 1.0)
-            value = _number(entry, "value", where) or 0.0
+            given = _number(entry, "value", where)
+            value = 0.0 if given is None else given   # no offset stated: 0 K
             alpha = _number(entry, "alpha", where)
             item = Input("temperature", "temperature", ",".join(temperature_targets(mech)),
                          value, u, "K", dist,

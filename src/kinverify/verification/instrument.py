@@ -88,7 +88,7 @@ class InstrumentAssessment:
                      "errors measured are mostly the device's")
         out = [head]
         if self.tolerance is not None and self.near_tolerance is not None:
-            if self.near_tolerance:
+            if self.near_tolerance > 0:
                 out.append(
                     f"for the verdict: {self.near_tolerance} of {self.observations} "
                     f"observations lie within {self.bias_bound:.3f} mm of the tolerance "

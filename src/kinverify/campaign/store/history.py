@@ -183,9 +183,10 @@ def device_history(engine: Engine, device: str, *, lam: float = 0.2, width: floa
             sigma = float(np.sqrt(np.sum(pooled**2) / max(len(pooled) - b, 1)) / math.sqrt(n))
         prev = centre
         for i, xi in enumerate(x if sigma is not None else [], start=1):
+            assert sigma is not None   # the loop runs only with limits
             prev = lam * float(xi) + (1 - lam) * prev
             spread = lam / (2 - lam) * (1 - (1 - lam) ** (2 * i))
-            half = width * float(sigma or 0.0) * math.sqrt(spread)
+            half = width * sigma * math.sqrt(spread)
             z.append(prev)
             lo.append(centre - half)
             hi.append(centre + half)

@@ -3,6 +3,8 @@ the EWMA's limits, by campaign."""
 
 from __future__ import annotations
 
+import math
+
 from matplotlib.figure import Figure
 
 from ...campaign.store.history import DeviceHistory
@@ -16,7 +18,8 @@ def ewma_figure(h: DeviceHistory) -> Figure:
     ax = fig.add_subplot()
     rows = h.charted
     k = list(range(1, len(rows) + 1))
-    ax.plot(k, [float(c.mean_error or 0.0) for c in rows], "o", color="0.55",
+    ax.plot(k, [math.nan if c.mean_error is None else float(c.mean_error) for c in rows], "o",
+            color="0.55",
             label="campaign mean error")
     if h.ewma and h.centre is not None:
         ax.plot(k, h.ewma, "-o", color="C0", ms=4, label=f"EWMA (lambda = {h.lam:g})")

@@ -105,7 +105,8 @@ def error_vectors_figure(a: Analysis, outline: NDArray[np.float64] | None = None
     d = m.errors
     span = np.ptp(m.nominal[:, [i, j]], axis=0).max() if len(m) > 1 else 1.0
     span = span if span > 0 else 1.0
-    biggest = float(np.hypot(d[:, i], d[:, j]).max()) or 1.0
+    biggest = float(np.hypot(d[:, i], d[:, j]).max())
+    biggest = biggest if biggest > 0 else 1.0   # no error at all: any scale draws nothing
     want = 0.25 * span / biggest  # the longest arrow a quarter of the points' span
     decade = 10 ** np.floor(np.log10(want))
     scale = float(max(k * decade for k in (1, 2, 5) if k * decade <= want))
