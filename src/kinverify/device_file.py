@@ -9,6 +9,7 @@ written by its own module (:mod:`kinverify.joint_cutter.device_file`,
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ from .joint_cutter import device_file as joint_cutter_file
 from .joint_cutter.geometry import DEFAULT_DEVICE_FILE
 from .mechanism import PlanarMechanism
 
-__all__ = ["KINDS", "device_file_text", "device_source_text", "load_mechanism",
+__all__ = ["KINDS", "device_file_text", "device_sha256", "device_source_text", "load_mechanism",
            "mechanism_from_document", "mechanism_from_text", "write_device_file"]
 
 #: Mechanism kinds a device file may name, and the module that reads and writes each.
@@ -119,6 +120,11 @@ def mechanism_from_text(text: str, source: str) -> PlanarMechanism:
         raise DeviceFileError(f"not a TOML file: {e}", key="", value=None,
                               source=source) from None
     return mechanism_from_document(doc, source)
+
+
+def device_sha256(text: str) -> str:
+    """The SHA-256 of a device file's text (UTF-8): how stores and reports name a device."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def device_source_text(path: str | Path | None) -> str:

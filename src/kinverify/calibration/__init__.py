@@ -19,11 +19,28 @@ particular mechanism.
 
 from __future__ import annotations
 
-from .fit import Calibration, ParameterEstimate, calibrate, instrument_sigma_of
-from .identifiability import Identifiability, analyse
-from .problem import Observations, Problem, observations
-from .validation import HoldOut, Validation
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .fit import Calibration, ParameterEstimate, calibrate, instrument_sigma_of
+    from .identifiability import Identifiability, analyse
+    from .problem import Observations, Problem, observations
+    from .validation import HoldOut, Validation
 
 __all__ = ["Calibration", "HoldOut", "Identifiability", "Observations", "ParameterEstimate",
            "Problem", "Validation", "analyse", "calibrate", "instrument_sigma_of",
            "observations"]
+
+_WHERE = {"Calibration": ".fit", "ParameterEstimate": ".fit", "calibrate": ".fit",
+          "instrument_sigma_of": ".fit", "Identifiability": ".identifiability",
+          "analyse": ".identifiability", "Observations": ".problem", "Problem": ".problem",
+          "observations": ".problem", "HoldOut": ".validation", "Validation": ".validation"}
+
+
+def __getattr__(name: str) -> Any:
+    """Import a part (and scipy.optimize with :mod:`.fit`) when it is first asked for: a
+    command that only reads a calibration's dates or hashes does not pay for the solver."""
+    if name in _WHERE:
+        return getattr(importlib.import_module(_WHERE[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

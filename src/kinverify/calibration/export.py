@@ -25,7 +25,7 @@ import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,7 +35,9 @@ from .._version import __version__
 from ..device_file import KINDS, device_file_text
 from ..errors import CalibrationRefusedError, InvalidInputError
 from ..mechanism import PlanarMechanism, display_unit
-from .fit import Calibration
+
+if TYPE_CHECKING:
+    from .fit import Calibration
 
 __all__ = ["Export", "calibration_date", "corrected_device", "export_calibration", "sha256_of"]
 

@@ -221,30 +221,32 @@ def _read_rows(rows: Iterator[tuple[int, list[str]]], layout: _Layout) -> _Parse
 _CHUNK = 65_536
 
 
-class _UnvouchedError(Exception):
-    """The columnar reader cannot vouch for a chunk: the reference reader is to judge it."""
+def _unvouched() -> ValueError:
+    """What the columnar reader raises where it cannot vouch for a chunk (any ValueError in it
+    means so): the reference reader is to judge it."""
+    return ValueError("left to the reference reader")
 
 
 def _floats(cells: Sequence[str], limit: float) -> NDArray[np.float64]:
-    """The cells as floats, each finite and within +-limit; _UnvouchedError when any cell is not
+    """The cells as floats, each finite and within +-limit; ValueError when any cell is not
     such a number as :func:`~kinverify.csvfile.number` reads (numpy's conversion reads what
     Python's ``float`` reads; ``_`` is refused before it)."""
     if "_" in "".join(cells):
-        raise _UnvouchedError
+        raise _unvouched()
     try:
         v = np.array(cells, dtype=np.float64)
     except ValueError:   # an empty cell, a text
-        raise _UnvouchedError from None
+        raise _unvouched() from None
     with np.errstate(invalid="ignore"):
         if not np.all(np.abs(v) <= limit):   # NaN compares False
-            raise _UnvouchedError
+            raise _unvouched()
     return v
 
 
 def _whole_numbers(cells: Sequence[str], positive: bool) -> NDArray[np.float64]:
     v = _floats(cells, MAX_INDEX)
     if np.any(v != np.trunc(v)) or (positive and np.any(v < 1)):
-        raise _UnvouchedError
+        raise _unvouched()
     return v
 
 
@@ -270,7 +272,7 @@ def _read_columns(rows: Iterator[tuple[int, list[str]]], layout: _Layout) -> _Pa
     try:
         while chunk := list(itertools.islice(rows, _CHUNK)):
             state.add(chunk, layout)
-    except _UnvouchedError:
+    except ValueError:   # the chunk is left to the reference reader
         return None
     return state.parsed()
 
@@ -290,7 +292,7 @@ class _ColumnarState:
         self.role_of: dict[str, str] = {}
 
     def add(self, chunk: list[tuple[int, list[str]]], layout: _Layout) -> None:
-        """Read a chunk of rows; _UnvouchedError when the reference reader is to judge it."""
+        """Read a chunk of rows; ValueError when the reference reader is to judge it."""
         col = layout.col
         lines = np.fromiter((lineno for lineno, _ in chunk), dtype=np.float64, count=len(chunk))
         cells = list(zip(*(c for _, c in chunk), strict=True))
@@ -300,18 +302,18 @@ class _ColumnarState:
 
         ids = column("point")
         if "" in ids:
-            raise _UnvouchedError
+            raise _unvouched()
         for r in set(column("role")) - self.role_of.keys():
             self.role_of[r] = _ROLE_ALIASES.get(r.lower(), r.lower())
             if self.role_of[r] not in ROLES:
-                raise _UnvouchedError
+                raise _unvouched()
         rep = _whole_numbers(column("replicate"), positive=True)
         nom = np.column_stack([_floats(column(f"nominal_{a}"), MAX_COORDINATE) for a in AXES])
         measured = [_measured(column(f"measured_{a}"), layout.unmeasured) for a in AXES]
         if layout.unmeasured:   # a row with some measured cells empty, not all, is refused
             blank = np.isnan(np.column_stack(measured))
             if np.any(blank.any(axis=1) != blank.all(axis=1)):
-                raise _UnvouchedError
+                raise _unvouched()
         run = (_whole_numbers(column("run_order"), positive=False) if "run_order" in col
                else np.zeros(len(ids)))
         commanded = [np.asarray(c.from_display(_optional(column(c.name), math.inf)),
@@ -334,18 +336,18 @@ class _ColumnarState:
         fresh = first[seen >= len(self.first_nominal)]   # codes are given in order of appearance
         self.first_nominal = np.concatenate([self.first_nominal, nom[fresh]])
         if np.any(np.abs(nom - self.first_nominal[codes]) > NOMINAL_DRIFT):
-            raise _UnvouchedError
+            raise _unvouched()
 
     def _check_frame(self, cells: tuple[str, ...], line: int) -> None:
         frames = set(cells)
         if len(frames) != 1:
-            raise _UnvouchedError
+            raise _unvouched()
         frame = frames.pop()
         frame = frame if frame != "" else "home"
         if self.frame0 is None:
             self.frame0 = (frame, line)
         elif frame != self.frame0[0]:
-            raise _UnvouchedError
+            raise _unvouched()
 
     def parsed(self) -> _Parsed | None:
         if self.frame0 is None:   # no rows: the reference reader words it

@@ -220,7 +220,7 @@ def _traceability(data: Path | None, gauge: Path | None, device_file: Path | Non
 
     from .._version import __version__
     from ..calibration.export import calibration_date, sha256_of
-    from ..campaign.store.ledger import device_sha256 as store_sha256
+    from ..device_file import device_sha256 as store_sha256
     from ..device_file import device_source_text
     from ..examples import COORDINATES_FILE, example_path
 

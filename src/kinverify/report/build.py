@@ -21,12 +21,11 @@ import dataclasses
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._io import atomic_write_bytes, atomic_write_text
-from ..calibration import Calibration
 from ..campaign.prediction import predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..mechanism import PlanarMechanism, PlanarWorkspace
@@ -39,6 +38,9 @@ from .document import first_observations, observations_table, results_document
 from .folder import report_folder
 from .html import render_html
 from .pdf import print_pdf, require_chromium
+
+if TYPE_CHECKING:
+    from ..calibration import Calibration
 
 __all__ = ["Report", "build_report"]
 
@@ -242,20 +244,20 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                       verdict_of(prediction.campaign, a, unc, acceptance).as_dict())
     doc["instrument"] = (None if gres is None else assess_instrument(
         gres, a.error, None if acceptance is None else acceptance.max_position_error).as_dict())
-    from .figures._save import figure_bytes
+    from .figures._save import encode_figures
 
+    step("figures")
     drawn = _figures(a, mech, ws) | _uncertainty_figures(unc, mech, ws, prediction.campaign)
     if calibration is not None:
         drawn |= _calibration_figures(calibration)
     doc["figures"] = {k: f"figures/{k}.png" for k in drawn}
+    encoded = encode_figures({name: fig for name, (_, fig) in drawn.items()})
     with report_folder(out) as work:
         images = {}
-        for name, (caption, fig) in drawn.items():
-            step(f"figure {name}")
-            png = figure_bytes(fig, "png")
-            fig.set_layout_engine("none")   # the layout the PNG found serves the SVG: once
+        for name, (caption, _) in drawn.items():
+            png, svg = encoded[name]
             atomic_write_bytes(work / "figures" / f"{name}.png", png)
-            atomic_write_bytes(work / "figures" / f"{name}.svg", figure_bytes(fig, "svg"))
+            atomic_write_bytes(work / "figures" / f"{name}.svg", svg)
             images[name] = {"caption": caption, "src": "data:image/png;base64,"
                             + base64.b64encode(png).decode("ascii")}
         step("report")

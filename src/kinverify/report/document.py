@@ -6,19 +6,21 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .._version import __version__
-from ..calibration import Calibration
 from ..campaign.prediction import Prediction
 from ..campaign.records import MeasurementSet
 from ..mechanism import Coordinate, PlanarMechanism, PlanarWorkspace, display_unit
 from ..uncertainty.campaign import CampaignUncertainty
 from ..verification.analysis import Analysis
 from ..verification.stats.gauge import GaugeResult
+
+if TYPE_CHECKING:
+    from ..calibration import Calibration
 
 __all__ = ["analysis_document", "calibration_document", "commands_document",
            "first_observations", "observations_table", "results_document"]

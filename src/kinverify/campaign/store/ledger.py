@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import hashlib
 import json
 import math
 from collections.abc import Sequence
@@ -25,6 +24,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import aliased
 
 from ..._version import __version__
+from ...device_file import device_sha256
 from ...errors import StoreError
 from ..records import MeasurementSet, Plan
 from .schema import campaigns, device_versions, instruments, observations, operators, planned
@@ -39,11 +39,6 @@ Array = NDArray[np.float64]
 def utc_now() -> str:
     """Now, UTC, ISO 8601 with microseconds."""
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="microseconds")
-
-
-def device_sha256(text: str) -> str:
-    """The SHA-256 of a device file's text (UTF-8)."""
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 @dataclasses.dataclass(frozen=True)
