@@ -24,6 +24,7 @@ coordinate.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -34,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism
+from ..streaming import Moments
 from .budget import Budget
 from .gum import COVERAGE, GumResult
 from .model import Plan, evaluate
@@ -166,6 +168,12 @@ class MonteCarloResult:
                 "interval": self.interval.tolist()}
 
 
+def _column_interval(values: Array) -> Array:
+    """[low, high] of the probabilistically symmetric coverage interval of one coordinate."""
+    lo, hi = (1.0 - COVERAGE) / 2.0, (1.0 + COVERAGE) / 2.0
+    return np.asarray(np.quantile(values, [lo, hi]))
+
+
 def _interval(values: Array) -> Array:
     lo, hi = (1.0 - COVERAGE) / 2.0, (1.0 + COVERAGE) / 2.0
     return np.asarray(np.quantile(values, [lo, hi], axis=0).T)   # (2, 2): per coordinate
@@ -223,15 +231,20 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
     tolerance = math.inf
 
     def run(children: list[np.random.SeedSequence], sizes: list[int]
-            ) -> tuple[Array, NDArray[np.bool_]]:
+            ) -> tuple[Array, NDArray[np.bool_], list[Moments]]:
         rows = np.empty((len(budget), sum(sizes)))
         start = 0
         for child, size in zip(children, sizes, strict=True):
             sampler.fill(np.random.default_rng(child), rows[:, start:start + size])
             start += size
-        return evaluate(plan, rows.T)
+        y, ok = evaluate(plan, rows.T)
+        # each block's moments, on the worker's core; merged in the stream's order, they give
+        # the same bits whatever the batch size
+        bounds = np.cumsum([0, *sizes])
+        return y, ok, [Moments.of(y[a:b][ok[a:b]]) for a, b in itertools.pairwise(bounds)]
 
     n_workers = max(1, min(workers, os.cpu_count() or 1))
+    moments = Moments(0, np.zeros(2), np.zeros((2, 2)))
     with ThreadPoolExecutor(max_workers=n_workers) as pool:
         while planned < target and not stopped:
             jobs = []
@@ -244,17 +257,20 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
                     break
                 jobs.append((sizes, pool.submit(run, sequence.spawn(len(sizes)), sizes)))
             for sizes, job in jobs:
-                y, ok = job.result()
+                y, ok, block_moments = job.result()
                 if trials is not None:  # fixed: no per-block statistics
                     blocks.append(y)
                     valid_blocks.append(ok)
+                    for bm in block_moments:
+                        moments = moments.merge(bm)
                     continue
                 start = 0
-                for size in sizes:
+                for size, bm in zip(sizes, block_moments, strict=True):
                     yb, okb = y[start:start + size], ok[start:start + size]
                     start += size
                     blocks.append(yb)
                     valid_blocks.append(okb)
+                    moments = moments.merge(bm)
                     good = yb[okb]
                     if len(good) < 10:
                         raise InvalidInputError("the draws put the posture out of reach in "
@@ -269,22 +285,23 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
                             break
                 if stopped:
                     break
-    values = np.vstack(blocks) if len(blocks) > 1 else blocks[0]
-    ok_all = np.concatenate(valid_blocks)
-    good = values if ok_all.all() else values[ok_all]
-    if len(good) < 2:
-        raise InvalidInputError("the draws put the posture out of reach in every trial: no "
-                                "Monte Carlo result", name="budget")
-    mean = good.mean(axis=0)
-    centred = good - mean
-    cov = centred.T @ centred / (len(good) - 1)
+        values = np.vstack(blocks) if len(blocks) > 1 else blocks[0]
+        ok_all = np.concatenate(valid_blocks)
+        good = values if ok_all.all() else values[ok_all]
+        if len(good) < 2:
+            raise InvalidInputError("the draws put the posture out of reach in every trial: "
+                                    "no Monte Carlo result", name="budget")
+        # the interval: each coordinate's order statistics, side by side on the workers
+        interval = np.array(list(pool.map(_column_interval, (good[:, 0], good[:, 1]))))
+    mean = moments.mean
+    cov = moments.covariance
     std = np.sqrt(np.diag(cov))
     delta = max(numerical_tolerance(float(s), ndig) for s in std)
     if trials is not None:
         tolerance = delta
     return MonteCarloResult(trials=len(values), invalid=int((~ok_all).sum()),
                             adaptive=trials is None, ndig=ndig, tolerance=float(tolerance),
-                            mean=mean, std=std, covariance=cov, interval=_interval(good),
+                            mean=mean, std=std, covariance=cov, interval=interval,
                             seed=seed, converged=trials is not None or stopped,
                             values=values if keep else None)
 
