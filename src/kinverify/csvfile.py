@@ -83,8 +83,8 @@ def iter_table(path: Path) -> tuple[list[str], Iterator[tuple[int, list[str]]], 
         for lineno, line in numbered:
             # a line without quotes, NUL or an overlong field is split as csv would split it
             plain = '"' not in line and "\x00" not in line and len(line) <= _FIELD_LIMIT
-            cells = [c.strip() for c in (line.split(",") if plain
-                                         else _cells(line, source, lineno))]
+            cells = list(map(str.strip, line.split(",") if plain
+                             else _cells(line, source, lineno)))
             if len(cells) != len(header):
                 raise DatasetError(f"{len(cells)} cells, the header has {len(header)}",
                                    path=source, line=lineno)

@@ -119,7 +119,8 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
     has_order = "run_order" in col
     reps = table[:, 0].astype(np.int64)
     lines = table[:, 1].astype(np.int64)
-    _refuse_duplicates(points, reps, lines, src)
+    grouping = Grouping.of(points)
+    _refuse_duplicates(grouping.code, points, reps, lines, src)
     order = table[:, 2].astype(np.int64) if has_order else None
     if order is not None:
         ranked = np.argsort(order, kind="stable")
@@ -128,13 +129,15 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
             k = int(ranked[same[0]])
             raise DatasetError(f"run_order {order[k]} appears more than once", path=src,
                                line=int(lines[k]), column="run_order")
-    return MeasurementSet(
+    m = MeasurementSet(
         point=tuple(points), role=tuple(roles), replicate=reps,
         nominal=np.ascontiguousarray(table[:, 3:6]),
         measured=np.ascontiguousarray(table[:, 6:9]), run_order=order,
         inputs=np.ascontiguousarray(table[:, 9:]) if has_inputs else None,
         input_names=tuple(c.name for c in wanted) if has_inputs else (), frame=frame0[0],
         description=tuple(desc), source=src, lines=tuple(lines.tolist()), notes=tuple(notes))
+    m.__dict__["grouping"] = grouping   # the cached property, grouped once already
+    return m
 
 
 @dataclasses.dataclass(frozen=True)
@@ -320,18 +323,24 @@ class _ColumnarState:
                                 dtype=np.float64) for c in layout.inputs]
         self._check_nominal(ids, nom)
         self._check_frame(column("frame") if "frame" in col else ("",), int(lines[0]))
-        shared = self.shared
-        self.points.extend([shared.setdefault(p, p) for p in ids])
-        self.roles.extend([shared.setdefault(self.role_of[r], self.role_of[r])
-                           for r in column("role")])
-        self.desc.extend([shared.setdefault(t, t) for t in column("description")]
-                         if "description" in col else [""] * len(ids))
+        shared = self.shared   # one string object per distinct text (a C-level map per column)
+        self.points.extend(map(shared.setdefault, ids, ids))
+        role = {r: shared.setdefault(v, v) for r, v in self.role_of.items()}
+        self.roles.extend(map(role.__getitem__, column("role")))
+        if "description" in col:
+            texts = column("description")
+            self.desc.extend(map(shared.setdefault, texts, texts))
+        else:
+            self.desc.extend([""] * len(ids))
         self.tables.append(np.column_stack([rep, lines, run, nom, *measured, *commanded]))
 
     def _check_nominal(self, ids: tuple[str, ...], nom: NDArray[np.float64]) -> None:
         """Every row of a point has the nominal of its first row (within NOMINAL_DRIFT)."""
-        codes = np.fromiter((self.code_of.setdefault(p, len(self.code_of)) for p in ids),
-                            dtype=np.intp, count=len(ids))
+        code_of = self.code_of
+        for p in dict.fromkeys(ids):          # each distinct id once, in order of appearance
+            if p not in code_of:
+                code_of[p] = len(code_of)
+        codes = np.fromiter(map(code_of.__getitem__, ids), dtype=np.intp, count=len(ids))
         seen, first = np.unique(codes, return_index=True)
         fresh = first[seen >= len(self.first_nominal)]   # codes are given in order of appearance
         self.first_nominal = np.concatenate([self.first_nominal, nom[fresh]])
@@ -372,10 +381,10 @@ class _Columns:
         return self._data[:self._n]
 
 
-def _refuse_duplicates(points: list[str], reps: NDArray[np.int64], lines: NDArray[np.int64],
-                       src: str) -> None:
-    """Refuse a (point, replicate) given twice, naming both lines (sorted once: n log n)."""
-    code = Grouping.of(points).code
+def _refuse_duplicates(code: NDArray[np.intp], points: list[str], reps: NDArray[np.int64],
+                       lines: NDArray[np.int64], src: str) -> None:
+    """Refuse a (point, replicate) given twice, naming both lines (sorted once: n log n);
+    ``code``: each observation's point as a number (its Grouping's)."""
     by = np.lexsort((lines, reps, code))
     same = (code[by][1:] == code[by][:-1]) & (reps[by][1:] == reps[by][:-1])
     if same.any():

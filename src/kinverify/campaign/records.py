@@ -58,8 +58,10 @@ class Grouping:
     def of(cls, keys: Sequence[str]) -> Grouping:
         """Group observations by their keys (one pass to code them, one integer sort)."""
         code_of: dict[str, int] = {}   # key -> its code, in order of first appearance
-        code = np.fromiter((code_of.setdefault(str(k), len(code_of)) for k in keys),
-                           dtype=np.intp, count=len(keys))
+        for k in dict.fromkeys(keys):  # each distinct key once
+            code_of.setdefault(str(k), len(code_of))
+        code = np.fromiter(map(code_of.__getitem__, map(str, keys)), dtype=np.intp,
+                           count=len(keys))
         order = np.argsort(code, kind="stable").astype(np.intp)
         bounds = np.searchsorted(code[order], np.arange(len(code_of) + 1)).astype(np.intp)
         return cls(tuple(code_of), code, order, bounds)
