@@ -222,3 +222,18 @@ def test_iso9283_in_one_pass_equals_it_point_by_point():
         assert s.rp == pytest.approx(dist.mean() + 3 * s_l, rel=1e-12)
         assert s.spread_xyz == pytest.approx(tuple(axes), rel=1e-12)
         assert s.barycentre == pytest.approx(tuple(bary), rel=1e-12)
+
+
+def test_derived_properties_are_computed_once():
+    """Issue 15: a property a loop reads per observation must not rebuild its array each time."""
+    from kinverify.campaign.files import load_gauge_study
+    from kinverify.examples import example_path
+
+    m = load_measurements(example_path("paper_coordinate_measurements.csv"))
+    for name in ("grouping", "errors", "order"):
+        assert getattr(m, name) is getattr(m, name), name
+    assert m.grouping.counts is m.grouping.counts
+    np.testing.assert_array_equal(m.order, np.arange(1, len(m) + 1))   # no run_order column
+    study = load_gauge_study(example_path("paper_gauge_study.csv"))
+    assert study.deviations is study.deviations
+    np.testing.assert_array_equal(study.deviations, study.measured - study.actual)

@@ -66,9 +66,9 @@ class Grouping:
         bounds = np.searchsorted(code[order], np.arange(len(code_of) + 1)).astype(np.intp)
         return cls(tuple(code_of), code, order, bounds)
 
-    @property
+    @functools.cached_property
     def counts(self) -> NDArray[np.intp]:
-        """Observations per group, shape (k,)."""
+        """Observations per group, shape (k,) (computed once)."""
         return np.diff(self.bounds)
 
     def sums(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -144,8 +144,8 @@ class MeasurementSet:
 
     @property
     def points(self) -> list[str]:
-        """Distinct point ids in order of first appearance."""
-        return list(self._groups)
+        """Distinct point ids in order of first appearance (a new list of the grouping's)."""
+        return list(self.grouping.names)
 
     def indices(self, point: str) -> NDArray[np.intp]:
         """Observation indices of one point (empty for a point the campaign lacks)."""
@@ -228,9 +228,9 @@ class GaugeStudy:
     measured: NDArray[np.float64]
     source: str = "<memory>"
 
-    @property
+    @functools.cached_property
     def deviations(self) -> NDArray[np.float64]:
-        """measured - actual, shape (n, k), mm."""
+        """measured - actual, shape (n, k), mm (computed once)."""
         return self.measured - self.actual
 
 
