@@ -155,7 +155,7 @@ def test_environment_chooses_and_is_checked(tmp_path):
     assert _python(code, {"KINVERIFY_BACKEND": "NumPy", "KINVERIFY_THREADS": "3"}
                    ).stdout.split() == ["numpy", "3"]
     bad = _python(code, {"KINVERIFY_THREADS": "many"})
-    assert "KINVERIFY_THREADS must be a whole number, got 'many'" in bad.stderr
+    assert "KINVERIFY_THREADS must be a whole number from 1 to 1024, got 'many'" in bad.stderr
 
 
 def test_small_batches_never_import_numba():
@@ -201,3 +201,17 @@ def test_one_parameter_vector_per_point_compiled_matches_numpy(restore_backend):
         reference, compiled = _both(mechanism.inverse, points, params)
         _assert_agree(reference[:1], compiled[:1], atol=1e-6)
         np.testing.assert_array_equal(reference[1], compiled[1])
+
+
+def test_use_overrides_a_bad_environment(monkeypatch, restore_backend):
+    monkeypatch.setenv("KINVERIFY_BACKEND", "cuda")
+    monkeypatch.setenv("KINVERIFY_THREADS", "1_000")
+    monkeypatch.setattr(backend, "_settings", None)
+    with pytest.raises(InvalidInputError, match=r"KINVERIFY_BACKEND must be one of .*'cuda'"):
+        backend.settings()
+    assert backend.use("numpy", threads=2) == backend.Settings("numpy", 2)
+    assert backend.settings() == backend.Settings("numpy", 2)
+    monkeypatch.setenv("KINVERIFY_BACKEND", "auto")
+    monkeypatch.setattr(backend, "_settings", None)
+    with pytest.raises(InvalidInputError, match="THREADS must be a whole number from 1 to 1024"):
+        backend.settings()   # '1_000': ASCII digits only, as every number kinverify reads

@@ -237,3 +237,24 @@ def test_derived_properties_are_computed_once():
     study = load_gauge_study(example_path("paper_gauge_study.csv"))
     assert study.deviations is study.deviations
     np.testing.assert_array_equal(study.deviations, study.measured - study.actual)
+
+
+@pytest.mark.parametrize("cell", ["inf", "-inf", "Infinity", "1e999"])
+def test_an_infinite_commanded_input_is_refused_by_both_readers(tmp_path, cell):
+    path = tmp_path / "c.csv"
+    path.write_text("point,role,replicate,nominal_x,nominal_y,nominal_z,measured_x,measured_y,"
+                    "measured_z,e1,e2\nA,corner,1,1,0,2,1.1,0,2,100,200\n"
+                    f"A,corner,2,1,0,2,1.2,0,2,{cell},200\n")
+    assert _fast(path) is None
+    with pytest.raises(DatasetError, match=r"line 3, column e1: .* is not a finite number"):
+        load_measurements(path)
+
+
+def test_a_repeated_run_order_names_the_repeat_and_the_line_it_repeats(tmp_path):
+    path = tmp_path / "c.csv"
+    path.write_text("point,role,replicate,nominal_x,nominal_y,nominal_z,measured_x,measured_y,"
+                    "measured_z,run_order\nA,corner,1,1,0,2,1.1,0,2,1\n"
+                    "A,corner,2,1,0,2,1.2,0,2,2\nA,corner,3,1,0,2,1.2,0,2,1\n")
+    with pytest.raises(DatasetError, match=r"line 4, column run_order: run_order 1 appears "
+                                           r"more than once \(also on line 2\)"):
+        load_measurements(path)

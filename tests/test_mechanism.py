@@ -346,3 +346,11 @@ def test_tolerances_given_with_another_nominal_value_are_refused():
     jc = kv.load_mechanism()
     moved = jc.replace(geometry=GEOMETRY.replace(R=151.0))  # tolerances follow, values change
     assert moved.parameters["R"].nominal == 151.0 and moved.parameters["R"].tolerance == 0.1
+
+
+@pytest.mark.parametrize("bad", ["x", [1.0], 1 + 0j, 10**400, True, None])
+def test_single_point_path_refuses_what_is_not_one_number(mech, bad):
+    with pytest.raises(kv.InvalidInputError):
+        mech.forward_one(bad, 0.0)
+    with pytest.raises(kv.InvalidInputError):
+        mech.inverse_one(0.0, bad)

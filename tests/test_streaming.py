@@ -122,3 +122,55 @@ def test_reach_map_on_dask_and_its_area(device, request):
     inside = local.reached > 0
     assert np.all(local.condition_min[inside] <= local.condition_max[inside])
     assert np.isnan(local.condition_min[~inside]).all()
+
+
+@pytest.mark.parametrize(("call", "message"), [
+    (lambda: run_blocks(lambda b: np.zeros(2), 0, 2), "n_blocks must be a whole number"),
+    (lambda: run_blocks(lambda b: np.zeros(2), 2.5, 2), "n_blocks must be a whole number"),
+    (lambda: run_blocks(lambda b: np.zeros(3), 2, 2), r"block 0 gave a partial of shape \(3,\)"),
+    (lambda: run_blocks(lambda b: np.zeros(2), 2, 2, workers=0), "workers must be"),
+    (lambda: run_blocks(lambda b: np.zeros(2), 2, 2, dask="yes"), "dask must be True or"),
+    (lambda: fold_blocks(lambda b: np.zeros(2), 2, 2, 3), "sums must be a whole number"),
+    (lambda: exact_quantiles(lambda b: np.zeros((3, 1)), 1, [1.5]), r"lie in \[0, 1\]"),
+    (lambda: exact_quantiles(lambda b: np.zeros((3, 1)), 1, [float("nan")]), r"lie in \[0, 1\]"),
+    (lambda: exact_quantiles(lambda b: np.zeros((3, 1)), 1, ["a"]), "must be numbers"),
+    (lambda: exact_quantiles(lambda b: np.array([[np.nan]]), 1, [0.5]), "NaN or infinite"),
+    (lambda: exact_quantiles(lambda b: np.zeros(3), 1, [0.5]), r"of shape \(m, d\)"),
+])
+def test_streaming_refuses_what_it_cannot_fold(call, message):
+    with pytest.raises(InvalidInputError, match=message):
+        call()
+
+
+def test_an_interrupted_run_stops_at_the_blocks_in_flight():
+    """Ctrl-C (here: an error in block 3) cancels the blocks not yet started."""
+    started = []
+
+    def block(b: int) -> np.ndarray:
+        started.append(b)
+        if b == 3:
+            raise KeyboardInterrupt
+        return np.zeros(1)
+
+    with pytest.raises(KeyboardInterrupt):
+        run_blocks(block, 10_000, 1, workers=2)
+    assert len(started) < 20   # at most two blocks per thread were in flight
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"box": ((0, 0), (5e-324, 5e-324))}, "at least 0.001 mm wide"),
+    ({"box": ((0, 0), (float("inf"), 1))}, "must be finite"),
+    ({"box": "abc"}, r"box must be \(\(lo_1, lo_2\)"),
+    ({"workers": None}, "workers must be"),
+    ({"seed": 2**63}, "seed must be a whole number"),
+])
+def test_reach_map_refuses_bad_arguments(kwargs, message):
+    with pytest.raises(InvalidInputError, match=message):
+        reach_map(kv.load_mechanism(None), samples=1000, bins=4, **kwargs)
+
+
+def test_streamed_monte_carlo_refuses_a_bad_posture(cutter):
+    mech, budget, _ = cutter
+    for q in ((np.nan, 5413.0), (10**400, 1.0), [[1.0, 2.0], [3.0, 4.0]]):
+        with pytest.raises(InvalidInputError):
+            monte_carlo_streamed(mech, budget, q, trials=10_000)

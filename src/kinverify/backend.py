@@ -24,6 +24,7 @@ import dataclasses
 import importlib
 import itertools
 import os
+import re
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -68,12 +69,12 @@ def _checked(backend: object, threads: object, names: tuple[str, str]) -> Settin
     if backend not in BACKENDS:
         raise InvalidInputError(f"{names[0]} must be one of {', '.join(BACKENDS)}, got "
                                 f"{backend!r}", name="backend")
-    if isinstance(threads, str):
-        try:
-            threads = int(threads)
-        except ValueError:
-            raise InvalidInputError(f"{names[1]} must be a whole number, got {threads!r}",
-                                    name="threads") from None
+    if isinstance(threads, str):   # from the environment: ASCII digits only
+        if not re.fullmatch(r"\+?[0-9]{1,5}", threads):
+            shown = threads if len(threads) <= 20 else threads[:20] + "..."
+            raise InvalidInputError(f"{names[1]} must be a whole number from 1 to "
+                                    f"{_MAX_THREADS}, got {shown!r}", name="threads")
+        threads = int(threads)
     if isinstance(threads, bool) or not isinstance(threads, int) or not \
             1 <= threads <= _MAX_THREADS:
         raise InvalidInputError(f"{names[1]} must be a whole number from 1 to {_MAX_THREADS}, "
@@ -96,7 +97,12 @@ def settings() -> Settings:
     """
     global _settings
     if _settings is None:
-        _settings = _checked(os.environ.get("KINVERIFY_BACKEND", "auto").strip().lower(),
+        given = os.environ.get("KINVERIFY_BACKEND", "auto")
+        if given.strip().lower() not in BACKENDS:   # said as it was set
+            shown = given if len(given) <= 20 else given[:20] + "..."
+            raise InvalidInputError("the environment variable KINVERIFY_BACKEND must be one of "
+                                    f"{', '.join(BACKENDS)}, got {shown!r}", name="backend")
+        _settings = _checked(given.strip().lower(),
                              os.environ.get("KINVERIFY_THREADS", str(_cores())).strip(),
                              ("the environment variable KINVERIFY_BACKEND",
                               "the environment variable KINVERIFY_THREADS"))
@@ -104,7 +110,8 @@ def settings() -> Settings:
 
 
 def use(backend: Backend = "auto", *, threads: int | None = None) -> Settings:
-    """Choose the backend for the rest of this process; returns the settings before the call.
+    """Choose the backend for the rest of this process (whatever the environment says);
+    returns the new settings.
 
     Parameters
     ----------
@@ -120,13 +127,12 @@ def use(backend: Backend = "auto", *, threads: int | None = None) -> Settings:
         An unknown backend or a thread count out of range.
     """
     global _settings, _pool
-    before = settings()
-    _settings = _checked(backend, _cores() if threads is None else threads,
-                         ("backend", "threads"))
-    if _pool is not None and _settings.threads != before.threads:
+    chosen = _checked(backend, _cores() if threads is None else threads, ("backend", "threads"))
+    if _pool is not None and (_settings is None or chosen.threads != _settings.threads):
         _pool.shutdown()
         _pool = None
-    return before
+    _settings = chosen
+    return chosen
 
 
 def cache_folder() -> Path:

@@ -54,6 +54,7 @@ __all__ = [
     "Polyline",
     "as_inputs",
     "as_points",
+    "one_posture",
 ]
 
 Array = NDArray[np.float64]
@@ -369,6 +370,22 @@ class Mechanism(Protocol):
         ...
 
 
+def one_posture(method: str, **values: object) -> Array:
+    """Two real numbers as a float array (2,); InvalidInputError for anything else (a bool, a
+    text, a list, a complex number, an integer beyond the float range)."""
+    out = []
+    for name, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            raise InvalidInputError(f"{name} must be one number ({method} is the single-point "
+                                    f"path; forward and inverse take arrays), got {v!r}",
+                                    name=name)
+        try:
+            out.append(float(v))
+        except OverflowError:
+            raise InvalidInputError(f"{name} is beyond the range of a float", name=name) from None
+    return np.array(out)
+
+
 def as_inputs(q: ArrayLike, n: int, names: Sequence[str] = ()) -> Array:
     """Commanded inputs as a float array (..., n), checked for shape only.
 
@@ -396,7 +413,7 @@ def _last_axis(value: ArrayLike, n: int, what: str, names: Sequence[str]) -> Arr
         if np.iscomplexobj(value):
             raise InvalidInputError(f"{what} must be real numbers, got complex ones", name=what)
         a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):   # text, None, ragged nested lists
+    except (TypeError, ValueError, OverflowError):   # text, None, ragged lists, 10**400
         shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:60] + "..."
         raise InvalidInputError(f"{what} must be numeric, of one shape, got {shown}",
                                 name=what) from None
@@ -754,13 +771,13 @@ class PlanarMechanism(abc.ABC):
         A mechanism may answer faster than a batch of one (the joint cutter does, in about
         half a microsecond); this default goes through :meth:`checked_forward`.
         """
-        u, v = self.checked_forward(np.array([q1, q2], dtype=np.float64))
+        u, v = self.checked_forward(one_posture("forward_one", q1=q1, q2=q2))
         return float(u), float(v)
 
     def inverse_one(self, u: float, v: float) -> tuple[float, float]:
         """The inputs (two floats) that place the point at (u, v), mm in the device frame, with
         the nominal parameters: the single-point path, raising as :meth:`checked_inverse`."""
-        q1, q2 = self.checked_inverse(np.array([u, v], dtype=np.float64))
+        q1, q2 = self.checked_inverse(one_posture("inverse_one", u=u, v=v))
         return float(q1), float(q2)
 
     @abc.abstractmethod

@@ -19,9 +19,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._linalg import condition_number
+from .csvfile import MAX_COORDINATE
 from .errors import InvalidInputError
 from .mechanism import PlanarMechanism
-from .streaming import fold_blocks
+from .streaming import MAX_WORKERS, fold_blocks, whole_number
 
 __all__ = ["MAX_SAMPLES", "ReachMap", "reach_map"]
 
@@ -29,6 +30,8 @@ Array = NDArray[np.float64]
 
 #: At most this many samples (10^12).
 MAX_SAMPLES = 10**12
+#: The box's smallest side, mm (a micrometre).
+MIN_SIDE = 1e-3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,19 +96,25 @@ def reach_map(mech: PlanarMechanism, *, samples: int, bins: int = 200, seed: int
     InvalidInputError
         A count out of range, or an empty box.
     """
-    for name, value, lo, hi in (("samples", samples, 1, MAX_SAMPLES), ("bins", bins, 2, 2000),
-                                ("block", block, 1, 10**8), ("seed", seed, 0, 2**63)):
-        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-            raise InvalidInputError(f"{name} must be a whole number from {lo:,} to {hi:,}, got "
-                                    f"{value!r}", name=name)
+    samples = whole_number("samples", samples, 1, MAX_SAMPLES)
+    bins = whole_number("bins", bins, 2, 2000)
+    block = whole_number("block", block, 1000, 10**8)   # a block's samples are its memory
+    seed = whole_number("seed", seed, 0, 2**63 - 1)
+    workers = whole_number("workers", workers, 1, MAX_WORKERS)
     if box is None:
         (a0, b0), (a1, b1) = mech.workspace().bbox
         pad = 0.05 * max(a1 - a0, b1 - b0)
         box = ((a0 - pad, b0 - pad), (a1 + pad, b1 + pad))
-    (a0, b0), (a1, b1) = box
-    if not (a1 > a0 and b1 > b0):
-        raise InvalidInputError(f"the box must have a positive width and height, got {box}",
-                                name="box")
+    try:
+        corners = np.array(box, dtype=np.float64).reshape(2, 2)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"box must be ((lo_1, lo_2), (hi_1, hi_2)) in mm, got {box!r}",
+                                name="box") from None
+    (a0, b0), (a1, b1) = corners.tolist()
+    if not (np.isfinite(corners).all() and np.abs(corners).max() <= MAX_COORDINATE
+            and a1 - a0 >= MIN_SIDE and b1 - b0 >= MIN_SIDE):
+        raise InvalidInputError(f"the box must be finite, within +-{MAX_COORDINATE:g} mm, at "
+                                f"least {MIN_SIDE:g} mm wide and high, got {box!r}", name="box")
     n_blocks = -(-samples // block)
     cells = bins * bins
 

@@ -24,11 +24,12 @@ optional extra (``pip install kinverify[dask]``).
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import os
-from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -36,14 +37,72 @@ from numpy.typing import NDArray
 
 from .errors import InvalidInputError
 
-__all__ = ["QUANTILE_BINS", "Moments", "bin_of", "exact_quantiles", "fold_blocks",
-           "histogram_partial", "run_blocks"]
+__all__ = ["MAX_BLOCKS", "MAX_WORKERS", "QUANTILE_BINS", "Moments", "bin_of",
+           "exact_quantiles", "fold_blocks", "histogram_partial", "run_blocks", "whole_number"]
 
 Array = NDArray[np.float64]
 Block = Callable[[int], Array]
 
 #: Bins of the histogram that brackets the wanted ranks (the second pass).
 QUANTILE_BINS = 65_536
+
+
+def whole_number(name: str, value: object, lo: int, hi: int) -> int:
+    """``value`` as an int in [lo, hi], or InvalidInputError naming it and the range."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not \
+            lo <= int(value) <= hi:
+        raise InvalidInputError(f"{name} must be a whole number from {lo:,} to {hi:,}, got "
+                                f"{value!r}", name=name)
+    return int(value)
+
+
+def _flag(name: str, value: object) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidInputError(f"{name} must be True or False, got {value!r}", name=name)
+    return bool(value)
+
+
+#: At most this many blocks (and this many threads).
+MAX_BLOCKS = 10**9
+MAX_WORKERS = 1024
+
+
+def _partial(block: Block, b: int, width: int) -> Array:
+    """Block b's partial as a float vector of ``width``, or InvalidInputError saying how not."""
+    part = np.asarray(block(b), dtype=np.float64)
+    if part.shape != (width,):
+        raise InvalidInputError(f"block {b} gave a partial of shape {part.shape}, not "
+                                f"({width},)", name="block")
+    return part
+
+
+def _in_order(block: Block, n_blocks: int, width: int, workers: int) -> Iterator[Array]:
+    """Each block's partial in block order, evaluated on ``workers`` threads with at most two
+    blocks per thread in flight (the memory of a few blocks, whatever their number); an
+    interruption (Ctrl-C) or an error cancels the blocks not yet started."""
+    threads = max(1, min(workers, os.cpu_count() or 1))
+    if threads == 1:
+        for b in range(n_blocks):
+            yield _partial(block, b, width)
+        return
+    pool = ThreadPoolExecutor(max_workers=threads)
+    pending: collections.deque[Future[Array]] = collections.deque()
+    try:
+        for b in range(n_blocks):
+            pending.append(pool.submit(_partial, block, b, width))
+            if len(pending) >= 2 * threads:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _checked(n_blocks: int, width: int, workers: int, dask: bool) -> tuple[int, int, int, bool]:
+    return (whole_number("n_blocks", n_blocks, 1, MAX_BLOCKS),
+            whole_number("width", width, 1, 2**31), whole_number("workers", workers, 1,
+                                                                  MAX_WORKERS),
+            _flag("dask", dask))
 
 
 def run_blocks(block: Block, n_blocks: int, width: int, *, workers: int = 1,
@@ -55,8 +114,10 @@ def run_blocks(block: Block, n_blocks: int, width: int, *, workers: int = 1,
     block : callable
         ``block(b)`` -> the partial of block b, a float vector of ``width`` entries.
     n_blocks, width : int
+        At least 1 each.
     workers : int
-        Threads in process (at most the machine's cores); ignored with ``dask``.
+        Threads in process (1 to 1024; at most the machine's cores are used); ignored with
+        ``dask``.
     dask : bool
         Offer the blocks to Dask: one chunk of a ``dask.array`` per block (``map_blocks``),
         computed by Dask's configured scheduler.
@@ -64,24 +125,15 @@ def run_blocks(block: Block, n_blocks: int, width: int, *, workers: int = 1,
     Raises
     ------
     InvalidInputError
-        ``dask`` without Dask installed.
+        A count out of range, a partial of another width, or ``dask`` without Dask installed.
     """
+    n_blocks, width, workers, dask = _checked(n_blocks, width, workers, dask)
     if dask:
-        da = _dask_array()
-
-        def chunk(index: NDArray[np.int64]) -> Array:
-            return np.asarray(block(int(index[0])), dtype=np.float64).reshape(1, width)
-
-        blocks = da.arange(n_blocks, chunks=1, dtype=np.int64)
-        return np.asarray(da.map_blocks(chunk, blocks, new_axis=1, chunks=(1, width),
-                                        dtype=np.float64).compute())
-    threads = max(1, min(workers, os.cpu_count() or 1))
-    if threads == 1:
-        return np.array([block(b) for b in range(n_blocks)], dtype=np.float64).reshape(
-            n_blocks, width)
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        return np.array(list(pool.map(block, range(n_blocks))), dtype=np.float64).reshape(
-            n_blocks, width)
+        return np.asarray(_dask_parts(block, n_blocks, width).compute())
+    out = np.empty((n_blocks, width))
+    for b, part in enumerate(_in_order(block, n_blocks, width, workers)):
+        out[b] = part
+    return out
 
 
 def fold_blocks(block: Block, n_blocks: int, width: int, sums: int, *, workers: int = 1,
@@ -89,31 +141,38 @@ def fold_blocks(block: Block, n_blocks: int, width: int, sums: int, *, workers: 
     """The blocks' partials folded into one (width,): the first ``sums`` entries summed (exact,
     in any order, while they are whole numbers below 2^53: counts), the rest the largest of
     each (a minimum is folded as the largest of its negatives). Nothing order-dependent is
-    folded, so a Dask reduction gives the in-process bits; only one partial per thread is
-    held at a time in process.
+    folded, so a Dask reduction gives the in-process bits; in process only a few partials
+    are held at a time.
 
     Raises
     ------
     InvalidInputError
+        A count out of range (``sums`` 0 to ``width``), a partial of another width, or
         ``dask`` without Dask installed.
     """
+    n_blocks, width, workers, dask = _checked(n_blocks, width, workers, dask)
+    sums = whole_number("sums", sums, 0, width)
     if dask:
         da = _dask_array()
-
-        def chunk(index: NDArray[np.int64]) -> Array:
-            return np.asarray(block(int(index[0])), dtype=np.float64).reshape(1, width)
-
-        parts = da.map_blocks(chunk, da.arange(n_blocks, chunks=1, dtype=np.int64),
-                              new_axis=1, chunks=(1, width), dtype=np.float64)
+        parts = _dask_parts(block, n_blocks, width)
         total, top = da.compute(parts[:, :sums].sum(axis=0), parts[:, sums:].max(axis=0))
         return np.concatenate([total, top])
     out = np.concatenate([np.zeros(sums), np.full(width - sums, -np.inf)])
-    threads = max(1, min(workers, os.cpu_count() or 1))
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        for part in pool.map(block, range(n_blocks)):
-            out[:sums] += part[:sums]
-            np.maximum(out[sums:], part[sums:], out=out[sums:])
+    for part in _in_order(block, n_blocks, width, workers):
+        out[:sums] += part[:sums]
+        np.maximum(out[sums:], part[sums:], out=out[sums:])
     return out
+
+
+def _dask_parts(block: Block, n_blocks: int, width: int) -> Any:
+    """The blocks as the chunks of a (n_blocks, width) ``dask.array``."""
+    da = _dask_array()
+
+    def chunk(index: NDArray[np.int64]) -> Array:
+        return _partial(block, int(index[0]), width).reshape(1, width)
+
+    return da.map_blocks(chunk, da.arange(n_blocks, chunks=1, dtype=np.int64), new_axis=1,
+                         chunks=(1, width), dtype=np.float64)
 
 
 def _dask_array() -> Any:
@@ -217,15 +276,41 @@ def exact_quantiles(sample: Callable[[int], Array], n_blocks: int,
     InvalidInputError
         An empty sample.
     """
+    try:
+        p = np.array(probabilities, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"probabilities must be numbers, got {probabilities!r}",
+                                name="probabilities") from None
+    if not np.all((p >= 0.0) & (p <= 1.0)):   # NaN fails too
+        raise InvalidInputError(f"probabilities must lie in [0, 1], got {probabilities!r}",
+                                name="probabilities")
+    probabilities = p.tolist()
+    whole_number("n_blocks", n_blocks, 1, MAX_BLOCKS)
+
+    raw = sample
+
+    def values_of(b: int) -> Array:
+        v = np.asarray(raw(b), dtype=np.float64)
+        if v.ndim != 2 or (v.size and not np.isfinite(v).all()):
+            raise InvalidInputError(f"block {b} must give finite values of shape (m, d), got "
+                                    f"shape {v.shape}" + ("" if v.ndim != 2 else
+                                                          " with NaN or infinite values"),
+                                    name="sample")
+        return v
+
     if extremes is None:
-        first = sample(0)
-        d = first.shape[1]
-        ends = run_blocks(lambda b: _extremes(sample(b)), n_blocks, 2 * d, workers=workers,
-                          dask=dask)
+        d = values_of(0).shape[1]
+        ends = run_blocks(lambda b: _extremes(values_of(b)), n_blocks, 2 * d,
+                          workers=workers, dask=dask)
         lo, hi = ends[:, :d].min(axis=0), ends[:, d:].max(axis=0)
     else:
-        lo, hi = (np.asarray(e, dtype=np.float64) for e in extremes)
+        lo, hi = (np.asarray(e, dtype=np.float64).reshape(-1) for e in extremes)
         d = lo.size
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        if extremes is None:   # every block empty
+            raise InvalidInputError("no values to take quantiles of", name="values")
+        raise InvalidInputError("extremes must be finite", name="extremes")
+    sample = values_of
     bins = QUANTILE_BINS
 
     def histograms(b: int) -> Array:

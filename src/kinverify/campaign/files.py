@@ -33,6 +33,7 @@ import dataclasses
 import io
 import itertools
 import math
+import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -125,10 +126,12 @@ def load_measurements(path: str | Path, *, inputs: Sequence[Coordinate] | None =
     if order is not None:
         ranked = np.argsort(order, kind="stable")
         same = np.flatnonzero(order[ranked][1:] == order[ranked][:-1])
-        if same.size:
-            k = int(ranked[same[0]])
-            raise DatasetError(f"run_order {order[k]} appears more than once", path=src,
-                               line=int(lines[k]), column="run_order")
+        if same.size:   # the repeat met first in the file, and the line it repeats
+            hit = same[np.argmin(lines[ranked[same + 1]])]
+            first, second = int(ranked[hit]), int(ranked[hit + 1])
+            raise DatasetError(f"run_order {order[second]} appears more than once (also on "
+                               f"line {lines[first]})", path=src, line=int(lines[second]),
+                               column="run_order")
     m = MeasurementSet(
         point=tuple(points), role=tuple(roles), replicate=reps,
         nominal=np.ascontiguousarray(table[:, 3:6]),
@@ -219,6 +222,9 @@ def _read_rows(rows: Iterator[tuple[int, list[str]]], layout: _Layout) -> _Parse
         raise DatasetError("no observations after the header", path=src)
     return points, roles, desc, frame0, numbers.array()
 
+
+#: The largest finite float: a commanded input may be any finite number (inf is refused).
+_LARGEST = sys.float_info.max
 
 #: Rows the columnar reader converts at once (bounds its memory: a chunk's cells as strings).
 _CHUNK = 65_536
@@ -319,7 +325,7 @@ class _ColumnarState:
                 raise _unvouched()
         run = (_whole_numbers(column("run_order"), positive=False) if "run_order" in col
                else np.zeros(len(ids)))
-        commanded = [np.asarray(c.from_display(_optional(column(c.name), math.inf)),
+        commanded = [np.asarray(c.from_display(_optional(column(c.name), _LARGEST)),
                                 dtype=np.float64) for c in layout.inputs]
         self._check_nominal(ids, nom)
         self._check_frame(column("frame") if "frame" in col else ("",), int(lines[0]))

@@ -76,7 +76,7 @@ def _as_arrays(**named: ArrayLike) -> list[Array]:
     for name, value in named.items():
         try:
             arrays.append(np.asarray(value, dtype=np.float64))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):   # text, None, 10**400
             raise InvalidInputError(f"{name} must be numeric, got {value!r}", name=name) from None
     try:
         return list(np.broadcast_arrays(*arrays))

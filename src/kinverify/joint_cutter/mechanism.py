@@ -42,6 +42,7 @@ from ..mechanism import (
     as_points,
     check_broadcast,
     one_parameter_vector,
+    one_posture,
     parameter_set,
     resolve_parameters,
 )
@@ -430,11 +431,16 @@ class JointCutter(PlanarMechanism):
         return np.stack([post.e1, post.e2], axis=-1)
 
     def forward_one(self, q1: float, q2: float) -> tuple[float, float]:
-        """C (x, z), mm in the device frame, of counts (E1, E2): :mod:`.scalar`'s fast path."""
+        """C (x, z), mm in the device frame, of counts (E1, E2): :mod:`.scalar`'s fast path
+        (a bool is refused, as everywhere in the seam)."""
+        if q1.__class__ is bool or q2.__class__ is bool:
+            one_posture("forward_one", q1=q1, q2=q2)
         return scalar.centre_from_counts(self.geometry, q1, q2)
 
     def inverse_one(self, u: float, v: float) -> tuple[float, float]:
         """Float counts (E1, E2) that put C at (x, z) = (u, v), mm in the device frame."""
+        if u.__class__ is bool or v.__class__ is bool:
+            one_posture("inverse_one", u=u, v=v)
         return scalar.counts_from_centre(self.geometry, u, v)
 
     def replace(self, **changes: Any) -> JointCutter:

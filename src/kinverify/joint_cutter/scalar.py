@@ -33,6 +33,11 @@ def _refuse_non_scalar(function: str, **values: object) -> None:
             raise InvalidInputError(f"{name} must be one number (this is the single-point "
                                     f"path; kinverify.{function} takes arrays), got {v!r}",
                                     name=name)
+        try:
+            float(v)
+        except OverflowError:
+            raise InvalidInputError(f"{name} is beyond the range of a float: "
+                                    f"{str(v)[:20]}...", name=name) from None
 
 
 def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, float]:
@@ -61,7 +66,7 @@ def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, 
             inv_n2 = 1.0 / n2
             return (Rs1 + L * ((a * d + b * q) * inv_n2),
                     b - L * ((b * d - a * q) * inv_n2))
-    except (TypeError, ValueError):   # not one number each; cannot be assembled; NaN
+    except (TypeError, ValueError, OverflowError):   # not numbers; cannot be assembled; NaN
         pass
     _refuse_non_scalar("centre_from_counts", e1=e1, e2=e2)
     kinematics.centre_from_counts(g, e1, e2)  # raises the detailed error
@@ -94,7 +99,7 @@ def counts_from_centre(g: DeviceGeometry, x: float, z: float) -> tuple[float, fl
         r2 = _sqrt(u * u + w * w)
         if r1_lo <= r1 <= r1_hi and r2_lo <= r2 <= r2_hi:
             return (r1 - r1_zero) * inv_kappa1, (r2 - r2_zero) * inv_kappa2
-    except (ValueError, ZeroDivisionError, TypeError):  # out of reach, O itself, not numbers
+    except (ValueError, ZeroDivisionError, TypeError, OverflowError):  # unreachable, O, texts
         pass
     _refuse_non_scalar("counts_from_centre", x=x, z=z)
     kinematics.counts_from_centre(g, x, z)  # raises the detailed error

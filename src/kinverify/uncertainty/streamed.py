@@ -20,8 +20,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism
-from ..streaming import Moments, exact_quantiles, run_blocks
+from ..mechanism import PlanarMechanism, as_inputs
+from ..streaming import MAX_WORKERS, Moments, exact_quantiles, run_blocks, whole_number
 from .budget import Budget
 from .gum import COVERAGE
 from .model import Plan, evaluate
@@ -64,11 +64,15 @@ def monte_carlo_streamed(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *,
                 or value % BLOCK or value > MAX_STREAMED_TRIALS):
             raise InvalidInputError(f"{name} must be a multiple of {BLOCK:,} from {BLOCK:,} to "
                                     f"{MAX_STREAMED_TRIALS:.0e}, got {value!r}", name=name)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InvalidInputError(f"seed must be a whole number >= 0, got {seed!r}", name="seed")
+    seed = whole_number("seed", seed, 0, 2**63 - 1)
+    workers = whole_number("workers", workers, 1, MAX_WORKERS)
+    qa = as_inputs(q, 2, mech.input_names)
+    if qa.shape != (2,) or not np.isfinite(qa).all():
+        raise InvalidInputError(f"q must be one posture's two finite inputs, got {q!r}",
+                                name="q")
     if isinstance(ndig, bool) or not isinstance(ndig, int) or not 1 <= ndig <= 4:
         raise InvalidInputError(f"ndig must be 1, 2, 3 or 4, got {ndig!r}", name="ndig")
-    plan = Plan(mech, budget, q, frame)
+    plan = Plan(mech, budget, qa, frame)
     sampler = _Sampler(budget)
     per_block = min(block_trials, trials) // BLOCK          # generator blocks per streamed one
     n_blocks = -(-trials // (per_block * BLOCK))
