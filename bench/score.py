@@ -102,12 +102,20 @@ def kinematics_rows() -> None:
                 f"{bound / 1e6:.0f} M/s", f"{rate / bound:.0%}",
                 f">= {goal / 1e6:.0f} M/s" if key != "seam" else "-",
                 rate >= goal if key != "seam" else None)
-    backend.use("auto")
     fb = kv.load_mechanism(Path(__file__).resolve().parent.parent / "examples" / "five_bar.toml")
     qf = np.radians(rng.uniform(60.0, 120.0, (N // 10, 2)))
-    rate = N // 10 / best(lambda: fb.forward(qf), repeat=3)
-    row("five-bar FK through the seam (numpy only: trigonometry)", f"{N // 10:,} points",
-        f"{rate / 1e6:.0f} M/s", f"{rate / 1e6:.0f} M/s", "-", "-", "-", None)
+    pf = np.where(fb.forward(qf)[1][:, None], fb.forward(qf)[0], 50.0)
+    for label, fn in (("five-bar FK through the seam (4 trigonometric calls)",
+                       lambda: fb.forward(qf)),
+                      ("five-bar IK through the seam (2 arctangents)", lambda: fb.inverse(pf))):
+        backend.use("numpy")
+        ref = N // 10 / best(fn, repeat=3)
+        backend.use("numba", threads=2)
+        rate = N // 10 / best(fn, repeat=3)
+        bound = bandwidth(2) / BYTES_PER_POINT
+        row(f"{label}, 2 threads", f"{N // 10:,} points", f"{rate / 1e6:.0f} M/s",
+            f"{ref / 1e6:.0f} M/s", f"{bound / 1e6:.0f} M/s", f"{rate / bound:.0%}", "-", None)
+    backend.use("auto")
     for label, fn, ref in (
             ("single point FK (`scalar.centre_from_counts`)",
              "scalar.centre_from_counts(g, 8620.0, 5412.0)",

@@ -215,3 +215,31 @@ def test_use_overrides_a_bad_environment(monkeypatch, restore_backend):
     monkeypatch.setattr(backend, "_settings", None)
     with pytest.raises(InvalidInputError, match="THREADS must be a whole number from 1 to 1024"):
         backend.settings()   # '1_000': ASCII digits only, as every number kinverify reads
+
+
+@pytest.mark.parametrize("make", [
+    lambda: kv.FiveBar(a1=(0, 0), a2=(100, 0), proximal=(120, 120), distal=(150, 150)),
+    lambda: kv.FiveBar(a1=(-10, 5), a2=(110, -3), proximal=(130, 115), distal=(160, 145),
+                       working_mode=-1, leg_modes=(-1, 1), offsets=(0.1, -0.05)),
+    lambda: kv.FiveBar(a1=(0, 0), a2=(100, 0), proximal=(120, 120), distal=(150, 150),
+                       stroke=((0.0, np.pi), (0.0, np.pi))),
+])
+def test_five_bar_compiled_matches_numpy(restore_backend, make):
+    """The five-bar's seam compiled: its trigonometry is the C library's, numpy's may differ
+    in the last bit, so the backends agree to 1e-9 mm and rad, and on every validity flag."""
+    fb = make()
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-np.pi, np.pi, (60_000, 2))
+    q[0] = [np.nan, 0.0]
+    reference, compiled = _both(fb.forward, q)
+    np.testing.assert_array_equal(reference[1], compiled[1])
+    assert 0.05 < compiled[1].mean() < 0.95
+    np.testing.assert_allclose(compiled[0], reference[0], atol=1e-9, equal_nan=True)
+    points = np.where(reference[1][:, None], reference[0], rng.uniform(-100, 200, q.shape))
+    reference, compiled = _both(fb.inverse, points)
+    np.testing.assert_array_equal(reference[1], compiled[1])
+    np.testing.assert_allclose(compiled[0], reference[0], atol=1e-9, equal_nan=True)
+    params = fb.parameters.to_vector() + rng.normal(0.0, 0.01, (len(q), 10))
+    reference, compiled = _both(fb.forward, q, params)   # the Monte Carlo's case
+    np.testing.assert_array_equal(reference[1], compiled[1])
+    np.testing.assert_allclose(compiled[0], reference[0], atol=1e-9, equal_nan=True)

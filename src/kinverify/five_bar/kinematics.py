@@ -55,21 +55,27 @@ def _circle_point(cx: Any, cy: Any, r1: Any, ox: Any, oy: Any, r2: Any, side: An
     d2 = dx * dx + dy * dy
     a = (r1 * r1 - r2 * r2 + d2) / (2.0 * d2)
     h2 = r1 * r1 / d2 - a * a  # (height / distance)^2 of the intersection; < 0: none
-    # circles that touch, up to rounding, meet in one point (a singular posture), not none
-    h = np.sqrt(np.where((h2 < 0) & (h2 > -TOUCH_TOLERANCE), 0.0, h2))
+    # circles that touch, up to rounding, meet in one point (a singular posture), not none;
+    # written without np.where, so that the compiled backend runs it on floats too
+    h = np.sqrt(h2 * ((h2 >= 0.0) | (h2 <= -TOUCH_TOLERANCE)))
     return cx + a * dx - side * h * dy, cy + a * dy + side * h * dx
 
 
-def posture(v: Any, q1: Any, q2: Any, working_mode: int) -> Posture:
-    """B1, B2 and P of inputs (q1, q2), rad: the forward kinematics' every point."""
+def _points(v: Any, q1: Any, q2: Any, working_mode: int) -> tuple[Any, ...]:
+    """(c1, s1, c2, s2, b1x, b1y, b2x, b2y, px, py) of inputs (q1, q2), rad."""
     a1x, a1y, a2x, a2y, l11, l12, l21, l22, o1, o2 = v
     t1, t2 = q1 + o1, q2 + o2
     c1, s1, c2, s2 = np.cos(t1), np.sin(t1), np.cos(t2), np.sin(t2)
     b1x, b1y = a1x + l11 * c1, a1y + l11 * s1
     b2x, b2y = a2x + l12 * c2, a2y + l12 * s2
     px, py = _circle_point(b1x, b1y, l21, b2x, b2y, l22, working_mode)
-    return {"c1": c1, "s1": s1, "c2": c2, "s2": s2, "b1x": b1x, "b1y": b1y, "b2x": b2x,
-            "b2y": b2y, "px": px, "py": py}
+    return c1, s1, c2, s2, b1x, b1y, b2x, b2y, px, py
+
+
+def posture(v: Any, q1: Any, q2: Any, working_mode: int) -> Posture:
+    """B1, B2 and P of inputs (q1, q2), rad: the forward kinematics' every point."""
+    return dict(zip(("c1", "s1", "c2", "s2", "b1x", "b1y", "b2x", "b2y", "px", "py"),
+                    _points(v, q1, q2, working_mode), strict=True))
 
 
 def forward_points(v: Any, q1: Any, q2: Any, working_mode: int, leg_modes: tuple[int, int]
@@ -78,11 +84,10 @@ def forward_points(v: Any, q1: Any, q2: Any, working_mode: int, leg_modes: tuple
     and whether both legs are in their leg modes there (else the inverse kinematics, which
     keeps the leg modes, would not give these inputs back)."""
     a1x, a1y, a2x, a2y, _, _, l21, l22, _, _ = v
-    p = posture(v, q1, q2, working_mode)
-    px, py = p["px"], p["py"]
+    _, _, _, _, b1x, b1y, b2x, b2y, px, py = _points(v, q1, q2, working_mode)
     tol = -1e-12 * (l21 + l22) ** 2  # on the boundary itself both leg modes meet
-    side1 = (px - a1x) * (p["b1y"] - a1y) - (py - a1y) * (p["b1x"] - a1x)
-    side2 = (px - a2x) * (p["b2y"] - a2y) - (py - a2y) * (p["b2x"] - a2x)
+    side1 = (px - a1x) * (b1y - a1y) - (py - a1y) * (b1x - a1x)
+    side2 = (px - a2x) * (b2y - a2y) - (py - a2y) * (b2x - a2x)
     in_modes = (leg_modes[0] * side1 >= tol) & (leg_modes[1] * side2 >= tol)
     return px, py, in_modes
 
@@ -177,3 +182,33 @@ def singularity_measures(v: Any, q1: Any, q2: Any, working_mode: int) -> tuple[A
     serial2 = np.abs(p["c2"] * u2y - p["s2"] * u2x)
     parallel = np.abs(u1x * u2y - u1y * u2x)
     return serial1, serial2, parallel
+
+
+def in_stroke(q1: Any, q2: Any, bounds: tuple[float, float, float, float]) -> Any:
+    """Both inputs finite and within [bounds[0], bounds[1]] x [bounds[2], bounds[3]] (rad;
+    infinite bounds for a five-bar without strokes)."""
+    return (np.isfinite(q1) & np.isfinite(q2) & (q1 >= bounds[0]) & (q1 <= bounds[1])
+            & (q2 >= bounds[2]) & (q2 <= bounds[3]))
+
+
+def wrap(theta: Any, offset: Any, lo: float) -> Any:
+    """The input angle q = theta - offset, rad, in [lo, lo + 2 pi)."""
+    return lo + np.mod(theta - offset - lo, 2.0 * np.pi)
+
+
+def forward_checked(v: Any, q1: Any, q2: Any, working_mode: int, leg_modes: tuple[int, int],
+                    bounds: tuple[float, float, float, float]) -> tuple[Any, Any, Any]:
+    """P = (x, y), mm, device frame, and whether it is valid: the distal links meet, both legs
+    are in their leg modes, and the inputs are in their strokes."""
+    x, y, in_modes = forward_points(v, q1, q2, working_mode, leg_modes)
+    return x, y, in_modes & np.isfinite(x) & np.isfinite(y) & in_stroke(q1, q2, bounds)
+
+
+def inverse_checked(v: Any, x: Any, y: Any, leg_modes: tuple[int, int], working_mode: int,
+                    bounds: tuple[float, float, float, float], wrap_lo: tuple[float, float]
+                    ) -> tuple[Any, Any, Any]:
+    """Inputs (q1, q2), rad, each in [wrap_lo, wrap_lo + 2 pi), that put P at (x, y), and
+    whether the posture is in the working mode and the strokes."""
+    th1, th2, in_mode = inverse_angles(v, x, y, leg_modes, working_mode)
+    q1, q2 = wrap(th1, v[8], wrap_lo[0]), wrap(th2, v[9], wrap_lo[1])
+    return q1, q2, in_mode & in_stroke(q1, q2, bounds)

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._blocks import evaluate_broadcast, evaluate_pairs
+from .. import backend
+from .._blocks import evaluate_broadcast, evaluate_pairs, fill_pairs
 from .._linalg import condition_number
 from ..errors import InvalidInputError
 from ..mechanism import (
@@ -41,6 +42,9 @@ from ..mechanism import (
 from . import kinematics as kin
 from .kinematics import PARAMETER_NAMES
 from .workspace import outlines_of, reach_box, reachable_region
+
+#: The compiled backend's module for this mechanism's kernels.
+_COMPILED = "kinverify.five_bar._compiled"
 
 __all__ = ["FiveBar", "FiveBarSingularity"]
 
@@ -242,22 +246,30 @@ class FiveBar(PlanarMechanism):
             return tuple(np.float64(x) for x in v), False
         return tuple(v[..., i] for i in range(10)), True
 
-    def _in_stroke(self, q1: Any, q2: Any) -> Any:
-        finite = np.isfinite(q1) & np.isfinite(q2)
+    @property
+    def _bounds(self) -> tuple[float, float, float, float]:
+        """The strokes widened by STROKE_TOLERANCE, rad (infinite without strokes)."""
         if self.stroke is None:
-            return finite
+            return (-math.inf, math.inf, -math.inf, math.inf)
         (a0, a1), (b0, b1) = self.stroke
         tol = STROKE_TOLERANCE
-        return finite & (q1 >= a0 - tol) & (q1 <= a1 + tol) & (q2 >= b0 - tol) & (q2 <= b1 + tol)
+        return (a0 - tol, a1 + tol, b0 - tol, b1 + tol)
+
+    @property
+    def _wrap_lo(self) -> tuple[float, float]:
+        """Where each input angle's 2 pi range starts: a stroke's lower limit less its
+        tolerance (an angle a rounding below the limit stays inside it), or -pi."""
+        if self.stroke is None:
+            return (-math.pi, -math.pi)
+        return (self.stroke[0][0] - STROKE_TOLERANCE, self.stroke[1][0] - STROKE_TOLERANCE)
+
+    def _in_stroke(self, q1: Any, q2: Any) -> Any:
+        return kin.in_stroke(q1, q2, self._bounds)
 
     def _wrap(self, theta: Any, offset: Any, i: int) -> Any:
         """Input angle q for an actuated angle theta: in [lo - tol, lo - tol + 2 pi) of the
-        stroke (so that an angle a rounding below the lower limit stays there, inside the
-        stroke's tolerance), or in [-pi, pi) without one."""
-        if self.stroke is None:
-            return -math.pi + np.mod(theta - offset + math.pi, TWO_PI)
-        lo = self.stroke[i][0] - STROKE_TOLERANCE
-        return lo + np.mod(theta - offset - lo, TWO_PI)
+        stroke, or in [-pi, pi) without one."""
+        return kin.wrap(theta, offset, self._wrap_lo[i])
 
     def forward(self, q: ArrayLike, params: Params = None) -> tuple[Array, Mask]:
         """P (..., 2) = [x, y], mm, device frame, from inputs q (..., 2), rad.
@@ -266,33 +278,36 @@ class FiveBar(PlanarMechanism):
         is outside its stroke.
         """
         qa = as_inputs(q, 2, ("q1", "q2"))
-        v, batch = self._values(params, qa)
-        modes, wm = self.leg_modes, self.working_mode
-
-        def kernel(q1: Any, q2: Any) -> tuple[Any, Any, Any]:
-            x, y, in_modes = kin.forward_points(v, q1, q2, wm, modes)
-            return x, y, in_modes & np.isfinite(x) & np.isfinite(y) & self._in_stroke(q1, q2)
-
-        if not batch:
-            return evaluate_pairs(kernel, qa)
-        return evaluate_broadcast(kernel, qa[..., 0], qa[..., 1])
+        return self._evaluate("forward", params, qa)
 
     def inverse(self, points: ArrayLike, params: Params = None) -> tuple[Array, Mask]:
         """Inputs q (..., 2), rad, that put P at ``points`` (..., 2), mm, device frame, with
         the leg modes; invalid where a leg cannot reach, the posture is not in the working
         mode, or an input leaves its stroke."""
         p = as_points(points, 2, ("x", "y"))
-        v, batch = self._values(params, p)
-        modes, wm = self.leg_modes, self.working_mode
+        return self._evaluate("inverse", params, p)
 
-        def kernel(x: Any, y: Any) -> tuple[Any, Any, Any]:
-            th1, th2, in_mode = kin.inverse_angles(v, x, y, modes, wm)
-            q1, q2 = self._wrap(th1, v[8], 0), self._wrap(th2, v[9], 1)
-            return q1, q2, in_mode & self._in_stroke(q1, q2)
+    def _evaluate(self, name: str, params: Params, pairs: Array) -> tuple[Array, Mask]:
+        """The forward or inverse kernel of :mod:`.kinematics` on ``pairs`` (..., 2): compiled
+        for a large batch of one parameter vector or of one vector per point (the backend's
+        settings permitting), else numpy (in blocks for one vector, broadcast for many)."""
+        v, batch = self._values(params, pairs)
+        modes, wm, bounds, lo = self.leg_modes, self.working_mode, self._bounds, self._wrap_lo
+        compiled = backend.compiled(_COMPILED, pairs.size // 2)
+        if compiled is not None and (not batch or np.shape(v[0]) == pairs.shape[:-1]):
+            values = (np.array(v, dtype=np.float64)[None, :] if not batch else
+                      np.stack(np.broadcast_arrays(*v), axis=-1).reshape(-1, 10))
+            return fill_pairs(lambda flat, out, ok: compiled.evaluate(
+                name, values, flat, wm, modes, bounds, lo, out, ok), pairs)
+
+        def kernel(a: Any, b: Any) -> tuple[Any, Any, Any]:
+            if name == "forward":
+                return kin.forward_checked(v, a, b, wm, modes, bounds)
+            return kin.inverse_checked(v, a, b, modes, wm, bounds, lo)
 
         if not batch:
-            return evaluate_pairs(kernel, p)
-        return evaluate_broadcast(kernel, p[..., 0], p[..., 1])
+            return evaluate_pairs(kernel, pairs)
+        return evaluate_broadcast(kernel, pairs[..., 0], pairs[..., 1])
 
     def _jacobians(self, q: ArrayLike, params: Params) -> tuple[Array, Array]:
         qa = as_inputs(q, 2, ("q1", "q2"))
