@@ -27,27 +27,35 @@ CORNERS = [("6", "corner", 24.987, -0.0, 25.354), ("7", "corner", 22.617, 0.0, -
 BUDGET_S, BUDGET_GB = 60.0, 2.0
 
 
-def write_campaign(path: Path, n: int, rng: np.random.Generator) -> None:
-    """The paper's five points, n // 5 replicates each, errors like the paper's."""
-    reps = n // 5
-    idx = np.tile(np.arange(5), reps)
-    nominal = np.array([c[2:] for c in CORNERS])[idx]
+def write_campaign(path: Path, ids: list[str], roles: list[str], points: np.ndarray, reps: int,
+                   rng: np.random.Generator) -> None:
+    """A campaign of ``points`` (k, 3), mm, with ids and roles, ``reps`` replicates each (all
+    points, then again), errors like the paper's."""
+    k = len(points)
+    idx = np.tile(np.arange(k), reps)
+    nominal = points[idx]
     measured = nominal + np.array([0.2, 0.5, 0.6]) + 0.15 * rng.standard_normal(nominal.shape)
-    replicate = np.repeat(np.arange(1, reps + 1), 5)
+    replicate = np.repeat(np.arange(1, reps + 1), k)
     with path.open("w") as fh:
         fh.write("point,role,replicate,nominal_x,nominal_y,nominal_z,measured_x,measured_y,"
                  "measured_z\n")
-        for k, r, a, b in zip(idx.tolist(), replicate.tolist(), nominal.tolist(),
+        for i, r, a, b in zip(idx.tolist(), replicate.tolist(), nominal.tolist(),
                               measured.tolist(), strict=True):
-            fh.write(f"{CORNERS[k][0]},{CORNERS[k][1]},{r},{a[0]:.3f},{a[1]:.3f},{a[2]:.3f},"
-                     f"{b[0]:.3f},{b[1]:.3f},{b[2]:.3f}\n")
+            fh.write(f"{ids[i]},{roles[i]},{r},{a[0]:.3f},{a[1]:.3f},{a[2]:.3f},{b[0]:.3f},"
+                     f"{b[1]:.3f},{b[2]:.3f}\n")
+
+
+def write_paper_campaign(path: Path, n: int, rng: np.random.Generator) -> None:
+    """The paper's five points, n // 5 replicates each."""
+    write_campaign(path, [c[0] for c in CORNERS], [c[1] for c in CORNERS],
+                   np.array([c[2:] for c in CORNERS]), n // 5, rng)
 
 
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 1_000_000
     folder = Path(tempfile.mkdtemp(prefix="kinverify-bench-", dir=os.environ.get("BENCH_DIR")))
     data = folder / "campaign.csv"
-    write_campaign(data, n, np.random.default_rng(0))
+    write_paper_campaign(data, n, np.random.default_rng(0))
     print(f"# kinverify verify on {n:,} observations, {platform.machine()}, {os.cpu_count()} "
           f"CPUs, Python {platform.python_version()}, folder {folder}\n")
     t = time.perf_counter()

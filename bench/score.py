@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import kinverify as kv
+from bench_report import write_campaign
 from kinverify import backend
 from kinverify.joint_cutter import scalar
 from kinverify.uncertainty import device_budget, monte_carlo
@@ -163,22 +164,6 @@ def uncertainty_rows() -> None:
         f"{1e9 / (trials / t) / 60:.0f} min", "-", "-", "-", "-", None)
 
 
-def _write_campaign(path: Path, points: np.ndarray, reps: int, rng: np.random.Generator) -> None:
-    n = len(points)
-    idx = np.tile(np.arange(n), reps)
-    nominal = points[idx]
-    measured = nominal + np.array([0.2, 0.5, 0.6]) + 0.15 * rng.standard_normal(nominal.shape)
-    replicate = np.repeat(np.arange(1, reps + 1), n)
-    roles = np.where(np.arange(n) == n - 1, "center", "corner")
-    with path.open("w") as fh:
-        fh.write("point,role,replicate,nominal_x,nominal_y,nominal_z,measured_x,measured_y,"
-                 "measured_z\n")
-        for k, r, a, b in zip(idx.tolist(), replicate.tolist(), nominal.tolist(),
-                              measured.tolist(), strict=True):
-            fh.write(f"P{k},{roles[k]},{r},{a[0]:.3f},{a[1]:.3f},{a[2]:.3f},{b[0]:.3f},"
-                     f"{b[1]:.3f},{b[2]:.3f}\n")
-
-
 def _run(args: list[str]) -> tuple[float, float]:
     """Wall time (s) and peak memory (GB: the process's own high-water mark, bench/_peak.py)
     of a kinverify command in a fresh process."""
@@ -197,10 +182,13 @@ def _run(args: list[str]) -> tuple[float, float]:
 def analysis_rows(folder: Path) -> None:
     rng = np.random.default_rng(0)
     many = folder / "points_1e5_x5.csv"
-    _write_campaign(many, np.column_stack([rng.uniform(-36, 25, 100_000), np.zeros(100_000),
-                                           rng.uniform(-47, 26, 100_000)]), 5, rng)
+    ids = [f"P{k}" for k in range(100_000)]
+    write_campaign(many, ids, ["corner"] * 99_999 + ["center"],
+                   np.column_stack([rng.uniform(-36, 25, 100_000), np.zeros(100_000),
+                                    rng.uniform(-47, 26, 100_000)]), 5, rng)
     big = folder / "observations_1e6.csv"
-    _write_campaign(big, CORNERS, 200_000, rng)
+    write_campaign(big, ["6", "7", "8", "9", "10"], ["corner"] * 4 + ["center"], CORNERS,
+                   200_000, rng)
     t = time.perf_counter()
     np.loadtxt(big, delimiter=",", skiprows=1, usecols=range(3, 9))
     floor = time.perf_counter() - t

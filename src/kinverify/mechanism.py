@@ -54,6 +54,7 @@ __all__ = [
     "Polyline",
     "as_inputs",
     "as_points",
+    "one_number",
     "one_posture",
 ]
 
@@ -370,20 +371,23 @@ class Mechanism(Protocol):
         ...
 
 
+def one_number(name: str, value: object, where: str) -> float:
+    """``value`` as a float; InvalidInputError for anything that is not one real number (a
+    bool, a text, a list, a complex number) or is an integer beyond the float range.
+    ``where`` says, in the message, which single-point path asked."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InvalidInputError(f"{name} must be one number ({where}), got {value!r}",
+                                name=name)
+    try:
+        return float(value)
+    except OverflowError:
+        raise InvalidInputError(f"{name} is beyond the range of a float", name=name) from None
+
+
 def one_posture(method: str, **values: object) -> Array:
-    """Two real numbers as a float array (2,); InvalidInputError for anything else (a bool, a
-    text, a list, a complex number, an integer beyond the float range)."""
-    out = []
-    for name, v in values.items():
-        if isinstance(v, bool) or not isinstance(v, numbers.Real):
-            raise InvalidInputError(f"{name} must be one number ({method} is the single-point "
-                                    f"path; forward and inverse take arrays), got {v!r}",
-                                    name=name)
-        try:
-            out.append(float(v))
-        except OverflowError:
-            raise InvalidInputError(f"{name} is beyond the range of a float", name=name) from None
-    return np.array(out)
+    """Two real numbers as a float array (2,) (:func:`one_number` each)."""
+    where = f"{method} is the single-point path; forward and inverse take arrays"
+    return np.array([one_number(name, v, where) for name, v in values.items()])
 
 
 def as_inputs(q: ArrayLike, n: int, names: Sequence[str] = ()) -> Array:

@@ -92,25 +92,17 @@ try:
             out[start + j, 1] = v[j]
 
     @numba.njit(**_OPTIONS)
-    def _centre_from_counts_pairs(k: _Constants, q: Array, out: Array,
-                                  ok: Mask) -> None:  # pragma: no cover - compiled
+    def _pairs(forward: bool, k: _Constants, pairs: Array, out: Array,
+               ok: Mask) -> None:  # pragma: no cover - compiled
         a, b, u, v = _buffers()
-        for start in range(0, q.shape[0], _PAIR_BLOCK):
-            stop = min(start + _PAIR_BLOCK, q.shape[0])
-            _gather(q, start, stop, a, b)
+        for start in range(0, pairs.shape[0], _PAIR_BLOCK):
+            stop = min(start + _PAIR_BLOCK, pairs.shape[0])
+            _gather(pairs, start, stop, a, b)
             m = stop - start
-            _centre_from_counts(k, a[:m], b[:m], u[:m], v[:m], ok[start:stop])
-            _scatter(u, v, start, stop, out)
-
-    @numba.njit(**_OPTIONS)
-    def _counts_from_centre_pairs(k: _Constants, p: Array, out: Array,
-                                  ok: Mask) -> None:  # pragma: no cover - compiled
-        a, b, u, v = _buffers()
-        for start in range(0, p.shape[0], _PAIR_BLOCK):
-            stop = min(start + _PAIR_BLOCK, p.shape[0])
-            _gather(p, start, stop, a, b)
-            m = stop - start
-            _counts_from_centre(k, a[:m], b[:m], u[:m], v[:m], ok[start:stop])
+            if forward:
+                _centre_from_counts(k, a[:m], b[:m], u[:m], v[:m], ok[start:stop])
+            else:
+                _counts_from_centre(k, a[:m], b[:m], u[:m], v[:m], ok[start:stop])
             _scatter(u, v, start, stop, out)
 
     @numba.njit(**_OPTIONS)
@@ -131,8 +123,6 @@ finally:
     numba.config.CACHE_DIR = _saved_cache_dir
 
 _SPLIT = {"centre_from_counts": _centre_from_counts, "counts_from_centre": _counts_from_centre}
-_PAIRS = {"centre_from_counts": _centre_from_counts_pairs,
-          "counts_from_centre": _counts_from_centre_pairs}
 
 
 def evaluate(name: str, k: _Constants, a: Array, b: Array, u: Array, v: Array,
@@ -145,9 +135,9 @@ def evaluate(name: str, k: _Constants, a: Array, b: Array, u: Array, v: Array,
 
 def evaluate_pairs(name: str, k: _Constants, pairs: Array, out: Array, ok: Mask) -> None:
     """Kernel ``name`` on C-contiguous ``pairs`` (n, 2) into ``out`` (n, 2) and ``ok`` (n,)."""
-    loop = _PAIRS[name]
-    backend.split_over_threads(lambda *chunks: loop(k, *chunks), pairs.shape[0], pairs, out,
-                               ok)
+    forward = name == "centre_from_counts"
+    backend.split_over_threads(lambda *chunks: _pairs(forward, k, *chunks), pairs.shape[0],
+                               pairs, out, ok)
 
 
 def evaluate_each(name: str, values: Array, stroke: tuple[tuple[float, float], ...],

@@ -14,9 +14,8 @@ frame.
 from __future__ import annotations
 
 import math
-import numbers
 
-from ..errors import InvalidInputError
+from ..mechanism import one_number
 from . import kinematics
 from .geometry import DeviceGeometry
 
@@ -29,15 +28,7 @@ def _refuse_non_scalar(function: str, **values: object) -> None:
     """InvalidInputError unless every value is one real number (the slow path then explains
     a point out of stroke or reach)."""
     for name, v in values.items():
-        if isinstance(v, bool) or not isinstance(v, numbers.Real):
-            raise InvalidInputError(f"{name} must be one number (this is the single-point "
-                                    f"path; kinverify.{function} takes arrays), got {v!r}",
-                                    name=name)
-        try:
-            float(v)
-        except OverflowError:
-            raise InvalidInputError(f"{name} is beyond the range of a float: "
-                                    f"{str(v)[:20]}...", name=name) from None
+        one_number(name, v, f"this is the single-point path; kinverify.{function} takes arrays")
 
 
 def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, float]:
