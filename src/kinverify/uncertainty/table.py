@@ -116,6 +116,11 @@ def _common(entry: Mapping[str, Any], where: str) -> dict[str, Any]:
     return out
 
 
+def _with_source(common: dict[str, Any], source: str) -> dict[str, Any]:
+    """The common fields, with ``source`` as the default source."""
+    return {"source": source, **common}
+
+
 def apply_table(budget: Budget, mech: PlanarMechanism,
                 table: Mapping[str, Mapping[str, Any]]) -> Budget:
     """The budget with the table's entries applied (see the module).
@@ -149,7 +154,7 @@ def apply_table(budget: Budget, mech: PlanarMechanism,
             p = params[name]
             u, dist = _spread(entry, where, display_unit(p.unit)[1])
             item = Input(name, "parameter", name, p.nominal, u, p.unit, dist,
-                         **({"source": f"[uncertainty] {name}"} | common))
+                         **_with_source(common, f"[uncertainty] {name}"))
             inputs, correlation = _put(inputs, correlation, item)
         elif name in (*input_names, "encoders"):
             for c in mech.inputs:
@@ -157,7 +162,7 @@ def apply_table(budget: Budget, mech: PlanarMechanism,
                     continue
                 u, dist = _spread(entry, where, display_unit(c.unit)[1])
                 item = Input(f"{c.name} step", "input", c.name, 0.0, u, c.unit,
-                             dist, **({"source": f"[uncertainty] {name}"} | common))
+                             dist, **_with_source(common, f"[uncertainty] {name}"))
                 inputs, correlation = _put(inputs, correlation, item)
         else:
             u, dist = _spread(entry, where, 1.0)
@@ -167,8 +172,8 @@ def apply_table(budget: Budget, mech: PlanarMechanism,
             item = Input("temperature", "temperature", ",".join(temperature_targets(mech)),
                          value, u, "K", dist,
                          alpha=STEEL_ALPHA if alpha is None else alpha,
-                         **({"source": "[uncertainty] temperature: deviation from 20 degC"}
-                            | common))
+                         **_with_source(common,
+                                       "[uncertainty] temperature: deviation from 20 degC"))
             inputs, correlation = _put(inputs, correlation, item)
         if "value" in entry and name != "temperature":
             raise InvalidInputError(f"{where}: only temperature takes a value (a parameter's "
