@@ -236,11 +236,18 @@ def test_the_papers_five_points_hold_every_parameter_and_say_so(cutter):
     # 5 points x 2 in-plane coordinates = 10 equations; 3 go to the frame's in-plane DOFs
     assert cal.identifiability.rank == 13
     assert "7 combination(s) of the 10 candidate" in cal.identified
-    assert cal.estimated == () and all(p.held for p in cal.parameters.values())
+    # what the data move is estimated, each with the test that kept it; the rest held, each
+    # statistical hold with both tests; no gain on held-out points all the same
+    for name, p in cal.parameters.items():
+        if p.held:
+            assert "noise alone" not in p.reason or ("Wald test" in p.reason
+                                                     and "F test" in p.reason), name
+        else:
+            assert "Wald test" in p.reason or "F test" in p.reason, name
     assert cal.instrument_sigma == pytest.approx(0.163 / math.sqrt(2), rel=0.02)
     assert "gauge study" in cal.sigma_from and "inverse kinematics" in cal.inputs_from
     assert not cal.gain and cal.validation.holdout.folds == 5
-    assert "times the instrument's uncertainty" in cal.model_fit
+    assert "exceed the instrument's uncertainty" in cal.model_fit and "chi-square" in cal.model_fit
 
 
 # ------------------------------------------------------------------ validation
@@ -412,3 +419,104 @@ def test_the_gauge_adds_uncertainty_only_when_it_is_not_a_pure_convention(five_b
     impure = calibrate(five_bar, m, instrument_sigma=0.005, fix=("q2_offset",),
                        validate=False)
     assert impure.parameters["l22"].std_error > 3 * impure.parameters["l22"].std_error_noise
+
+
+# ------------------------------------------------------------------ issue 21: what it says
+def test_the_model_fit_is_a_chi_square_test_on_its_degrees_of_freedom(five_bar):
+    """Residuals 1.28 times the stated sigma on ~3,000 degrees of freedom are no match (the
+    old factor band [0.5, 2] called them one); the stated sigma gives a consistent verdict, a
+    sigma twice the noise the lower tail; the p is scipy's chi-square of the residuals."""
+    q = random_inputs(five_bar, 1000, seed=31)
+    m = campaign(five_bar, five_bar, q, noise=0.0128, seed=32)
+    import scipy.stats
+    over = calibrate(five_bar, m, instrument_sigma=0.01, validate=False)
+    assert "exceed the instrument's uncertainty" in over.model_fit
+    assert over.chi_square_dof == 3 * (1000 - len(over.outliers)) - (6 + len(over.estimated))
+    assert over.chi_square_p < 1e-10 and "p < 0.001" in over.model_fit
+    right = calibrate(five_bar, m, instrument_sigma=0.0128, validate=False)
+    assert "consistent with the instrument's uncertainty" in right.model_fit
+    assert right.chi_square_p == pytest.approx(
+        scipy.stats.chi2.sf(right.chi_square, right.chi_square_dof))
+    assert right.chi_square_p > 0.001
+    under = calibrate(five_bar, m, instrument_sigma=0.0256, validate=False)
+    assert "smaller than the instrument's uncertainty" in under.model_fit
+    doc = right.as_dict()["chi_square"]
+    assert doc["dof"] == right.chi_square_dof and doc["p"] == right.chi_square_p
+
+
+def test_held_out_validation_leaves_the_flagged_outliers_apart(five_bar):
+    """Three gross errors in 36 postures: the robust fit is as good as the clean one's, and so
+    must the held-out errors be (they were dominated by the three); the three are reported
+    apart."""
+    import dataclasses
+    true = five_bar.with_parameters(five_bar.parameters.to_vector() + FB_DELTA)
+    clean = campaign(five_bar, true, random_inputs(five_bar, 36, seed=10), noise=0.01, seed=6)
+    bad = [3, 17, 29]
+    measured = clean.measured.copy()
+    measured[bad] += np.array([1.5, -1.0, 0.8])
+    dirty = dataclasses.replace(clean, measured=measured)
+    c = calibrate(five_bar, clean, instrument_sigma=0.01).validation.holdout
+    cal = calibrate(five_bar, dirty, instrument_sigma=0.01)
+    d = cal.validation.holdout
+    assert list(cal.outliers) == bad and d.flagged == tuple(bad)
+    assert d.calibrated_rms == pytest.approx(c.calibrated_rms, rel=0.25)
+    assert d.nominal_rms == pytest.approx(c.nominal_rms, rel=0.25)
+    assert d.flagged_calibrated_rms > 10 * d.calibrated_rms
+    assert len(d.calibrated) == 36          # every observation still predicted, none dropped
+    assert "flagged as outliers are validated apart" in cal.verdict
+
+
+def test_nothing_estimated_means_one_model_and_no_pair(five_bar):
+    m = campaign(five_bar, five_bar, random_inputs(five_bar, 12, seed=33), noise=0.01, seed=34)
+    cal = calibrate(five_bar, m, instrument_sigma=0.01, fix=five_bar.parameters.names)
+    assert cal.estimated == ()
+    assert np.array_equal(cal.after, cal.before)
+    h = cal.validation.holdout
+    assert np.array_equal(h.calibrated, h.nominal) and not cal.gain
+    assert "nothing estimated" in cal.verdict and "->" not in cal.verdict
+
+
+def test_a_statistically_held_parameter_far_out_of_tolerance_widens_what_absorbs_it(cutter):
+    """A hold assumes the part within its tolerance only where the data allow it: the held
+    parameter's consider uncertainty is the larger of its tolerance's and the change the data
+    suggested, so that the parameters absorbing it are not reported too sure."""
+    names = cutter.parameters.names
+    delta = np.zeros(len(names))
+    delta[names.index("L")] = 0.27   # 4.7 standard uncertainties, ~1 noise SE at 200 postures
+    true = cutter.with_parameters(cutter.parameters.to_vector() + delta)
+    m = campaign(cutter, true, random_inputs(cutter, 200, seed=1), noise=0.02, seed=1000)
+    cal = calibrate(cutter, m, instrument_sigma=0.02, validate=False)
+    assert cal.parameters["L"].held and "Wald test" in cal.identifiability.held["L"]
+    for name in cal.estimated:
+        p = cal.parameters[name]
+        assert abs(p.estimate - true.parameters[name].nominal) <= 2.5 * p.std_error, name
+
+
+def test_a_held_parameters_combination_is_exact_or_says_what_it_leaves():
+    """A column equal to a combination of five others: the four terms printed cannot be
+    exact, so the reason says what they leave, and that share is what the printed
+    coefficients really leave (re-derived from the words); a combination of two is printed
+    whole and exact."""
+    import re
+    rng = np.random.default_rng(5)
+    frame = rng.normal(size=(40, 6))
+    cols = rng.normal(size=(40, 5))
+    coef = np.array([1.0, -0.9, 0.8, 0.7, -0.6])
+    names = ("rx", "ry", "rz", "tx", "ty", "tz", "a", "b", "c", "d", "e", "s")
+    jac = np.column_stack([frame, cols, cols @ coef])
+    ((held, reason),) = analyse(jac, names, np.ones(12), 40).held.items()
+    column = jac[:, names.index(held)]
+    terms = re.findall(r"([+-][0-9.e+-]+) x its change in (\w+)", reason)
+    assert len(terms) == 4
+    printed = sum(float(c) * jac[:, names.index(n)] for c, n in terms)
+    left = np.linalg.norm(column - printed) / np.linalg.norm(column)
+    shown = float(re.search(r"to within ([0-9.]+)% of its effect \(all", reason).group(1))
+    assert shown == pytest.approx(100 * left, rel=0.05) and left > 0.01
+    assert "together: exactly" in reason
+    jac2 = np.column_stack([frame, cols, cols[:, :2] @ [0.5, -0.25]])
+    ((held2, reason2),) = analyse(jac2, names, np.ones(12), 40).held.items()
+    terms2 = re.findall(r"([+-][0-9.e+-]+) x its change in (\w+)", reason2)
+    assert len(terms2) == 2 and held2 in ("a", "b", "s")
+    printed2 = sum(float(c) * jac2[:, names.index(n)] for c, n in terms2)
+    assert printed2 == pytest.approx(jac2[:, names.index(held2)], rel=1e-3, abs=1e-3)
+    assert "exactly" in reason2 and "% of its effect" not in reason2

@@ -154,7 +154,8 @@ def test_no_gain_refuses_the_file_unless_forced(capsys, tmp_path):
     assert code == 0, err
     prov = kv.load_mechanism(out).provenance
     assert prov["gain"] is False and prov["inputs"] == "inverse kinematics of the nominal points"
-    assert prov["estimated"] == [] and len(prov["frame_rotation_deg"]) == 3
+    kept = run_json(capsys, "calibrate")["estimated"]
+    assert prov["estimated"] == kept and len(prov["frame_rotation_deg"]) == 3
 
 
 def test_export_refuses_a_calibration_that_did_not_converge(tmp_path):

@@ -44,16 +44,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.stats
 from numpy.typing import NDArray
 
 from .._version import __version__
 from ..campaign.records import GaugeStudy, MeasurementSet
 from ..errors import DatasetError, InvalidInputError
+from ..formatting import p_clause
 from ..mechanism import PlanarMechanism, display_unit
 from .identifiability import CORRELATION_LIMIT, Identifiability, analyse
 from .problem import (
@@ -74,6 +76,11 @@ Array = NDArray[np.float64]
 
 #: A residual coordinate beyond this many instrument sigmas flags its observation.
 OUTLIER_SIGMAS = 3.5
+#: The level of the tests that decide a statistical hold (a parameter the data move at this
+#: level is estimated, however poorly determined) and the model's chi-square test.
+HOLD_ALPHA = 0.05
+#: The Wald test's two-sided critical value at :data:`HOLD_ALPHA`, standard errors.
+HOLD_Z = float(scipy.stats.norm.isf(HOLD_ALPHA / 2.0))
 
 
 def instrument_sigma_of(gauge: GaugeStudy) -> float:
@@ -90,6 +97,8 @@ class ParameterEstimate:
 
     ``std_error`` is the whole standard uncertainty of the estimate (the noise's and the held
     parameters'); ``std_error_noise`` the noise's alone. Both None for a held parameter.
+    ``reason`` says why a parameter is held, or why one the noise leaves no better known than
+    its tolerance is estimated all the same (the test that kept it); None otherwise.
     """
 
     name: str
@@ -189,6 +198,11 @@ class Calibration:
     points, observations : int
     point_ids : tuple of str
         Each observation's point.
+    chi_square : float or None
+        sum (r / instrument_sigma)^2 of the residual coordinates of the observations the fit
+        kept (the flagged outliers apart); None when the sigma was estimated from them.
+    chi_square_dof : int
+        Its degrees of freedom: 3 x the observations kept - the unknowns fitted.
     """
 
     mechanism: PlanarMechanism
@@ -217,6 +231,8 @@ class Calibration:
     observations: int
     point_ids: tuple[str, ...] = ()
     inputs_commanded: bool = True
+    chi_square: float | None = None
+    chi_square_dof: int = 0
 
     @property
     def gain_threshold(self) -> float:
@@ -247,45 +263,80 @@ class Calibration:
                 f"frame and {structural} combination(s) of the {candidates} candidate "
                 f"parameter(s) are determined in principle (rank {ident.rank})")
         if stat > 0:
-            text += (f"; the noise leaves {stat} of them no better known than their tolerance, "
-                     "held")
+            text += (f"; the noise leaves {stat} of them no better known than their tolerance "
+                     "and the data do not move them: held")
+        kept = [n for n in self.estimated if self.parameters[n].reason]
+        if kept:
+            text += (f"; {', '.join(kept)} no better known than their tolerance but moved by "
+                     "the data: estimated")
         names = ", ".join(self.estimated) if self.estimated else "none"
         return text + f"; estimated: {names}"
 
     @property
+    def chi_square_p(self) -> float | None:
+        """The upper-tail p of the residuals' chi-square on its degrees of freedom (None when
+        the instrument's sigma was estimated from the residuals, or no degree is left)."""
+        if self.chi_square is None or self.chi_square_dof < 1:
+            return None
+        return float(scipy.stats.chi2.sf(self.chi_square, self.chi_square_dof))
+
+    @property
     def model_fit(self) -> str:
-        """Whether the model explains the measurements to their noise, in one sentence."""
+        """Whether the model explains the measurements to their noise, in one sentence: the
+        chi-square test of the residual coordinates the fit kept (outliers apart) against the
+        instrument's sigma, on their degrees of freedom, at :data:`HOLD_ALPHA` either way."""
         rs, s = self.residual_sigma, self.instrument_sigma
         if self.sigma_from.startswith("estimated"):
             return (f"the residuals are {rs:.3g} mm per coordinate; the instrument's "
                     "uncertainty was estimated from them, so whether the model explains the "
                     "measurements to their noise cannot be judged (give a gauge study or "
                     "--instrument-sigma)")
+        p_upper = self.chi_square_p
+        if p_upper is None or self.chi_square is None:
+            return (f"the residuals are {rs:.3g} mm per coordinate; no degree of freedom is "
+                    "left to test them against the instrument's uncertainty")
+        dof = self.chi_square_dof
+        p_lower = float(scipy.stats.chi2.cdf(self.chi_square, dof))
+        apart = (f", the {len(self.outliers)} flagged observation(s) apart"
+                 if self.outliers else "")
+        test = (f"chi-square {self.chi_square:.4g} on {dof} degrees of freedom{apart}, "
+                f"{rs / s:.3g} times the instrument's variance per degree")
         ratio = rs / s
         if ratio > 100.0:
             return (f"the residuals ({rs:.3g} mm per coordinate) are {ratio:.3g} times the "
                     f"instrument's uncertainty ({s:.3g} mm), far beyond what a calibration "
                     "explains: check the measurements' units (mm) and that --device is the "
                     "campaign's device")
-        if ratio > 2.0:
-            return (f"the residuals ({rs:.3g} mm per coordinate) are {ratio:.2g} times the "
-                    f"instrument's uncertainty ({s:.3g} mm): the model leaves an error it does "
-                    "not explain (an effect it lacks, a wrong device file, or an instrument "
-                    "less precise than stated)")
-        if ratio < 0.5:
-            return (f"the residuals ({rs:.3g} mm per coordinate) are {ratio:.2g} times the "
-                    f"instrument's uncertainty ({s:.3g} mm): the instrument is more precise "
-                    "than stated, or the fit follows the noise")
-        return (f"the residuals ({rs:.3g} mm per coordinate) match the instrument's uncertainty "
-                f"({s:.3g} mm) to a factor {ratio:.2g}: the model explains the measurements to "
-                "their noise")
+        if p_upper < HOLD_ALPHA:
+            return (f"the residuals ({rs:.3g} mm per coordinate) exceed the instrument's "
+                    f"uncertainty ({s:.3g} mm): {test}, {p_clause(p_upper)}: the model leaves "
+                    "an error it does not explain (an effect it lacks, a wrong device file, or "
+                    "an instrument less precise than stated)")
+        if p_lower < HOLD_ALPHA:
+            return (f"the residuals ({rs:.3g} mm per coordinate) are smaller than the "
+                    f"instrument's uncertainty ({s:.3g} mm) allows: {test}, lower tail "
+                    f"{p_clause(p_lower)}: the instrument is more precise than stated, or the "
+                    "fit follows the noise")
+        return (f"the residuals ({rs:.3g} mm per coordinate) are consistent with the "
+                f"instrument's uncertainty ({s:.3g} mm): {test}, {p_clause(p_upper)}: the "
+                "model explains the measurements to their noise")
 
     @property
     def verdict(self) -> str:
-        """The outcome in one sentence."""
+        """The outcome in one sentence (held-out errors of the observations the fit kept; the
+        flagged outliers apart)."""
         v = self.validation
         if self.status != "converged":
             return f"the fit did not converge ({self.message}): no corrected device"
+        if not self.estimated:
+            shown = ""
+            if v is not None and v.holdout is not None and math.isfinite(v.holdout.nominal_rms):
+                shown = (f", held-out rms {v.holdout.nominal_rms:.4g} mm "
+                         f"({v.holdout.method})")
+            return ("nothing estimated (every parameter held, each with its reason): the "
+                    f"nominal device with its best-fit frame{shown}; no calibrated device to "
+                    "compare with it (to estimate: measure more postures spread over the "
+                    "workspace, kinverify design --optimal N)")
         if v is None or v.holdout is None:
             return ("no held-out validation (" + (v.note if v is not None and v.note
                                                   else "not run") + "): the gain is unproven")
@@ -296,6 +347,11 @@ class Calibration:
         bound = [n for n, p in self.parameters.items() if p.at_bound]
         caveat = (f"; {', '.join(bound)} on a bound of {BOUND_FACTOR:g} tolerances: the device "
                   "file or the model may be wrong there" if bound else "")
+        if h.flagged and h.flagged_nominal_rms is not None \
+                and h.flagged_calibrated_rms is not None:
+            caveat += (f"; the {len(h.flagged)} observation(s) flagged as outliers are "
+                       f"validated apart: held-out rms {h.flagged_nominal_rms:.4g} mm -> "
+                       f"{h.flagged_calibrated_rms:.4g} mm")
         if self.gain:
             return (f"held-out rms {h.nominal_rms:.4g} mm -> {h.calibrated_rms:.4g} mm "
                     f"({h.ratio:.3g} times smaller, {h.method}): the calibration helps"
@@ -323,6 +379,8 @@ class Calibration:
             "instrument_sigma": self.instrument_sigma, "instrument_sigma_from": self.sigma_from,
             "loss_scale": self.loss_scale, "inputs_commanded": self.inputs_commanded,
             "residual_sigma": self.residual_sigma,
+            "chi_square": {"value": self.chi_square, "dof": self.chi_square_dof,
+                           "p": self.chi_square_p},
             "parameters": {k: v.as_dict() for k, v in self.parameters.items()},
             "frame": self.frame, "identifiability": self.identifiability.as_dict(),
             "estimated": list(self.estimated),
@@ -360,17 +418,39 @@ def _estimated_sigma(result: FitResult) -> tuple[float, str]:
                           "parameters (no gauge study or --instrument-sigma given)")
 
 
+def _weighted_ss(result: FitResult, weights: Array) -> float:
+    """sum w r^2 of a fit's residual coordinates with fixed weights ``w`` (the full model's:
+    the robust loss's weights held fixed, so that two fits' sums compare)."""
+    return float(np.sum(weights * result.residuals ** 2))
+
+
 def _solve(mech: PlanarMechanism, obs: Observations, candidates: list[int], frame0: Array,
            exempt: set[str], loss: Loss, sigma: float | None
-           ) -> tuple[FitResult, Identifiability, dict[str, str], float, float]:
-    """Identifiability, the fit, the statistical holds repeated.
+           ) -> tuple[FitResult, Identifiability, dict[str, str], dict[str, str],
+                      dict[str, float], float, float]:
+    """Identifiability, the fit, the statistical holds tested.
 
-    Returns the fit, the identifiability, the holds, the instrument sigma (``sigma``, or the
+    Returns the fit, the identifiability, the holds, the parameters kept although poorly
+    determined (with the test that kept them), the statistically held parameters' standard
+    uncertainties (the larger of their tolerance's and the change the data suggested: a part
+    out of its tolerance by less than the noise can show is not assumed within it), the
+    instrument sigma (``sigma``, or the
     residuals' robust spread when None) and the loss scale: the larger of that sigma and the
     spread (a stated sigma below what the residuals show would make the robust loss an
     absolute-deviation fit whose covariance is too small). The spread is 1.4826 MAD of the
     residual coordinates of a soft_l1 fit of the identifiable parameters, scaled by a first
     least-squares fit's MAD, corrected for the unknowns fitted.
+
+    A parameter is a candidate for the statistical hold when the noise leaves it no better
+    known than its own uncertainty; it is held only when the data do not move it: its change
+    within :data:`HOLD_Z` noise standard errors of nominal (the Wald test), and holding it
+    with the others held so far raising the residuals' chi-square (with the full model's
+    robust weights, over sigma^2) by no more than the chi-square quantile of
+    1 - :data:`HOLD_ALPHA` with as many degrees of freedom as parameters held (the likelihood
+    ratio test against the model with every identifiable parameter free). When the sigma is
+    not stated, or the full model's residuals exceed it (their chi-square test rejects at
+    :data:`HOLD_ALPHA`), the rise is judged against the full model's own residual variance
+    instead (the F test). Either test keeps it estimated, and the reason names the test.
     """
     params = mech.parameters
     probe = Problem(mech, obs, candidates)
@@ -386,27 +466,77 @@ def _solve(mech: PlanarMechanism, obs: Observations, candidates: list[int], fram
     # so fit again with a robust loss at their MAD and take the MAD of that fit's
     second = fit(first.problem, first.x, loss="soft_l1", f_scale=_estimated_sigma(first)[0])
     spread = _estimated_sigma(second)[0]
+    stated = sigma is not None
     sigma = spread if sigma is None else sigma
     scale = max(sigma, spread)
+    full = fit(Problem(mech, obs, free), np.concatenate([frame0, params.to_vector()[free]]),
+               loss=loss, f_scale=scale)
+    weights = loss_weights(full.residuals, loss, scale)
+    ss_full = _weighted_ss(full, weights)
+    dof_full = full.residuals.size - full.problem.size
+    # the likelihood ratio test's scale: the stated sigma while the full model explains the
+    # residuals to it (chi-square test), else the full model's own residual variance (F test)
+    chi2_full = ss_full / sigma**2
+    use_f = (not stated or dof_full < 1
+             or float(scipy.stats.chi2.sf(chi2_full, max(dof_full, 1))) < HOLD_ALPHA)
+    s2_full = ss_full / dof_full if dof_full >= 1 else math.inf
+    kept: dict[str, str] = {}
+    u_held: dict[str, float] = {}
+    stat_held: list[int] = []
+    result = full
     while True:
-        problem = Problem(mech, obs, free)
-        x0 = np.concatenate([frame0, params.to_vector()[free]])
-        result = fit(problem, x0, loss=loss, f_scale=scale)
         se = np.sqrt(np.abs(np.diag(result.covariance)))[6:]
+        theta = result.problem.parameters(result.x)
         ratio = [(se[k] / default_scale(params[i]) if np.isfinite(se[k]) else np.inf, k)
-                 for k, i in enumerate(free) if params[i].name not in exempt]
+                 for k, i in enumerate(free)
+                 if params[i].name not in exempt and params[i].name not in kept]
         worst = max(ratio, default=(0.0, -1))
         if worst[0] <= 1.0:
-            return result, ident, held, sigma, scale
-        i = free[worst[1]]
+            return result, ident, held, kept, u_held, sigma, scale
+        k = worst[1]
+        i = free[k]
         p = params[i]
         u = default_scale(p)
-        left = _in_unit(se[worst[1]], p.unit)
-        held[p.name] = (f"the campaign's noise alone leaves it +/- {left}, "
-                        f"no better than its own uncertainty +/- {_in_unit(u, p.unit)} (its "
-                        "tolerance as a standard uncertainty): estimating it would add noise; "
-                        "held at its nominal value")
-        free.remove(i)
+        change = float(theta[i] - p.nominal)
+        poorly = (f"the campaign's noise alone leaves it +/- {_in_unit(se[k], p.unit)}, no "
+                  f"better than its own uncertainty +/- {_in_unit(u, p.unit)} (its tolerance "
+                  "as a standard uncertainty)")
+        z = abs(change) / se[k] if np.isfinite(se[k]) and se[k] > 0 else 0.0
+        p_wald = float(2.0 * scipy.stats.norm.sf(z))
+        if z > HOLD_Z:
+            kept[p.name] = (f"{poorly}, but the data move it {_in_unit(change, p.unit)} from "
+                            f"nominal, {z:.3g} standard errors (Wald test, {p_clause(p_wald)} "
+                            f"< {HOLD_ALPHA:g}): estimated, not held")
+            continue
+        trial_free = [j for j in free if j != i]
+        trial = fit(Problem(mech, obs, trial_free),
+                    np.concatenate([result.x[:6], np.delete(result.x[6:], k)]),
+                    loss=loss, f_scale=scale)
+        dof = len(stat_held) + 1
+        rise_ss = max(_weighted_ss(trial, weights) - ss_full, 0.0)
+        if use_f:
+            stat = rise_ss / dof / s2_full
+            p_lr = float(scipy.stats.f.sf(stat, dof, dof_full)) if dof_full >= 1 else 1.0
+            test = (f"raises the residuals' sum of squares by {stat:.3g} times the full "
+                    f"model's residual variance per parameter held (F test on {dof} and "
+                    f"{dof_full} degrees of freedom, {p_clause(p_lr)}")
+        else:
+            stat = rise_ss / sigma**2
+            p_lr = float(scipy.stats.chi2.sf(stat, dof))
+            test = (f"raises the residuals' chi-square by {stat:.3g} on {dof} degree(s) of "
+                    f"freedom (likelihood ratio test, {p_clause(p_lr)}")
+        if p_lr < HOLD_ALPHA:
+            kept[p.name] = (f"{poorly}, but holding it {test} < {HOLD_ALPHA:g}): estimated, "
+                            "not held")
+            continue
+        held[p.name] = (f"{poorly}, and the data do not move it: its change "
+                        f"{_in_unit(change, p.unit)} is {z:.2g} standard errors (Wald test, "
+                        f"{p_clause(p_wald)}) and holding it {test}): estimating it would add "
+                        "noise; held at its nominal value")
+        stat_held.append(i)
+        u_held[p.name] = max(u, abs(change))
+        free = trial_free
+        result = trial
 
 
 def _in_unit(value: float, unit: str) -> str:
@@ -421,14 +551,16 @@ _PURE_GAUGE = 1e-6
 
 
 def _consider_covariance(result: FitResult, mech: PlanarMechanism, obs: Observations,
-                         held: Sequence[int]) -> Array:
+                         held: Sequence[int], u_held: Mapping[str, float] | None = None
+                         ) -> Array:
     """The estimates' covariance from the held parameters' own uncertainty: G Sigma_h G^T, G
     = -(J^T J)^-1 J^T J_h (the sensitivity of the estimates to a held value; the M-estimate's
     mean psi' cancels).
 
     A gauge parameter counts only when it is not a pure convention at the solution: when a
     held parameter (an offset held by the file, say) keeps the estimates from absorbing its
-    rigid motion exactly.
+    rigid motion exactly. ``u_held`` overrides a held parameter's standard uncertainty (a
+    statistical hold's: the larger of its tolerance's and the change the data suggested).
     """
     params = mech.parameters
     uncertain = [i for i in held if params[i].uncertain]
@@ -448,7 +580,9 @@ def _consider_covariance(result: FitResult, mech: PlanarMechanism, obs: Observat
                      for k, i in enumerate(uncertain)])
     if not np.all(np.isfinite(gain)):
         return np.full_like(result.covariance, np.inf)
-    var = np.array([params[i].standard_uncertainty or 0.0 for i in uncertain]) ** 2 * keep
+    u = u_held or {}
+    var = np.array([u.get(params[i].name, params[i].standard_uncertainty or 0.0)
+                    for i in uncertain]) ** 2 * keep
     return np.asarray((gain * var) @ gain.T)
 
 
@@ -520,17 +654,21 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
                       f"deviation of its distances, {sigma * math.sqrt(2):.4g} mm, over sqrt(2)")
     else:
         sigma_from = ""
-    base, ident, auto_held, sigma, loss_scale = _solve(mech, obs, candidates, frame_only.x,
-                                                       set(free), loss, sigma)
+    base, ident, auto_held, kept, u_held, sigma, loss_scale = _solve(
+        mech, obs, candidates, frame_only.x, set(free), loss, sigma)
     if not sigma_from:
         sigma_from = _estimated_sigma(base)[1]
+    if base.problem.size == 6:
+        # nothing estimated: the "calibration" is the nominal device with its least-squares
+        # frame, the very model of "before" (no pair differing only by the loss function)
+        base = frame_only
     held |= auto_held
     params = mech.parameters
     problem = base.problem
     theta = problem.parameters(base.x)
     held_index = [i for i, p in enumerate(params) if p.name in held]
     cov_noise = base.covariance
-    cov = cov_noise + _consider_covariance(base, mech, obs, held_index)
+    cov = cov_noise + _consider_covariance(base, mech, obs, held_index, u_held)
     se = np.sqrt(np.abs(np.diag(cov)))
     se_noise = np.sqrt(np.abs(np.diag(cov_noise)))
     free_names = problem.names[6:]
@@ -540,7 +678,7 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
             k = 6 + free_names.index(p.name)
             estimates[p.name] = ParameterEstimate(
                 p.name, p.unit, p.nominal, float(theta[i]), _finite(se[k]), _finite(se_noise[k]),
-                False, None, p.tolerance, p.name in base.at_bound, p.tolerance_kind)
+                False, kept.get(p.name), p.tolerance, p.name in base.at_bound, p.tolerance_kind)
         else:
             estimates[p.name] = ParameterEstimate(p.name, p.unit, p.nominal, p.nominal, None,
                                                   None, True, held[p.name], p.tolerance,
@@ -555,10 +693,15 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
     spread = max(sigma, _estimated_sigma(base)[0])
     outliers = tuple(int(i) for i in np.flatnonzero(np.abs(comp).max(axis=1)
                                                     > OUTLIER_SIGMAS * spread))
+    kept_rows = np.setdiff1d(np.arange(n), np.asarray(outliers, dtype=np.intp))
+    chi_square = (None if sigma_from.startswith("estimated")
+                  else float(np.sum(comp[kept_rows] ** 2) / sigma**2))
+    chi_square_dof = 3 * kept_rows.size - problem.size
     validation = None
     if validate:
         validation = validate_calibration(mech, obs, problem.free, base.x, frame_only.x,
-                                          loss=loss, f_scale=loss_scale, folds=folds, rng=rng)
+                                          loss=loss, f_scale=loss_scale, folds=folds, rng=rng,
+                                          exclude=outliers)
     ordered = {p.name: held[p.name] for p in params if p.name in held}
     names = problem.names
     d_all = np.sqrt(np.abs(np.diag(cov)))
@@ -579,4 +722,5 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
         inputs_commanded=obs.commanded,
         status="converged" if base.success else "not converged", message=base.message,
         validation=validation, inputs_from=obs.inputs_from,
-        points=len(dict.fromkeys(obs.point)), observations=n, point_ids=obs.point)
+        points=len(dict.fromkeys(obs.point)), observations=n, point_ids=obs.point,
+        chi_square=chi_square, chi_square_dof=chi_square_dof)

@@ -41,6 +41,10 @@ Array = NDArray[np.float64]
 RANK_TOLERANCE = 1e-8
 #: Correlations of the base set's estimates listed beyond this magnitude.
 CORRELATION_LIMIT = 0.9
+#: A held parameter's combination is written with at most this many terms: the fewest whose
+#: own combination is as exact as all the estimated unknowns' together, else this many and
+#: what they leave of its effect.
+COMBINATION_TERMS = 4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,18 +114,42 @@ def _combination(name: str, column: Array, basis: Array, names: Sequence[str],
         return "does not move the measured point at these postures: held at its nominal value"
     coef, *_ = np.linalg.lstsq(basis, column, rcond=None)
     rest = float(np.linalg.norm(column - basis @ coef)) / norm
-    # effect of d(name) = sum_k coef_k * scale_k / scale * d(k), in unscaled units
-    unscaled = coef * scales / scale
-    if factors is not None:
-        unscaled = unscaled * factors / factor
     weight = np.abs(coef) * np.linalg.norm(basis, axis=0)
-    order = [int(k) for k in np.argsort(-weight) if weight[k] > 1e-3 * weight.max()][:3]
-    terms = ", ".join(f"{unscaled[k]:+.4g} x its change in {names[k]}" for k in order)
+    order = [int(k) for k in np.argsort(-weight) if weight[k] > 0.0]
+    # the fewest terms (at most COMBINATION_TERMS) whose own least-squares combination is as
+    # exact as the whole one's; else the largest ones, and what they leave said
+    shown, left = order, rest
+    for m in range(1, min(len(order), COMBINATION_TERMS) + 1):
+        sub = order[:m]
+        c_sub, *_ = np.linalg.lstsq(basis[:, sub], column, rcond=None)
+        left_m = float(np.linalg.norm(column - basis[:, sub] @ c_sub)) / norm
+        if left_m <= max(rest, 0.0) + 1e-9 or m == min(len(order), COMBINATION_TERMS):
+            shown, left = sub, left_m
+            coef_shown = c_sub
+            break
+    else:   # pragma: no cover - order is never empty for a non-zero column
+        coef_shown = coef[shown]
+    # effect of d(name) = sum_k coef_k * scale_k / scale * d(k), in unscaled units
+    unscaled = coef_shown * scales[shown] / scale
+    if factors is not None:
+        unscaled = unscaled * factors[shown] / factor
+    terms = ", ".join(f"{u:+.4g} x its change in {names[k]}"
+                      for u, k in zip(unscaled, shown, strict=True))
     frame = " (the measuring frame's DOFs included)" if any(
-        names[k] in ("rx", "ry", "rz", "tx", "ty", "tz") for k in order) else ""
-    within = ("exactly" if rest < 1e-9 else f"to within {100 * rest:.2g}% of its effect")
+        names[k] in ("rx", "ry", "rz", "tx", "ty", "tz") for k in shown) else ""
+    if left < 1e-9:
+        within = "exactly"
+    elif len(shown) < len(order) and left > rest + 1e-9:
+        within = (f"to within {100 * left:.2g}% of its effect (all {len(order)} estimated "
+                  f"unknowns together: {_within(rest)})")
+    else:
+        within = _within(rest)
     return (f"at these postures it moves the measured points as {terms} would{frame}, "
             f"{within}: the campaign cannot tell them apart; held at its nominal value")
+
+
+def _within(rest: float) -> str:
+    return "exactly" if rest < 1e-9 else f"to within {100 * rest:.2g}% of its effect"
 
 
 def analyse(jacobian: Array, names: Sequence[str], scales: Sequence[float] | Array,

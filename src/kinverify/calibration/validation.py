@@ -14,6 +14,14 @@ training points only:
 and both predict the held-out points. The held-out error of (b) against (a) is the honest
 gain of calibrating; the in-sample residuals flatter it, the more the more parameters.
 
+Observations the full fit flagged as outliers (``exclude``) are never trained on and never
+counted in the held-out statistics: a gross error would otherwise be "validated" against (and
+inflate both rms values alike); each is still predicted by its fold's fit, and its errors are
+reported apart (``flagged``).
+
+When no parameter is estimated the calibrated model is the nominal one: each fold fits the
+frame once and the two columns are the same numbers (no before/after pair).
+
 Two schemes: **leave one point out** (as many folds as points; up to :data:`LOPO_LIMIT`
 points) and **k-fold** (the points shuffled by a seeded generator into k groups). ``holdout``
 is the leave-one-point-out result, or the k-fold one for a larger campaign (``method`` says
@@ -57,6 +65,9 @@ class HoldOut:
         to the others (b).
     unconverged : int
         Folds whose fit did not converge (their predictions are kept, and counted here).
+    flagged : tuple of int
+        Observations the full fit flagged as outliers: predicted, but neither trained on nor
+        counted in the statistics (``flagged_*`` report them apart).
     """
 
     method: str
@@ -64,26 +75,48 @@ class HoldOut:
     nominal: Array
     calibrated: Array
     unconverged: int = 0
+    flagged: tuple[int, ...] = ()
+
+    @property
+    def _kept(self) -> NDArray[np.bool_]:
+        mask = np.ones(self.nominal.size, dtype=bool)
+        mask[list(self.flagged)] = False
+        return mask
+
+    @staticmethod
+    def _rms(e: Array) -> float:
+        return float(np.sqrt(np.mean(e ** 2))) if e.size else float("nan")
 
     @property
     def nominal_rms(self) -> float:
-        """Held-out rms error with the nominal parameters and a best-fit frame, mm."""
-        return float(np.sqrt(np.mean(self.nominal ** 2)))
+        """Held-out rms error with the nominal parameters and a best-fit frame, mm (the
+        flagged observations apart)."""
+        return self._rms(self.nominal[self._kept])
 
     @property
     def calibrated_rms(self) -> float:
-        """Held-out rms error with the calibrated parameters, mm."""
-        return float(np.sqrt(np.mean(self.calibrated ** 2)))
+        """Held-out rms error with the calibrated parameters, mm (the flagged apart)."""
+        return self._rms(self.calibrated[self._kept])
 
     @property
     def nominal_max(self) -> float:
-        """Largest held-out error with the nominal parameters, mm."""
-        return float(self.nominal.max())
+        """Largest held-out error with the nominal parameters, mm (the flagged apart)."""
+        return float(self.nominal[self._kept].max(initial=0.0))
 
     @property
     def calibrated_max(self) -> float:
-        """Largest held-out error with the calibrated parameters, mm."""
-        return float(self.calibrated.max())
+        """Largest held-out error with the calibrated parameters, mm (the flagged apart)."""
+        return float(self.calibrated[self._kept].max(initial=0.0))
+
+    @property
+    def flagged_nominal_rms(self) -> float | None:
+        """The flagged observations' held-out rms with the nominal parameters, mm."""
+        return self._rms(self.nominal[list(self.flagged)]) if self.flagged else None
+
+    @property
+    def flagged_calibrated_rms(self) -> float | None:
+        """The flagged observations' held-out rms with the calibrated parameters, mm."""
+        return self._rms(self.calibrated[list(self.flagged)]) if self.flagged else None
 
     @property
     def ratio(self) -> float:
@@ -99,12 +132,15 @@ class HoldOut:
                 "nominal_max": _finite(self.nominal_max),
                 "calibrated_max": _finite(self.calibrated_max), "ratio": _finite(self.ratio),
                 "unconverged_folds": self.unconverged,
+                "flagged": {"observations": list(self.flagged),
+                            "nominal_rms": _finite(self.flagged_nominal_rms),
+                            "calibrated_rms": _finite(self.flagged_calibrated_rms)},
                 "per_observation": {"nominal": [_finite(v) for v in self.nominal],
                                     "calibrated": [_finite(v) for v in self.calibrated]}}
 
 
-def _finite(v: float) -> float | None:
-    return float(v) if np.isfinite(v) else None
+def _finite(v: float | None) -> float | None:
+    return float(v) if v is not None and np.isfinite(v) else None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,13 +186,15 @@ def fold_assignment(point: Sequence[str], folds: int, rng: np.random.Generator
 def _scheme(mech: PlanarMechanism, obs: Observations, free: Sequence[int] | NDArray[np.intp],
             x_full: Array,
             frame0: Array, fold_of: NDArray[np.intp], folds: int, method: str, *,
-            loss: Loss, f_scale: float) -> HoldOut | None:
+            loss: Loss, f_scale: float, exclude: Sequence[int] = ()) -> HoldOut | None:
     nominal = np.full(len(obs), np.nan)
     calibrated = np.full(len(obs), np.nan)
     unconverged = 0
+    trainable = np.ones(len(obs), dtype=bool)
+    trainable[list(exclude)] = False
     for k in range(folds):
         test = np.flatnonzero(fold_of == k)
-        train = np.flatnonzero(fold_of != k)
+        train = np.flatnonzero((fold_of != k) & trainable)
         if test.size == 0:
             continue
         if 3 * train.size <= 6 + len(free):
@@ -164,10 +202,15 @@ def _scheme(mech: PlanarMechanism, obs: Observations, free: Sequence[int] | NDAr
         tr, te = obs.subset(train), obs.subset(test)
         frame_fit = fit(Problem(mech, tr, []), frame0, loss="linear", f_scale=1.0)
         nominal[test] = _errors(Problem(mech, te, []), frame_fit.x, te)
+        if len(free) == 0:   # nothing estimated: the calibrated model is the nominal one
+            calibrated[test] = nominal[test]
+            unconverged += int(not frame_fit.success)
+            continue
         cal_fit = fit(Problem(mech, tr, free), x_full, loss=loss, f_scale=f_scale)
         calibrated[test] = _errors(Problem(mech, te, free), cal_fit.x, te)
         unconverged += int(not (frame_fit.success and cal_fit.success))
-    return HoldOut(method, folds, nominal, calibrated, unconverged)
+    return HoldOut(method, folds, nominal, calibrated, unconverged,
+                   tuple(int(i) for i in exclude))
 
 
 def _errors(problem: Problem, x: Array, obs: Observations) -> Array:
@@ -179,7 +222,8 @@ def _errors(problem: Problem, x: Array, obs: Observations) -> Array:
 def validate_calibration(mech: PlanarMechanism, obs: Observations,
                          free: Sequence[int] | NDArray[np.intp],
                          x_full: Array, frame0: Array, *, loss: Loss, f_scale: float,
-                         folds: int = 5, rng: np.random.Generator | None = None) -> Validation:
+                         folds: int = 5, rng: np.random.Generator | None = None,
+                         exclude: Sequence[int] = ()) -> Validation:
     """Held-out errors of a calibration: leave one point out, and k-fold.
 
     Parameters
@@ -199,6 +243,8 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
         k of the k-fold scheme (at most the number of points; 0: none).
     rng : numpy.random.Generator, optional
         Shuffles the points into the k folds (default: seed 0, so that a result repeats).
+    exclude : sequence of int
+        Observations the full fit flagged as outliers (see the module).
     """
     names, group = _groups(obs.point)
     m = len(names)
@@ -208,7 +254,7 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
         return Validation(None, None, "a single point: nothing to hold out")
     if m <= LOPO_LIMIT:
         holdout = _scheme(mech, obs, free, x_full, frame0, group, m, "leave-one-point-out",
-                          loss=loss, f_scale=f_scale)
+                          loss=loss, f_scale=f_scale, exclude=exclude)
         if holdout is None:
             notes.append(f"leaving one of {m} points out leaves fewer equations than the "
                          f"{6 + len(free)} unknowns")
@@ -222,7 +268,7 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
         k = min(k, m)
         gen = rng if rng is not None else np.random.default_rng(0)
         kfold = _scheme(mech, obs, free, x_full, frame0, fold_assignment(obs.point, k, gen), k,
-                        "k-fold", loss=loss, f_scale=f_scale)
+                        "k-fold", loss=loss, f_scale=f_scale, exclude=exclude)
         if kfold is None:
             notes.append(f"a {k}-fold split leaves fewer equations than the "
                          f"{6 + len(free)} unknowns")

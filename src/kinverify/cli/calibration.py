@@ -189,15 +189,30 @@ def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str,
                   f"O1 {o['O1']:.3g}, O2 {o['O2']:.3g}, O3 {o['O3']:.3g}, O4 {o['O4']:.3g}, "
                   f"O5 {o['O5']:.3g}")
     r = doc["residuals"]
-    console.print(f"  in-sample error: rms {r['before']['rms']:.4f} -> {r['after']['rms']:.4f} "
-                  f"mm, max {r['before']['max']:.4f} -> {r['after']['max']:.4f} mm (nominal "
-                  "parameters with a best-fit frame -> calibrated)")
+    pair = bool(cal.estimated)   # nothing estimated: one model, no before/after pair
+    if pair:
+        console.print(f"  in-sample error: rms {r['before']['rms']:.4f} -> "
+                      f"{r['after']['rms']:.4f} mm, max {r['before']['max']:.4f} -> "
+                      f"{r['after']['max']:.4f} mm (nominal parameters with a best-fit frame "
+                      "-> calibrated)")
+    else:
+        console.print(f"  in-sample error: rms {r['before']['rms']:.4f} mm, max "
+                      f"{r['before']['max']:.4f} mm (nominal parameters with a best-fit frame; "
+                      "nothing estimated)")
     v = cal.validation
     for h in ([v.holdout] + ([v.kfold] if v.kfold is not None and v.kfold is not v.holdout
                               else [])) if v is not None and v.holdout is not None else []:
-        console.print(f"  held-out error ({h.method}, {h.folds} folds): rms {h.nominal_rms:.4f} "
-                      f"-> {h.calibrated_rms:.4f} mm, max {h.nominal_max:.4f} -> "
-                      f"{h.calibrated_max:.4f} mm")
+        kept = f", {len(h.flagged)} flagged observation(s) apart" if h.flagged else ""
+        if pair:
+            console.print(f"  held-out error ({h.method}, {h.folds} folds{kept}): rms "
+                          f"{h.nominal_rms:.4f} -> {h.calibrated_rms:.4f} mm, max "
+                          f"{h.nominal_max:.4f} -> {h.calibrated_max:.4f} mm")
+        else:
+            console.print(f"  held-out error ({h.method}, {h.folds} folds{kept}): rms "
+                          f"{h.nominal_rms:.4f} mm, max {h.nominal_max:.4f} mm")
+        if h.flagged and h.flagged_nominal_rms is not None:
+            console.print(f"  held-out error of the flagged observations: rms "
+                          f"{h.flagged_nominal_rms:.4f} -> {h.flagged_calibrated_rms:.4f} mm")
     if v is not None and v.note:
         console.print(f"  validation: {v.note}")
     console.print(f"  fit: {cal.model_fit}; {cal.status} ({cal.loss} loss)")

@@ -251,6 +251,11 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
                         console.print(styled("  ", ("not a reading", "red"),
                                              f": {out.message}"))
             except KeyboardInterrupt:
+                # the store, not the loop's counter, says what is committed: Ctrl-C may land
+                # between a commit and the counter's increment
+                now = store.campaign_info(engine, campaign_id).measured
+                committed = now - info.measured
+                done = now
                 console.print(f"\nsession ended: {committed} observation(s) committed this "
                               "session, nothing half-written")
             if session.current is None:
