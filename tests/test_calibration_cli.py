@@ -362,3 +362,19 @@ def test_an_angle_parameter_is_shown_in_degrees_in_the_report(capsys, tmp_path):
     p = results["calibration"]["parameters"]["q2_offset"]
     assert p["display"]["unit"] == "deg"
     assert p["display"]["estimate"] == pytest.approx(math.degrees(p["estimate"]))
+
+
+def test_nothing_estimated_prints_and_reports_one_model_not_a_pair(capsys, tmp_path):
+    everything = ",".join(kv.load_mechanism(None).parameters.names)
+    code, out, err = run(capsys, "calibrate", JC_CAMPAIGN, "--instrument-sigma", "0.01",
+                         "--fix", everything)
+    assert code == 0, err
+    lines = [line for line in out.splitlines() if "error" in line and "rms" in line]
+    assert lines and all("->" not in line for line in lines), lines
+    assert "nothing estimated" in out
+    code, _, err = run(capsys, "verify", JC_CAMPAIGN, "--calibrate", "--instrument-sigma",
+                       "0.01", "--fix", everything, "--out-dir", tmp_path / "r")
+    assert code == 0, err
+    page = (tmp_path / "r" / "report.html").read_text()
+    assert "Nothing estimated: the nominal device with its best-fit frame" in page
+    assert "rms, calibrated" not in page

@@ -81,10 +81,11 @@ def point_errors_figure(cal: Calibration) -> Figure:
         return np.sqrt(np.bincount(index, weights=np.asarray(e) ** 2, minlength=len(points))
                        / np.bincount(index, minlength=len(points)))
 
-    series = [("nominal + best-fit frame", per_point(cal.before), "tab:gray"),
-              ("calibrated (in-sample)", per_point(cal.after), "tab:blue")]
+    series = [("nominal + best-fit frame", per_point(cal.before), "tab:gray")]
+    if cal.estimated:   # nothing estimated: one model, no pair
+        series.append(("calibrated (in-sample)", per_point(cal.after), "tab:blue"))
     v = cal.validation
-    if v is not None and v.holdout is not None:
+    if v is not None and v.holdout is not None and cal.estimated:
         series.append((f"calibrated, held out ({v.holdout.method})",
                        per_point(v.holdout.calibrated), "tab:orange"))
     fig = Figure(figsize=(max(7.0, 0.22 * len(points) + 3.0), 4), layout="constrained")
