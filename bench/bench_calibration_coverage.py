@@ -23,9 +23,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from test_calibration_holds import CUTTER, NAMES, identifiable, one_seed  # noqa: E402
-
-from calsim import random_inputs  # noqa: E402
+from calsim import random_inputs
+from test_calibration_holds import CUTTER, NAMES, identifiable, one_seed
 
 CASES = [(1000, 0.02), (1000, 0.005), (200, 0.02), (60, 0.05), (30, 0.1)]
 
