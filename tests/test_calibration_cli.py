@@ -98,9 +98,10 @@ def test_the_corrected_file_round_trips_and_records_its_provenance(capsys, tmp_p
     assert doc["out"] == str(out) and "+++ " in doc["diff"]
     corrected = kv.load_mechanism(out)
     names = corrected.parameters.names
-    for k, name in enumerate(names):
-        assert corrected.parameters.to_vector()[k] == pytest.approx(
-            doc["parameters"][name]["estimate"], rel=1e-12, abs=1e-14), name
+    for k, name in enumerate(names):  # each estimate to 1/20000 of its uncertainty
+        p = doc["parameters"][name]
+        assert abs(corrected.parameters.to_vector()[k] - p["estimate"]) <= (
+            0.0 if p["fixed"] else 5e-5 * p["std_error"]), name
     prov = corrected.provenance
     assert prov["date"] == "2025-12-14"
     assert prov["campaign_sha256"] == hashlib.sha256(FB_CAMPAIGN.read_bytes()).hexdigest()
@@ -154,7 +155,7 @@ def test_no_gain_refuses_the_file_unless_forced(capsys, tmp_path):
     assert code == 0, err
     prov = kv.load_mechanism(out).provenance
     assert prov["gain"] is False and prov["inputs"] == "inverse kinematics of the nominal points"
-    assert prov["estimated"] == [] and len(prov["frame_rotation_deg"]) == 3
+    assert prov["estimated"] == [] and len(prov["frame"]["rotation_deg"]) == 3
 
 
 def test_export_refuses_a_calibration_that_did_not_converge(tmp_path):

@@ -10,12 +10,15 @@ Shared tables:
   uncertainty), ``Rc = { tolerance = 0.2, fixed = true }``; values in the parameter's unit at
   the user's edge (degrees for angles);
 - ``[calibration]``: where the parameter values come from, written by ``kinverify calibrate
-  --out`` (the campaign's SHA-256, the date, the held-out errors, ...), kept as read.
+  --out`` (the campaign's SHA-256, the date, the held-out errors, ...), kept as read, and its
+  ``[calibration.frame]``: the measuring frame the calibration estimated, a named frame that
+  ``verify`` and ``analyze`` apply (:mod:`kinverify.measuring_frame`).
 
 The writer knows just what device files hold: strings, booleans, numbers, lists of them,
 tables, and inline tables for ``[parameters]`` entries. Floats are written with ``repr``, so
 lengths read back to the same bits; angles, stored in radians and written in degrees, to 12
-significant digits (:func:`degrees`).
+significant digits (:func:`degrees`). A calibrated value is rounded before it gets here, by its
+uncertainty (:mod:`kinverify.calibration.export`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import numpy as np
 
 from ._io import read_input
 from .errors import DeviceFileError, InvalidInputError
+from .measuring_frame import FRAME_TABLE, MeasuringFrame
 from .mechanism import Parameter, ParameterSet, display_unit, frame_name
 
 __all__ = ["degrees", "dumps", "frames_from_table", "number", "pair", "parameters_from_table",
@@ -158,9 +162,13 @@ def parameters_from_table(doc: Mapping[str, Any], source: str,
 
 def provenance_from_table(doc: Mapping[str, Any], source: str) -> dict[str, Any]:
     """The ``[calibration]`` table: the provenance a calibration wrote (text, numbers, booleans
-    and lists of them), kept as read."""
+    and lists of them), kept as read; its ``[calibration.frame]`` sub-table, the measuring
+    frame the calibration estimated, checked (:mod:`kinverify.measuring_frame`)."""
     body = table(doc, "calibration", source)
     for k, v in body.items():
+        if k == FRAME_TABLE:
+            MeasuringFrame.from_table(v, source)
+            continue
         items = v if isinstance(v, list) else [v]
         flat = [x for item in items for x in (item if isinstance(item, list) else [item])]
         for item in flat:

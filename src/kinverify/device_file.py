@@ -19,6 +19,7 @@ from .errors import DeviceFileError, InvalidInputError
 from .five_bar import device_file as five_bar_file
 from .joint_cutter import device_file as joint_cutter_file
 from .joint_cutter.geometry import DEFAULT_DEVICE_FILE
+from .measuring_frame import FRAME_COMMENT, FRAME_TABLE
 from .mechanism import PlanarMechanism
 
 __all__ = ["KINDS", "device_file_text", "device_sha256", "device_source_text", "load_mechanism",
@@ -48,6 +49,7 @@ def mechanism_from_document(doc: dict[str, Any], source: str) -> PlanarMechanism
                                                                         mechanism, source))
     if "acceptance" in doc:
         mechanism = mechanism.with_acceptance_table(_acceptance_table(doc["acceptance"], source))
+    mechanism.calibrated_frame  # noqa: B018 -- its campaign frame must be one of the device's
     return mechanism
 
 
@@ -142,24 +144,29 @@ def device_source_text(path: str | Path | None) -> str:
                               source=str(path)) from None
 
 
-def device_file_text(mechanism: PlanarMechanism, *, header: str = "") -> str:
-    """The device file of a mechanism, every section it holds (``header`` as comment lines)."""
+def device_file_text(mechanism: PlanarMechanism, *, header: str = "",
+                     comments: dict[str, str] | None = None) -> str:
+    """The device file of a mechanism, every section it holds (``header`` as comment lines;
+    ``comments``: more of them, by table or dotted key)."""
     module = KINDS.get(mechanism.kind)
     if module is None:
         raise DeviceFileError(f"no device file format for kind {mechanism.kind!r}", key="",
                               value=None, source=repr(mechanism))
-    doc, comments = module.to_document(mechanism)
+    doc, notes = module.to_document(mechanism)
     if mechanism.acceptance_table:
         doc["acceptance"] = mechanism.acceptance_table
-        comments["acceptance"] = ("the limits kinverify verify judges the device by, mm "
+        notes["acceptance"] = ("the limits kinverify verify judges the device by, mm "
                                   "(max_position_error_mm; optional ap_mm, rp_mm per point)")
     if mechanism.uncertainty_table:
         doc["uncertainty"] = mechanism.uncertainty_table
-        comments["uncertainty"] = ("inputs of the uncertainty budget beyond the tolerances "
+        notes["uncertainty"] = ("inputs of the uncertainty budget beyond the tolerances "
                                    "(units at the user's edge)")
     if "calibration" in doc:  # the provenance stays last
         doc["calibration"] = doc.pop("calibration")
-    return _toml.dumps(doc, comments, header=header)
+        if FRAME_TABLE in doc["calibration"]:  # its sub-table last of all
+            doc["calibration"][FRAME_TABLE] = doc["calibration"].pop(FRAME_TABLE)
+            notes[f"calibration.{FRAME_TABLE}"] = FRAME_COMMENT
+    return _toml.dumps(doc, notes | (comments or {}), header=header)
 
 
 def write_device_file(mechanism: PlanarMechanism, path: str | Path, *,

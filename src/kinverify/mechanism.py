@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidInputError, UnreachableError
+from .measuring_frame import FRAME_TABLE, MeasuringFrame
 
 __all__ = [
     "AXES",
@@ -803,6 +804,23 @@ class PlanarMechanism(abc.ABC):
         twin = copy.copy(self)
         twin._provenance = MappingProxyType(dict(record))
         return twin
+
+    @property
+    def calibrated_frame(self) -> MeasuringFrame | None:
+        """The measuring frame the calibration that wrote this device estimated (its
+        ``[calibration.frame]``), or None: the rigid motion from the campaign frame it names to
+        the instrument's (:mod:`kinverify.measuring_frame`). Dropped with the provenance by
+        :meth:`with_parameters`.
+
+        Raises
+        ------
+        DeviceFileError
+            A malformed table, or a campaign frame this mechanism lacks.
+        """
+        table = self._provenance.get(FRAME_TABLE)
+        if table is None:
+            return None
+        return MeasuringFrame.from_table(table, self.source, self.frames)
 
     _uncertainty: Mapping[str, Any] = MappingProxyType({})
 

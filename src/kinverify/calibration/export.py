@@ -9,6 +9,26 @@ instrument's uncertainty, the loss and kinverify's version. The date is ``date``
 else the day of ``SOURCE_DATE_EPOCH`` (UTC) when that is set (reproducible builds), else
 today (UTC).
 
+**Digits.** Each estimated value is written to the decimal digit ``10^(e - 4)``, with ``e`` the
+decimal exponent of its standard uncertainty ``u`` (``floor(log10 u)``, read from ``u`` to 6
+significant digits): at most ``u / 10^4``, so that rounding moves it by at most ``u / 20000``
+(e.g. ``L2 = 100.348716`` for u = 0.041 mm, ``e2_offset = -59.418`` for u = 9.7 counts). The
+corrected device reproduces the calibrated model's points at the campaign's postures to within
+:data:`REPRODUCTION_FRACTION` (1e-3) of the point's standard uncertainty in its best-known
+direction, correlations of the estimates included (measured on the shipped examples: 2e-5 for
+the joint cutter, 7e-5 for the five-bar). The text depends on the estimates only through those
+digits, so the same campaign gives the same file on every machine (unless an estimate lies
+within its last bits of a rounding boundary, a chance of about 1e-11 per value). A value
+without a finite uncertainty keeps 12 significant digits. The measuring frame is rounded by the
+same rule, by its own standard uncertainties; held parameters keep their values as the input
+had them. The joint cutter's servo ``lead`` follows a new ``kappa`` (its counts per revolution
+are hardware and stay whole: :meth:`~kinverify.joint_cutter.mechanism.JointCutter.with_parameters`).
+
+**The measuring frame** the calibration estimated (campaign frame -> instrument) is written as
+the named frame ``calibrated`` in ``[calibration.frame]`` (:mod:`kinverify.measuring_frame`),
+with the campaign frame it maps; ``verify`` and ``analyze`` show the errors in it beside the
+errors as measured.
+
 A calibration whose held-out error does not fall by more than the instrument's uncertainty is
 refused (:class:`~kinverify.errors.CalibrationRefusedError`) unless ``force``; one that did not
 converge always is. The diff is between the input and the corrected file, both as kinverify
@@ -29,17 +49,29 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import _toml
 from .._io import atomic_write_text, read_input
 from .._version import __version__
 from ..device_file import KINDS, device_file_text
 from ..errors import CalibrationRefusedError, InvalidInputError
+from ..measuring_frame import FRAME_TABLE, MeasuringFrame
 from ..mechanism import PlanarMechanism, display_unit
+from .problem import FRAME_DOF
 
 if TYPE_CHECKING:
     from .fit import Calibration
 
-__all__ = ["Export", "calibration_date", "corrected_device", "export_calibration", "sha256_of"]
+__all__ = ["DIGITS_BELOW_UNCERTAINTY", "REPRODUCTION_FRACTION", "Export", "calibration_date",
+           "corrected_device", "export_calibration", "measuring_frame", "rounded",
+           "rounded_parameters", "sha256_of"]
+
+#: A calibrated value is written to the digit this many decades below its standard
+#: uncertainty's leading digit.
+DIGITS_BELOW_UNCERTAINTY = 4
+#: A value without a finite uncertainty keeps this many significant digits.
+FALLBACK_DIGITS = 12
+#: The corrected device's points at the campaign's postures lie within this fraction of the
+#: point's standard uncertainty (its smallest direction) of the calibrated model's.
+REPRODUCTION_FRACTION = 1e-3
 
 
 def calibration_date(date: str | None = None,
@@ -83,13 +115,58 @@ def sha256_of(path: str | Path) -> str:
         raise InvalidInputError(f"cannot read {path}: {e.strerror}", name="campaign") from None
 
 
+def rounded(value: float, u: float | None) -> float:
+    """``value`` rounded to the digit :data:`DIGITS_BELOW_UNCERTAINTY` decades below the leading
+    digit of its standard uncertainty ``u`` (same unit); 12 significant digits when ``u`` is
+    None, 0 or not finite."""
+    value = float(value)
+    if u is None or not (math.isfinite(u) and u > 0):
+        return float(f"{value:.{FALLBACK_DIGITS}g}")
+    exponent = int(f"{u:e}".split("e")[1])
+    return round(value, DIGITS_BELOW_UNCERTAINTY - exponent) + 0.0  # no -0.0
+
+
+def rounded_parameters(cal: Calibration) -> np.ndarray:
+    """The calibrated parameter vector (library units), each estimate rounded by its standard
+    uncertainty in its unit at the user's edge (degrees for angles: what the file shows); the
+    held parameters as the input had them."""
+    values = cal.mechanism.parameters.to_vector().copy()
+    for i, p in enumerate(cal.mechanism.parameters):
+        est = cal.parameters[p.name]
+        if est.held:
+            continue
+        factor = display_unit(est.unit)[1]
+        u = None if est.std_error is None else est.std_error * factor
+        values[i] = rounded(est.estimate * factor, u) / factor
+    return values
+
+
+def measuring_frame(cal: Calibration, campaign_frame: str) -> MeasuringFrame:
+    """The measuring frame a calibration estimated, rounded by its standard uncertainties (see
+    the module), as the named frame ``calibrated`` of ``campaign_frame``."""
+    se = cal.frame.get("std_errors", {})
+
+    def triple(values: list[float], keys: tuple[str, ...]
+               ) -> tuple[tuple[float, float, float], tuple[float, float, float] | None]:
+        u = [se.get(k) for k in keys]
+        out = tuple(rounded(v, s) for v, s in zip(values, u, strict=True))
+        std = (None if any(s is None for s in u) else
+               tuple(float(f"{s:.2g}") for s in u if s is not None))
+        return out, std  # type: ignore[return-value]
+
+    rotation, rotation_std = triple(cal.frame["rotation_deg"], FRAME_DOF[:3])
+    translation, translation_std = triple(cal.frame["translation"], FRAME_DOF[3:])
+    return MeasuringFrame("calibrated", campaign_frame, rotation, translation, rotation_std,
+                          translation_std)
+
+
 def _shown(value: float, unit: str, digits: int = 6) -> str:
     name, factor = display_unit(unit)
     return f"{value * factor:.{digits}g} {name}".rstrip()
 
 
 def _provenance(cal: Calibration, campaign: str, digest: str, date: str,
-                device_source: str) -> dict[str, Any]:
+                device_source: str, frame: MeasuringFrame) -> dict[str, Any]:
     v = cal.validation
     h = v.holdout if v is not None else None
     record: dict[str, Any] = {
@@ -100,11 +177,7 @@ def _provenance(cal: Calibration, campaign: str, digest: str, date: str,
                    else "inverse kinematics of the nominal points"),
         "estimated": list(cal.estimated),
         "held": [n for n, p in cal.parameters.items() if p.held],
-        "instrument_sigma_mm": cal.instrument_sigma, "loss": cal.loss,
-        # the measuring frame found with them: the instrument's, not the device's (for the
-        # record; nothing reads it back)
-        "frame_rotation_deg": [float(f"{v:.6g}") for v in cal.frame["rotation_deg"]],
-        "frame_translation_mm": [float(f"{v:.6g}") for v in cal.frame["translation"]]}
+        "instrument_sigma_mm": cal.instrument_sigma, "loss": cal.loss}
     if h is not None:
         record |= {"holdout": h.method, "holdout_rms_before_mm": h.nominal_rms,
                    "holdout_rms_after_mm": h.calibrated_rms,
@@ -120,19 +193,26 @@ def _provenance(cal: Calibration, campaign: str, digest: str, date: str,
     record["correlation"] = [[float(f"{v:.6g}") for v in row] for row in corr]
     record["gain"] = cal.gain
     # a device file holds finite numbers: a value that is not one is left out
-    return {k: (float(f"{x:.6g}") if isinstance(x, float) else x) for k, x in record.items()
-            if not (isinstance(x, float) and not math.isfinite(x))}
+    record = {k: (float(f"{x:.6g}") if isinstance(x, float) else x) for k, x in record.items()
+              if not (isinstance(x, float) and not math.isfinite(x))}
+    # the measuring frame found with them, the instrument's and not the device's: a named
+    # frame that verify and analyze apply to a campaign in the same campaign frame
+    record[FRAME_TABLE] = frame.as_table()
+    return record
 
 
 def corrected_device(cal: Calibration, *, campaign: str | Path, date: str | None = None,
-                     force: bool = False) -> PlanarMechanism:
-    """The calibrated device with its provenance (nothing written).
+                     force: bool = False, campaign_frame: str | None = None) -> PlanarMechanism:
+    """The calibrated device with its provenance (nothing written): its estimates rounded by
+    their uncertainty (see the module), the measuring frame as its ``calibrated`` frame.
 
     Parameters
     ----------
     cal : Calibration
     campaign : path
         The campaign file calibrated on (its SHA-256 is recorded).
+    campaign_frame : str, optional
+        The frame of the campaign's points (default: read from ``campaign``).
     date : str, optional
         ``YYYY-MM-DD`` (see :func:`calibration_date`).
     force : bool
@@ -149,9 +229,14 @@ def corrected_device(cal: Calibration, *, campaign: str | Path, date: str | None
     if not cal.gain and not force:
         raise CalibrationRefusedError(f"{cal.verdict}: the corrected device file is not "
                                       "written (--force writes it anyway)", reason="no gain")
+    if campaign_frame is None:
+        from ..campaign.files import load_measurements
+
+        campaign_frame = load_measurements(campaign, inputs=cal.mechanism.inputs).frame
+    frame = measuring_frame(cal, campaign_frame)
     record = _provenance(cal, str(campaign), sha256_of(campaign), calibration_date(date),
-                         cal.mechanism.source)
-    return cal.calibrated.with_provenance(record)
+                         cal.mechanism.source, frame)
+    return cal.mechanism.with_parameters(rounded_parameters(cal)).with_provenance(record)
 
 
 def _comments(cal: Calibration) -> dict[str, str]:
@@ -183,8 +268,10 @@ class Export:
     """
 
     def __init__(self, cal: Calibration, *, campaign: str | Path, date: str | None = None,
-                 force: bool = False, out: str = "corrected") -> None:
-        self.device = corrected_device(cal, campaign=campaign, date=date, force=force)
+                 force: bool = False, out: str = "corrected",
+                 campaign_frame: str | None = None) -> None:
+        self.device = corrected_device(cal, campaign=campaign, date=date, force=force,
+                                       campaign_frame=campaign_frame)
         header = (f"kinverify device file, calibrated by kinverify {__version__} on "
                   f"{self.device.provenance['date']} from {campaign}\n"
                   f"(the [calibration] table at the end says how; comments give each "
@@ -207,14 +294,14 @@ class Export:
 
 
 def _text(device: PlanarMechanism, header: str, comments: dict[str, str]) -> str:
-    module = KINDS[device.kind]
-    doc, notes = module.to_document(device)
-    return _toml.dumps(doc, notes | comments, header=header)
+    return device_file_text(device, header=header, comments=comments)
 
 
 def export_calibration(cal: Calibration, out: str | Path, *, campaign: str | Path,
-                       date: str | None = None, force: bool = False) -> Export:
-    """Write the corrected device file to ``out``, atomically; return it and its diff.
+                       date: str | None = None, force: bool = False,
+                       campaign_frame: str | None = None) -> Export:
+    """Write the corrected device file to ``out``, atomically; return it and its diff
+    (``campaign_frame``: the frame of the campaign's points, default read from ``campaign``).
 
     Raises
     ------
@@ -223,6 +310,7 @@ def export_calibration(cal: Calibration, out: str | Path, *, campaign: str | Pat
     WriteError
         ``out`` cannot be written.
     """
-    export = Export(cal, campaign=campaign, date=date, force=force, out=str(out))
+    export = Export(cal, campaign=campaign, date=date, force=force, out=str(out),
+                    campaign_frame=campaign_frame)
     export.write(out)
     return export

@@ -104,7 +104,8 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
     refused = None
     if out is not None:
         try:
-            export = Export(cal, campaign=data_path, date=date, force=force, out=str(out))
+            export = Export(cal, campaign=data_path, date=date, force=force, out=str(out),
+                            campaign_frame=m.frame)
         except CalibrationRefusedError as e:
             refused = e
     doc = cal.as_dict() | {"data": str(data_path), "device": device_note(mech, device_file),

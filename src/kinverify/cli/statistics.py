@@ -81,11 +81,14 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
 
     Example: kinverify analyze --lock rx,ry --fit-scale --json
     """
+    from ..calibration.export import sha256_of
     from ..campaign.files import load_measurements
     from ..campaign.prediction import predicted_campaign
     from ..device_file import load_mechanism
     from ..report.document import analysis_document
     from ..verification.analysis import analyze as run_analysis
+    from ..verification.calibrated_frame import calibrated_frame_errors
+    from .verify import _print_calibrated_frame
 
     path = data or example_path(COORDINATES_FILE)
     mech = load_mechanism(device_file)
@@ -95,10 +98,14 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
     prediction = predicted_campaign(dataclasses.replace(m, source=shown_path(m.source)), mech)
     a = run_analysis(prediction.campaign, alpha=alpha, coverage=coverage,
                      confidence=confidence, lock=split_locks(lock), scale=fit_scale)
+    cf = calibrated_frame_errors(prediction.campaign, mech,
+                                 sha256_of(path) if mech.calibrated_frame else None)
     if as_json:
-        emit_json(analysis_document(a, prediction))
+        emit_json(analysis_document(a, prediction, cf))
         return
     _print_analysis(a, path)
+    if cf is not None:
+        _print_calibrated_frame(cf, indent="")
     for note in m.notes:
         console.print(f"note: {note}")
     console.print(styled((f"{prediction.note}; {device_note(mech, device_file)}", "dim")))

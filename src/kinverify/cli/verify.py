@@ -184,6 +184,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                              verdict["sentence"][len(verdict["outcome"]):]))
     console.print(f"  largest error {le['error']:.3f} mm at point {le['point']} (replicate "
                f"{le['replicate']}); mean {s['mean_error']:.3f} mm")
+    _print_calibrated_frame(s["calibrated_frame"])
     console.print(f"  significant at alpha = {alpha:g}: "
                f"{', '.join(s['significant']) if s['significant'] else 'none'}")
     if s["frame_share"] is not None:
@@ -209,6 +210,23 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                f"{out / 'figures'}" + (f", {pdf_path}" if pdf_path else ""))
     if rejected:
         raise click.exceptions.Exit(1)
+
+
+def _print_calibrated_frame(cf: dict[str, Any] | None, indent: str = "  ") -> None:
+    """The errors in the device's calibrated frame, beside those as measured (one line)."""
+    if cf is None:
+        return
+    if not cf["applied"]:
+        console.print(f"{indent}{cf['note']}")
+        return
+    le = cf["largest_error"]
+    console.print(f"{indent}in the {cf['name']} frame (the measuring frame the calibration "
+                  f"estimated{' on this campaign' if cf['same_campaign'] else ''}): largest "
+                  f"error {le['error']:.3f} mm at point {le['point']} (replicate "
+                  f"{le['replicate']}); mean {cf['mean_error']:.3f} mm")
+    if cf["same_campaign"] is False:
+        console.print(f"{indent}  (estimated on {cf['estimated_on']}: it holds while the "
+                      "instrument and the work object stay where they were)")
 
 
 def _traceability(data: Path | None, gauge: Path | None, device_file: Path | None,

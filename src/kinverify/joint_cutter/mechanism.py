@@ -19,6 +19,7 @@ dC/dR = (s1, c1), dC/dL = (c2, -s2). The blade radius Rc does not move C: its co
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -469,12 +470,30 @@ class JointCutter(PlanarMechanism):
 
     def with_parameters(self, params: Params) -> JointCutter:
         """A copy whose nominal parameters are ``params`` (one vector or ParameterSet), with the
-        home frame pinned where it is now (so that it does not move with R or L)."""
+        home frame pinned where it is now (so that it does not move with R or L).
+
+        An encoder's counts per revolution are hardware (``lead / kappa``, a whole number): a
+        new scale ``kappa`` is a screw whose lead differs, so each actuator's servo ``lead``
+        becomes its counts per revolution times the new ``|kappa|`` (to 12 significant
+        digits), and the device file written from the copy reads back."""
         values = one_parameter_vector(self._parameters, params)
         g = self.geometry.replace(**dict(zip(PARAMETER_NAMES, map(float, values), strict=True)),
                                   home_frame=self.geometry.home_origin)
-        twin = JointCutter(g, limits=self.limits, servo=self.servo,
+        servo = self.servo
+        if servo is not None:
+            old, new = (self.geometry.kappa1, self.geometry.kappa2), (g.kappa1, g.kappa2)
+            servo = (_relead(servo[0], old[0], new[0]), _relead(servo[1], old[1], new[1]))
+        twin = JointCutter(g, limits=self.limits, servo=servo,
                            parameters=self._parameters.with_vector(values),
                            description=self.description, source=self.source,
                            servo_shared=self.servo_shared)
         return self._keeping_tables(twin)
+
+
+def _relead(servo: ServoParameters, kappa: float, new_kappa: float) -> ServoParameters:
+    """An actuator's drive with the lead that keeps its counts per revolution whole when the
+    encoder's scale becomes ``new_kappa`` (mm per count)."""
+    if new_kappa == kappa:
+        return servo
+    counts = round(servo.lead / abs(kappa))
+    return dataclasses.replace(servo, lead=float(f"{counts * abs(new_kappa):.12g}"))

@@ -32,6 +32,7 @@ from ..mechanism import PlanarMechanism, PlanarWorkspace
 from ..uncertainty.campaign import CampaignUncertainty, campaign_uncertainty, observation_U
 from ..verification.acceptance import Acceptance, Verdict, decide
 from ..verification.analysis import Analysis, analyze
+from ..verification.calibrated_frame import calibrated_frame_errors
 from ..verification.instrument import assess_instrument
 from ..verification.stats.gauge import gauge_study
 from .document import first_observations, observations_table, results_document
@@ -236,9 +237,12 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     ws = mech.workspace()
     step("uncertainty")
     unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge)
+    data_sha256 = ((traceability or {}).get("sha256") or {}).get("data")
     doc = results_document(a, mech, ws, gres, data_label=data_label, gauge_label=gauge_label,
                            device_label=device_label, prediction=prediction,
-                           calibration=calibration, uncertainty=unc)
+                           calibration=calibration, uncertainty=unc,
+                           calibrated_frame=calibrated_frame_errors(prediction.campaign, mech,
+                                                                    data_sha256))
     doc["traceability"] = traceability
     doc["verdict"] = (None if acceptance is None else
                       verdict_of(prediction.campaign, a, unc, acceptance).as_dict())

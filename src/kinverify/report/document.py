@@ -99,25 +99,31 @@ def device_notes(m: MeasurementSet, mech: PlanarMechanism) -> list[str]:
     return notes
 
 
-def analysis_document(a: Analysis, prediction: Prediction | None) -> dict[str, Any]:
+def analysis_document(a: Analysis, prediction: Prediction | None,
+                      calibrated_frame: dict[str, Any] | None = None) -> dict[str, Any]:
     """The analysis as JSON (the document of ``kinverify analyze --json``), with
     ``nominal_from``: whether its nominal points are the device's prediction from the
-    commanded inputs or the file's nominal columns."""
+    commanded inputs or the file's nominal columns, and ``calibrated_frame``: the errors in the
+    device's calibrated measuring frame (:mod:`kinverify.verification.calibrated_frame`)."""
     nominal_from = (prediction.as_dict() if prediction is not None else
                     {"source": "file", "note": "nominal points: the file's nominal columns",
                      "planned_difference_mm": None})
     return a.as_dict() | {"nominal_from": nominal_from,
-                          "data_notes": list(a.measurements.notes)}
+                          "data_notes": list(a.measurements.notes),
+                          "calibrated_frame": calibrated_frame}
 
 
 def results_document(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
                      gauge: GaugeResult | None, *, data_label: str, gauge_label: str | None,
                      device_label: str, prediction: Prediction | None = None,
                      calibration: Calibration | None = None,
-                     uncertainty: CampaignUncertainty | None = None) -> dict[str, Any]:
+                     uncertainty: CampaignUncertainty | None = None,
+                     calibrated_frame: dict[str, Any] | None = None) -> dict[str, Any]:
     """Every number of the report, JSON-ready (``prediction``: where the nominal points the
-    analysis used come from; see :func:`analysis_document`)."""
-    analysis = analysis_document(a, prediction)
+    analysis used come from; ``calibrated_frame``: the errors in the device's calibrated
+    frame, also in the summary without the per-observation list; see
+    :func:`analysis_document`)."""
+    analysis = analysis_document(a, prediction, calibrated_frame)
     wp, wr, we = a.worst
     summary = {
         "largest_error": {"error": we, "point": wp, "replicate": wr},
@@ -127,6 +133,8 @@ def results_document(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
         "residual_rms_after_frame_fit": (float(np.sqrt(np.mean(a.registration.after**2)))
                                          if a.registration else None),
         "tolerance_bound": None if a.tolerance is None else a.tolerance.bound,
+        "calibrated_frame": (None if calibrated_frame is None else
+                             {k: v for k, v in calibrated_frame.items() if k != "errors"}),
     }
     return {
         "kinverify": __version__,
