@@ -12,14 +12,18 @@ today (UTC).
 **Digits.** Each estimated value is written to the decimal digit ``10^(e - 4)``, with ``e`` the
 decimal exponent of its standard uncertainty ``u`` (``floor(log10 u)``, read from ``u`` to 6
 significant digits): at most ``u / 10^4``, so that rounding moves it by at most ``u / 20000``
-(e.g. ``L2 = 100.348716`` for u = 0.041 mm, ``e2_offset = -59.418`` for u = 9.7 counts). The
-corrected device reproduces the calibrated model's points at the campaign's postures to within
-:data:`REPRODUCTION_FRACTION` (1e-3) of the point's standard uncertainty in its best-known
-direction, correlations of the estimates included (measured on the shipped examples: 2e-5 for
-the joint cutter, 7e-5 for the five-bar). The text depends on the estimates only through those
-digits, so the same campaign gives the same file on every machine (unless an estimate lies
-within its last bits of a rounding boundary, a chance of about 1e-11 per value). A value
-without a finite uncertainty keeps 12 significant digits. The measuring frame is rounded by the
+(e.g. ``L2 = 100.348716`` for u = 0.041 mm, ``e2_offset = -59.418`` for u = 9.7 counts). Where
+the estimates are so correlated that this would move them jointly by more than
+:data:`REPRODUCTION_FRACTION` (1e-3) of their uncertainty, ``sqrt(d^T C^-1 d)`` for the
+rounding ``d`` and their covariance ``C``, every value gets one digit more, until it does not.
+That joint shift bounds how far any point of the device moves, in its own standard
+uncertainties in the direction it moves (its covariance ``J C J^T``): the corrected device
+reproduces the calibrated model's points everywhere to within 1e-3 of their uncertainty
+(measured on the shipped examples: 1.0e-5 for the joint cutter, 1.0e-4 for the five-bar, both
+at 4 digits). The text depends on the estimates only through those digits, so the same
+campaign gives the same file on every machine (unless an estimate lies within its last bits of
+a rounding boundary, a chance of about 1e-11 per value). A value without a finite uncertainty
+keeps 12 significant digits. The measuring frame is rounded by the
 same rule, by its own standard uncertainties; held parameters keep their values as the input
 had them. The joint cutter's servo ``lead`` follows a new ``kappa`` (its counts per revolution
 are hardware and stay whole: :meth:`~kinverify.joint_cutter.mechanism.JointCutter.with_parameters`).
@@ -115,30 +119,51 @@ def sha256_of(path: str | Path) -> str:
         raise InvalidInputError(f"cannot read {path}: {e.strerror}", name="campaign") from None
 
 
-def rounded(value: float, u: float | None) -> float:
-    """``value`` rounded to the digit :data:`DIGITS_BELOW_UNCERTAINTY` decades below the leading
-    digit of its standard uncertainty ``u`` (same unit); 12 significant digits when ``u`` is
-    None, 0 or not finite."""
+def rounded(value: float, u: float | None, digits: int = DIGITS_BELOW_UNCERTAINTY) -> float:
+    """``value`` rounded to the digit ``digits`` decades below the leading digit of its
+    standard uncertainty ``u`` (same unit); 12 significant digits when ``u`` is None, 0 or not
+    finite."""
     value = float(value)
     if u is None or not (math.isfinite(u) and u > 0):
         return float(f"{value:.{FALLBACK_DIGITS}g}")
     exponent = int(f"{u:e}".split("e")[1])
-    return round(value, DIGITS_BELOW_UNCERTAINTY - exponent) + 0.0  # no -0.0
+    return round(value, digits - exponent) + 0.0  # no -0.0
 
 
 def rounded_parameters(cal: Calibration) -> np.ndarray:
     """The calibrated parameter vector (library units), each estimate rounded by its standard
     uncertainty in its unit at the user's edge (degrees for angles: what the file shows); the
-    held parameters as the input had them."""
-    values = cal.mechanism.parameters.to_vector().copy()
-    for i, p in enumerate(cal.mechanism.parameters):
-        est = cal.parameters[p.name]
-        if est.held:
-            continue
-        factor = display_unit(est.unit)[1]
-        u = None if est.std_error is None else est.std_error * factor
-        values[i] = rounded(est.estimate * factor, u) / factor
+    held parameters as the input had them.
+
+    Where the estimates are so correlated that the rounding would move them by more than
+    :data:`REPRODUCTION_FRACTION` of their joint uncertainty (``sqrt(d^T C^-1 d)``, which
+    bounds every point's move in its own standard uncertainties), a digit more, until not.
+    """
+    names = cal.mechanism.parameters.names
+    free = [names.index(n) for n in cal.estimated]
+    exact = np.array([cal.parameters[n].estimate for n in cal.estimated])
+    for extra in range(9):
+        values = cal.mechanism.parameters.to_vector().copy()
+        for i, p in enumerate(cal.mechanism.parameters):
+            est = cal.parameters[p.name]
+            if est.held:
+                continue
+            factor = display_unit(est.unit)[1]
+            u = None if est.std_error is None else est.std_error * factor
+            values[i] = rounded(est.estimate * factor, u, DIGITS_BELOW_UNCERTAINTY + extra) / factor
+        if _shift(values[free] - exact, np.asarray(cal.covariance)) <= REPRODUCTION_FRACTION:
+            break
     return values
+
+
+def _shift(d: np.ndarray, cov: np.ndarray) -> float:
+    """``sqrt(d^T C^-1 d)`` (0 when C cannot say: not finite or singular)."""
+    if d.size == 0 or cov.shape != (d.size, d.size) or not np.all(np.isfinite(cov)):
+        return 0.0
+    try:
+        return float(math.sqrt(max(float(d @ np.linalg.solve(cov, d)), 0.0)))
+    except np.linalg.LinAlgError:
+        return 0.0
 
 
 def measuring_frame(cal: Calibration, campaign_frame: str) -> MeasuringFrame:
