@@ -333,3 +333,20 @@ def test_the_frame_is_the_simulated_misalignment(tmp_path):
         device.forward(np.asarray(m.inputs))[0] - device.frame_origin(m.frame))), device)
     assert cf is not None and cf["applied"] and cf["same_campaign"] is None
     assert cf["rms_error"] < 3 * math.sqrt(3) * 0.005
+
+
+def test_the_corrected_file_keeps_the_acceptance_and_uncertainty_tables(capsys, tmp_path):
+    """Every section of the input is kept: [acceptance] and [uncertainty] too (the writer of the
+    corrected file dropped them before, so verify --device corrected.toml lost its tolerance)."""
+    device = tmp_path / "dev.toml"
+    device.write_text(kv.device_file_text(kv.load_mechanism(None))
+                      + "\n[acceptance]\nmax_position_error_mm = 2.5\n"
+                      + "\n[uncertainty]\nR = { u = 0.02 }\n")
+    out = tmp_path / "c.toml"
+    code, _, err = run(capsys, "calibrate", JC_CAMPAIGN, "--device", device,
+                       "--instrument-sigma", "0.01", "--out", out, "--date", "2026-12-14")
+    assert code == 0, err
+    corrected = kv.load_mechanism(out)
+    assert corrected.acceptance_table == {"max_position_error_mm": 2.5}
+    assert corrected.uncertainty_table == {"R": {"u": 0.02}}
+    assert corrected.calibrated_frame is not None
