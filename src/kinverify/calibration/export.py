@@ -118,10 +118,32 @@ def _provenance(cal: Calibration, campaign: str, digest: str, date: str,
     k = len(cal.estimated)
     corr = np.asarray(cal.correlation)[6:6 + k, 6:6 + k] if k else np.zeros((0, 0))
     record["correlation"] = [[float(f"{v:.6g}") for v in row] for row in corr]
+    # and their correlation with the held parameters whose tolerance reaches them (rows in the
+    # order of `estimated`, columns of `held_correlated`): an estimate absorbs part of a held
+    # parameter's deviation, so the budget must not take the two as independent
+    cross = _held_correlation(cal)
+    if cross is not None:
+        record["held_correlated"] = list(cal.held_correlated)
+        record["held_correlation"] = [[float(f"{v:.6g}") for v in row] for row in cross]
     record["gain"] = cal.gain
     # a device file holds finite numbers: a value that is not one is left out
     return {k: (float(f"{x:.6g}") if isinstance(x, float) else x) for k, x in record.items()
             if not (isinstance(x, float) and not math.isfinite(x))}
+
+
+def _held_correlation(cal: Calibration) -> np.ndarray | None:
+    """The estimates' correlation with the held parameters that reach them, (k, h), from
+    :attr:`Calibration.held_covariance` over the estimates' whole standard errors and the held
+    parameters' standard uncertainties (None when there is none, or not a finite one)."""
+    cross = np.asarray(cal.held_covariance, dtype=np.float64)
+    if not cal.held_correlated or cross.shape != (len(cal.estimated), len(cal.held_correlated)):
+        return None
+    se = np.array([cal.parameters[n].std_error or np.nan for n in cal.estimated])
+    u = np.array([cal.mechanism.parameters[n].standard_uncertainty or np.nan
+                  for n in cal.held_correlated])
+    with np.errstate(all="ignore"):
+        r = cross / np.outer(se, u)
+    return np.clip(r, -1.0, 1.0) if np.isfinite(r).all() else None
 
 
 def corrected_device(cal: Calibration, *, campaign: str | Path, date: str | None = None,

@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._threads import one_blas_thread
 from .._version import __version__
 from ..campaign.records import GaugeStudy, MeasurementSet
 from ..errors import DatasetError, InvalidInputError
@@ -189,6 +190,12 @@ class Calibration:
     points, observations : int
     point_ids : tuple of str
         Each observation's point.
+    held_covariance : ndarray, shape (k, h)
+        The cross-covariance of the estimates (``estimated``, rows) with the held parameters
+        whose uncertainty reaches them (``held_correlated``, columns), G Sigma_h in their units:
+        an estimate absorbs part of a held parameter's true deviation from nominal, so the two
+        are correlated (an uncertainty budget of the corrected device needs it).
+    held_correlated : tuple of str
     """
 
     mechanism: PlanarMechanism
@@ -217,6 +224,8 @@ class Calibration:
     observations: int
     point_ids: tuple[str, ...] = ()
     inputs_commanded: bool = True
+    held_covariance: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
+    held_correlated: tuple[str, ...] = ()
 
     @property
     def gain_threshold(self) -> float:
@@ -328,6 +337,10 @@ class Calibration:
             "estimated": list(self.estimated),
             "correlation": {"unknowns": list(self.unknowns),
                             "matrix": [[_finite(v) for v in row] for row in self.correlation]},
+            "held_covariance": {"estimated": list(self.estimated),
+                                "held": list(self.held_correlated),
+                                "matrix": [[_finite(v) for v in row]
+                                           for row in self.held_covariance]},
             "residuals": {"before": stats(self.before), "after": stats(self.after),
                           "per_observation": {"point": list(self.point_ids),
                                               "before": self.before.tolist(),
@@ -421,10 +434,12 @@ _PURE_GAUGE = 1e-6
 
 
 def _consider_covariance(result: FitResult, mech: PlanarMechanism, obs: Observations,
-                         held: Sequence[int]) -> Array:
+                         held: Sequence[int]) -> tuple[Array, Array, tuple[str, ...]]:
     """The estimates' covariance from the held parameters' own uncertainty: G Sigma_h G^T, G
     = -(J^T J)^-1 J^T J_h (the sensitivity of the estimates to a held value; the M-estimate's
-    mean psi' cancels).
+    mean psi' cancels); and the cross-covariance of the unknowns (frame, estimates) with the
+    held parameters that count, G Sigma_h, (6 + k, h), with their names: the estimates move
+    with a held parameter's true value.
 
     A gauge parameter counts only when it is not a pure convention at the solution: when a
     held parameter (an offset held by the file, say) keeps the estimates from absorbing its
@@ -432,8 +447,9 @@ def _consider_covariance(result: FitResult, mech: PlanarMechanism, obs: Observat
     """
     params = mech.parameters
     uncertain = [i for i in held if params[i].uncertain]
+    none = np.zeros((len(result.covariance), 0))
     if not uncertain:
-        return np.zeros_like(result.covariance)
+        return np.zeros_like(result.covariance), none, ()
     problem = result.problem
     wide = Problem(mech, obs, [*problem.free, *uncertain], theta=problem.theta)
     x_wide = np.concatenate([result.x, problem.theta[uncertain]])
@@ -447,11 +463,15 @@ def _consider_covariance(result: FitResult, mech: PlanarMechanism, obs: Observat
     keep = np.array([params[i].name not in gauge or not rest[k] <= _PURE_GAUGE * size[k]
                      for k, i in enumerate(uncertain)])
     if not np.all(np.isfinite(gain)):
-        return np.full_like(result.covariance, np.inf)
+        return np.full_like(result.covariance, np.inf), none, ()
     var = np.array([params[i].standard_uncertainty or 0.0 for i in uncertain]) ** 2 * keep
-    return np.asarray((gain * var) @ gain.T)
+    cross = gain * var
+    counted = np.flatnonzero(var > 0)
+    return (np.asarray(cross @ gain.T), np.asarray(cross[:, counted]),
+            tuple(params[uncertain[k]].name for k in counted))
 
 
+@one_blas_thread
 def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
               gauge: GaugeStudy | None = None, instrument_sigma: float | None = None,
               loss: Loss = "soft_l1", fix: Sequence[str] = (), free: Sequence[str] = (),
@@ -530,7 +550,8 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
     theta = problem.parameters(base.x)
     held_index = [i for i, p in enumerate(params) if p.name in held]
     cov_noise = base.covariance
-    cov = cov_noise + _consider_covariance(base, mech, obs, held_index)
+    consider, cross, cross_held = _consider_covariance(base, mech, obs, held_index)
+    cov = cov_noise + consider
     se = np.sqrt(np.abs(np.diag(cov)))
     se_noise = np.sqrt(np.abs(np.diag(cov_noise)))
     free_names = problem.names[6:]
@@ -579,4 +600,5 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
         inputs_commanded=obs.commanded,
         status="converged" if base.success else "not converged", message=base.message,
         validation=validation, inputs_from=obs.inputs_from,
-        points=len(dict.fromkeys(obs.point)), observations=n, point_ids=obs.point)
+        points=len(dict.fromkeys(obs.point)), observations=n, point_ids=obs.point,
+        held_covariance=cross[6:], held_correlated=cross_held)

@@ -321,9 +321,30 @@ def _shown(value: float, unit: str) -> str:
     return f"{value * factor:.4g} {name}"
 
 
-def _calibrated(mech: PlanarMechanism) -> tuple[list[str], Array, Array] | None:
-    """The calibrated parameters' names, standard errors (library units) and correlation, from
-    the device file's ``[calibration]`` table, when a calibration wrote them."""
+@dataclasses.dataclass(frozen=True)
+class _Calibrated:
+    """A device file's ``[calibration]`` covariance: the estimates' names and standard errors
+    (library units), and the correlation of the estimates and the held parameters that reach
+    them (``held``, whose standard uncertainties are their tolerances'), in that order."""
+
+    names: list[str]
+    se: Array
+    held: list[str]
+    correlation: Array
+
+
+def _numbers(rows: object, n: int, m: int) -> bool:
+    return isinstance(rows, list) and len(rows) == n and all(
+        isinstance(row, list) and len(row) == m and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in row)
+        for row in rows)
+
+
+def _calibrated(mech: PlanarMechanism) -> _Calibrated | None:
+    """The calibrated parameters' names, standard errors (library units) and correlation, and
+    their correlation with the held parameters (``held_correlated``, ``held_correlation``,
+    when the calibration wrote them), from the device file's ``[calibration]`` table, when a
+    calibration wrote them."""
     prov = mech.provenance
     names, se, corr = prov.get("estimated"), prov.get("std_errors"), prov.get("correlation")
     if se is None and corr is None:
@@ -339,29 +360,39 @@ def _calibrated(mech: PlanarMechanism) -> tuple[list[str], Array, Array] | None:
             isinstance(v, int | float) and not isinstance(v, bool) for v in se)):
         raise InvalidInputError(f"calibration.std_errors must be {n} numbers, one per estimated "
                                 f"parameter, got {se!r}", name="std_errors")
-    if not (isinstance(corr, list) and len(corr) == n and all(
-            isinstance(row, list) and len(row) == n and all(
-                isinstance(v, int | float) and not isinstance(v, bool) for v in row)
-            for row in corr)):
+    if not _numbers(corr, n, n):
         raise InvalidInputError(f"calibration.correlation must be a {n} x {n} table of numbers",
                                 name="correlation")
+    held, cross = prov.get("held_correlated", []), prov.get("held_correlation")
+    if not (isinstance(held, list) and len(set(held)) == len(held) and all(
+            isinstance(x, str) and x in params.names and x not in names
+            and params[x].uncertain for x in held)):
+        raise InvalidInputError(f"calibration.held_correlated must list held parameters with a "
+                                f"tolerance, by name, each once, got {held!r}",
+                                name="held_correlated")
+    h = len(held)
+    if cross is None and h == 0:
+        cross = [[] for _ in range(n)]
+    if not _numbers(cross, n, h):
+        raise InvalidInputError(f"calibration.held_correlation must be a {n} x {h} table of "
+                                f"numbers (a row per estimated parameter, a column per "
+                                f"held_correlated), got {cross!r}", name="held_correlation")
     factors = [display_unit(params[x].unit)[1] for x in names]
     s = np.array(se, dtype=np.float64) / np.array(factors)
-    try:
-        r = np.array(corr, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidInputError("calibration.correlation: must be a square table of numbers",
-                                name="correlation") from None
-    if r.shape != (len(names), len(names)) or not np.isfinite(r).all() or not np.isfinite(
-            s).all() or (s < 0).any():
-        raise InvalidInputError(f"calibration: std_errors and correlation must be finite, "
-                                f"non-negative and {len(names)} x {len(names)}",
-                                name="correlation")
+    r = np.eye(n + h)
+    r[:n, :n] = np.array(corr, dtype=np.float64)
+    if h:
+        r[:n, n:] = np.array(cross, dtype=np.float64)
+        r[n:, :n] = r[:n, n:].T
+    if not np.isfinite(r).all() or not np.isfinite(s).all() or (s < 0).any():
+        raise InvalidInputError("calibration: std_errors and correlation must be finite and "
+                                "non-negative", name="correlation")
     lam, vec = np.linalg.eigh(0.5 * (r + r.T))
     worst = max(float(np.abs(r - r.T).max()), float(np.abs(np.diag(r) - 1.0).max()),
                 float(np.abs(r).max()) - 1.0, -float(lam.min()))
     if worst > 1e-4:   # more than the 6 digits it was written to can explain
-        raise InvalidInputError(f"calibration.correlation is not a correlation matrix (off by "
+        which = "correlation with calibration.held_correlation is" if h else "correlation is"
+        raise InvalidInputError(f"calibration.{which} not a correlation matrix (off by "
                                 f"{worst:.2g}: symmetric, unit diagonal, |r| <= 1, positive "
                                 f"semi-definite)", name="correlation")
     # written to 6 digits, a near-singular correlation may have lost its semi-definiteness:
@@ -370,7 +401,7 @@ def _calibrated(mech: PlanarMechanism) -> tuple[list[str], Array, Array] | None:
     d = np.sqrt(np.clip(np.diag(r), 1e-300, None))
     r = r / np.outer(d, d)
     np.fill_diagonal(r, 1.0)
-    return list(names), s, r
+    return _Calibrated(list(names), s, list(held), r)
 
 
 def position_budget(mech: PlanarMechanism) -> Budget:
@@ -380,27 +411,39 @@ def position_budget(mech: PlanarMechanism) -> Budget:
     By default each parameter with a tolerance in the device file's ``[parameters]`` enters
     (a +/- band as rectangular, a standard uncertainty as normal), and after a calibration
     (its ``[calibration]`` table) the estimated parameters enter with their standard errors,
-    correlated. Each input with a command resolution enters as +/- half a step, rectangular.
-    The device file's ``[uncertainty]`` table and the command line's inputs come on top:
-    :func:`kinverify.uncertainty.table.device_budget`.
+    correlated. A calibration holds some parameters at nominal and the estimates absorb part
+    of a held one's true deviation: the two are correlated (``held_correlation``, G Sigma_h
+    over the standard uncertainties), and such a held parameter enters correlated with the
+    estimates, as **normal** with its tolerance's standard uncertainty (a correlated input
+    must be normal: the GUM's result is the same, a Monte Carlo's coverage interval a little
+    wider than a rectangular one's would be). Each input with a command resolution enters as
+    +/- half a step, rectangular. The device file's ``[uncertainty]`` table and the command
+    line's inputs come on top: :func:`kinverify.uncertainty.table.device_budget` (an input
+    they declare replaces the calibration's, and its correlations).
     """
     params = mech.parameters
     cal = _calibrated(mech)
     inputs: list[Input] = []
     calibrated_names: list[str] = []
+    held: list[str] = []
     if cal is not None:
-        names, se, _ = cal
         when = mech.provenance.get("date", "?")
-        for name, s in zip(names, se, strict=True):
+        for name, s in zip(cal.names, cal.se, strict=True):
             p = params[name]
             inputs.append(Input(name, "parameter", name, p.nominal, float(s), p.unit, "normal",
                                 "A", math.inf, f"calibration of {when}: standard uncertainty "
                                 f"{_shown(float(s), p.unit)} (correlated)"))
-        calibrated_names = names
+        calibrated_names, held = cal.names, cal.held
     for p in params:
         if p.name in calibrated_names:
             continue
         item = _parameter_input(p, "device file [parameters]")
+        if item is not None and p.name in held:
+            kind = "tolerance +/-" if p.tolerance_kind == "band" else "standard uncertainty"
+            item = dataclasses.replace(item, distribution="normal", source=(
+                f"device file [parameters]: {kind} {_shown(p.tolerance or 0.0, p.unit)}, held by "
+                f"the calibration of {mech.provenance.get('date', '?')}: normal, correlated with "
+                "its estimates"))
         if item is not None:
             inputs.append(item)
     for c, step in zip(mech.inputs, mech.command_resolution, strict=True):
@@ -411,8 +454,9 @@ def position_budget(mech: PlanarMechanism) -> Budget:
                                 "+/- half a step, rectangular"))
     correlation = np.eye(len(inputs))
     if cal is not None:
-        k = len(cal[0])
-        correlation[:k, :k] = cal[2]
+        where = [i.name for i in inputs]
+        at = np.array([where.index(x) for x in (*cal.names, *cal.held)], dtype=np.intp)
+        correlation[np.ix_(at, at)] = cal.correlation
     return Budget(tuple(inputs), correlation)
 
 

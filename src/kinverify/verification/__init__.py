@@ -10,7 +10,23 @@ Nothing here knows a mechanism: it works on nominal vs measured points.
 
 from __future__ import annotations
 
-from .analysis import Analysis, analyze
-from .registration import Registration, register
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .analysis import Analysis, analyze
+    from .registration import Registration, register
 
 __all__ = ["Analysis", "Registration", "analyze", "register"]
+
+_WHERE = {"Analysis": ".analysis", "analyze": ".analysis", "Registration": ".registration",
+          "register": ".registration"}
+
+
+def __getattr__(name: str) -> Any:
+    """Import a part when it is first asked for: the registration alone (a calibration's
+    starting frame) does not pay for the analysis's statsmodels and pandas (issue 21, item
+    9)."""
+    if name in _WHERE:
+        return getattr(importlib.import_module(_WHERE[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
