@@ -3,7 +3,11 @@
 Run by hand (never in CI):  .venv/bin/python bench/bench_calibration.py
 
 Goals (issue 10): 10 free mechanism parameters + 6 frame parameters on 1,000 observations in
-<= 0.2 s; ``design --optimal 30`` from a 2,000-posture candidate grid in <= 2 s.
+<= 0.2 s; ``design --optimal 30`` from a 2,000-posture candidate grid in <= 2 s. Issue 21
+(item 9): the whole ``kinverify calibrate`` of 1,000 observations (validation included) in
+<= 1.5 s as a user runs it, with the BLAS threads the machine gives by default (the calibration
+limits itself to one); its floor in the same run is the CLI's start-up (``kinverify --help``)
+plus the library call in a warm process.
 
 Beside each time, what the same run measures as its floor: the solve against the cost of the
 residual and Jacobian evaluations scipy asked for (nfev x residuals + njev x Jacobian, timed
@@ -15,13 +19,24 @@ from __future__ import annotations
 
 import os
 
+# the user's thread settings, before this script pins its own process to one thread (the CLI
+# case runs with theirs); "-" for unset
+os.environ.setdefault("KINVERIFY_BENCH_USER_OMP_NUM_THREADS",
+                      os.environ.get("OMP_NUM_THREADS", "-"))
+os.environ.setdefault("KINVERIFY_BENCH_USER_OPENBLAS_NUM_THREADS",
+                      os.environ.get("OPENBLAS_NUM_THREADS", "-"))
+os.environ.setdefault("KINVERIFY_BENCH_USER_MKL_NUM_THREADS",
+                      os.environ.get("MKL_NUM_THREADS", "-"))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import math
 import platform
+import subprocess
 import sys
+import tempfile
+import time
 import timeit
 from pathlib import Path
 
@@ -32,9 +47,11 @@ import kinverify as kv
 from kinverify.calibration import Problem, calibrate, observations
 from kinverify.calibration.design import design_calibration
 from kinverify.calibration.solver import fit
+from kinverify.campaign.files import load_measurements, write_plan
+from kinverify.campaign.simulate import simulate_measurements
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from calsim import campaign, random_inputs
+from calsim import ROTATION_DEG, TRANSLATION, campaign, plan_of, random_inputs
 
 ROOT = Path(__file__).resolve().parent.parent
 N_OBS = 1000
@@ -72,6 +89,52 @@ def solve_case(mech: kv.PlanarMechanism, delta: np.ndarray, label: str) -> None:
           f"the last; {t_cal / (holds + 4) * 1e3:.0f} ms each |")
 
 
+def _user_env() -> dict[str, str]:
+    """The environment with the user's thread settings (as before this script set its own)."""
+    env = dict(os.environ)
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        user = env.pop(f"KINVERIFY_BENCH_USER_{name}", "-")
+        if user == "-":
+            env.pop(name, None)
+        else:
+            env[name] = user
+    return env
+
+
+def _wall(args: list[str], env: dict[str, str]) -> float:
+    """Wall time (s) of a command in a fresh process."""
+    t = time.perf_counter()
+    subprocess.run(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+                   check=True)
+    return time.perf_counter() - t
+
+
+def cli_case(cutter: kv.PlanarMechanism, delta: np.ndarray) -> None:
+    """``kinverify calibrate`` on a 1000-observation campaign file, as a user runs it (their
+    BLAS threads), against its floor measured here: the CLI's start-up and the library call."""
+    true = cutter.with_parameters(cutter.parameters.to_vector() + delta)
+    plan = plan_of(cutter, random_inputs(cutter, N_OBS, seed=1), frame="home")
+    measured = simulate_measurements(plan, true, np.random.default_rng(2),
+                                     rotation_deg=ROTATION_DEG, translation=TRANSLATION,
+                                     noise=0.01)
+    exe = str(Path(sys.executable).with_name("kinverify"))
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "calibration_1000.csv"
+        write_plan(plan, path, measured=measured)
+        m = load_measurements(path)
+        t_lib = best(lambda: calibrate(cutter, m, instrument_sigma=0.01), repeat=3)
+        args = [exe, "calibrate", str(path), "--instrument-sigma", "0.01"]
+        env = _user_env()
+        t_cli = min(_wall(args, env) for _ in range(3))
+        t_start = min(_wall([exe, "--help"], env) for _ in range(3))
+    threads = env.get("OPENBLAS_NUM_THREADS", "the default")
+    floor = t_start + t_lib
+    print(f"| joint cutter: `kinverify calibrate`, {N_OBS} obs (validation included; BLAS "
+          f"threads: {threads}) | {t_cli * 1e3:.0f} | {t_cli / 1.5:.0%} of 1.5 s | floor "
+          f"{floor * 1e3:.0f} ms: start-up (`--help`) {t_start * 1e3:.0f} ms + the library "
+          f"call {t_lib * 1e3:.0f} ms; x{t_cli / floor:.2f} of it |")
+
+
 def design_case(mech: kv.PlanarMechanism, label: str) -> None:
     for criterion in ("D", "A", "E"):
         t = best(lambda c=criterion: design_calibration(mech, 30, criterion=c,
@@ -93,6 +156,7 @@ def main() -> None:
     cutter = kv.load_mechanism(None)
     solve_case(cutter, np.array([0.02, -0.02, 0.35, -0.3, 0.01, 0.0, 0.0, 2e-7, 3.0, -60.0]),
                "joint cutter")
+    cli_case(cutter, np.array([0.02, -0.02, 0.35, -0.3, 0.01, 0.0, 0.0, 2e-7, 3.0, -60.0]))
     design_case(five_bar, "five-bar")
     design_case(cutter, "joint cutter")
 

@@ -216,3 +216,18 @@ def test_the_calibration_runs_on_one_blas_thread(cutter, monkeypatch):
                  if i["user_api"] == "blas"]
     assert seen and set(seen) == {1}
     assert after and set(after) == {2}
+
+
+def test_a_calibration_does_not_import_the_analysis_libraries():
+    """The calibration's starting frame needs the registration only: importing it (and the
+    calibration) loads neither statsmodels nor pandas (a second of the CLI's 1.5 s)."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nimport kinverify.calibration.fit\n"
+            "from kinverify.verification.registration import register\n"
+            "from kinverify.verification import register as again\nassert register is again\n"
+            "print(sorted(m for m in ('statsmodels', 'pandas') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"
