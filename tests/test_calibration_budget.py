@@ -194,7 +194,8 @@ def test_an_edited_held_correlation_is_refused_by_name(calibrated, tmp_path, cap
 def test_the_calibration_runs_on_one_blas_thread(cutter, monkeypatch):
     """Every solve of a calibration, its validation folds' too, sees a BLAS limit of one thread,
     whatever the limit outside (set to 2 here); the limit outside is back afterwards."""
-    threadpoolctl = pytest.importorskip("threadpoolctl")
+    import threadpoolctl
+
     import kinverify.calibration.fit as fit_module
     import kinverify.calibration.validation as validation_module
 
