@@ -49,7 +49,8 @@ def calibrated(cutter, tmp_path_factory):
     data = folder / "campaign.csv"
     data.write_text("the campaign's bytes, for its hash\n")
     out = folder / "corrected.toml"
-    export_calibration(cal, out, campaign=data, date="2026-12-14", force=True)
+    export_calibration(cal, out, campaign=data, date="2026-12-14", force=True,
+                       campaign_frame=m.frame)
     return cal, kv.load_mechanism(out), observations(m, cutter), out
 
 
@@ -81,7 +82,10 @@ def _reference_covariance(cutter, cal, obs, corrected, q):
     held = [p.name for p in params if p.name not in cal.estimated and p.uncertain]
     names = [*cal.estimated, *held]
     k = len(cal.estimated)
-    u_held = np.array([params[n].standard_uncertainty for n in held])
+    # each hold counted with the uncertainty the calibration gave it (its tolerance's, or the
+    # larger change the data suggested)
+    u_held = np.array([cal.held_uncertainty.get(n, params[n].standard_uncertainty)
+                       for n in held])
     g = np.column_stack([_refit_sensitivity(cutter, cal, obs, n) for n in held])   # (k, h)
     sigma = np.zeros((len(names), len(names)))
     sigma[:k, :k] = cal.covariance
@@ -104,7 +108,8 @@ def test_the_calibration_keeps_the_cross_covariance_with_the_held_parameters(cut
     assert {"R", "L"} <= set(cal.held_correlated)
     assert cal.held_covariance.shape == (len(cal.estimated), len(cal.held_correlated))
     for j, name in enumerate(cal.held_correlated):
-        u = cutter.parameters[name].standard_uncertainty
+        u = cal.held_uncertainty[name]
+        assert u >= cutter.parameters[name].standard_uncertainty
         expected = _refit_sensitivity(cutter, cal, obs, name) * u**2
         scale = np.sqrt(np.diag(cal.covariance)) * u
         assert np.allclose(cal.held_covariance[:, j] / scale, expected / scale, atol=2e-4), name
@@ -154,16 +159,19 @@ def test_held_parameters_correlated_with_estimates_enter_as_normal(calibrated):
     """A correlated input must be normal: R and L, bands in the file, enter with their
     standard uncertainty, normal, and say why; a held parameter the estimates do not absorb
     keeps its rectangle."""
-    _, corrected, _, _ = calibrated
+    cal, corrected, _, _ = calibrated
     by = {i.name: i for i in position_budget(corrected).inputs}
     for name in ("R", "L"):
         assert by[name].distribution == "normal"
-        assert by[name].u == pytest.approx(0.1 / math.sqrt(3.0))
+        # the uncertainty the hold was counted with: the tolerance's, or the larger change
+        # the data suggested (a statistical hold), to the file's six digits
+        assert by[name].u == pytest.approx(cal.held_uncertainty[name], rel=1e-5)
+        assert by[name].u >= 0.1 / math.sqrt(3.0) * (1 - 1e-6)
         assert "held by the calibration" in by[name].source
     assert corrected.provenance["held_correlated"]
     plain = position_budget(corrected.with_provenance(
         {k: v for k, v in corrected.provenance.items()
-         if k not in ("held_correlated", "held_correlation")}))
+         if k not in ("held_correlated", "held_correlation", "held_uncertainty")}))
     assert {i.name: i for i in plain.inputs}["R"].distribution == "rectangular"
     assert not np.abs(plain.correlation[:3, 3:]).any()
 
@@ -184,6 +192,13 @@ def test_an_edited_held_correlation_is_refused_by_name(calibrated, tmp_path, cap
             position_budget(kv.load_mechanism(broken))
         code, _, err = run(capsys, "uncertainty", "--device", broken, "--at", "0,300")
         assert code == 2 and "calibration.held_correlat" in err and "\n" not in err.strip()
+    line = next(x for x in text.splitlines() if x.startswith("held_uncertainty = "))
+    for bad in (re.sub(r"\[[-0-9.e]+", "[-1.0", line, count=1), "held_uncertainty = [0.1]",
+                re.sub(r"\[[-0-9.e]+", "[true", line, count=1)):
+        broken = tmp_path / "u.toml"
+        broken.write_text(text.replace(line, bad))
+        with pytest.raises(InvalidInputError, match="held_uncertainty must be"):
+            position_budget(kv.load_mechanism(broken))
     unknown = tmp_path / "unknown.toml"
     unknown.write_text(text.replace('held_correlated = ["R"', 'held_correlated = ["L2"'))
     with pytest.raises(InvalidInputError, match="held_correlated must list held parameters"):

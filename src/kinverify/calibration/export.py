@@ -223,6 +223,14 @@ def _provenance(cal: Calibration, campaign: str, digest: str, date: str,
     if cross is not None:
         record["held_correlated"] = list(cal.held_correlated)
         record["held_correlation"] = [[float(f"{v:.6g}") for v in row] for row in cross]
+        # the standard uncertainty each hold was counted with (units at the user's edge): a
+        # statistical hold's is the larger of its tolerance's and the change the data suggested
+        held_u = []
+        for n in cal.held_correlated:
+            p = cal.mechanism.parameters[n]
+            u = cal.held_uncertainty.get(n, p.standard_uncertainty or 0.0)
+            held_u.append(float(f"{u * display_unit(p.unit)[1]:.6g}"))
+        record["held_uncertainty"] = held_u
     record["gain"] = cal.gain
     # a device file holds finite numbers: a value that is not one is left out
     record = {k: (float(f"{x:.6g}") if isinstance(x, float) else x) for k, x in record.items()
@@ -241,8 +249,8 @@ def _held_correlation(cal: Calibration) -> np.ndarray | None:
     if not cal.held_correlated or cross.shape != (len(cal.estimated), len(cal.held_correlated)):
         return None
     se = np.array([cal.parameters[n].std_error or np.nan for n in cal.estimated])
-    u = np.array([cal.mechanism.parameters[n].standard_uncertainty or np.nan
-                  for n in cal.held_correlated])
+    u = np.array([cal.held_uncertainty.get(n, cal.mechanism.parameters[n].standard_uncertainty
+                                           or np.nan) for n in cal.held_correlated])
     with np.errstate(all="ignore"):
         r = cross / np.outer(se, u)
     return np.clip(r, -1.0, 1.0) if np.isfinite(r).all() else None

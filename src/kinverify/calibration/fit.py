@@ -210,6 +210,10 @@ class Calibration:
         an estimate absorbs part of a held parameter's true deviation from nominal, so the two
         are correlated (an uncertainty budget of the corrected device needs it).
     held_correlated : tuple of str
+    held_uncertainty : dict
+        ``{name: u}`` of each of ``held_correlated``: the standard uncertainty its hold was
+        counted with, in its unit (its tolerance's, or for a statistical hold the larger of
+        that and the change the data suggested).
     """
 
     mechanism: PlanarMechanism
@@ -242,6 +246,7 @@ class Calibration:
     chi_square_dof: int = 0
     held_covariance: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
     held_correlated: tuple[str, ...] = ()
+    held_uncertainty: dict[str, float] = dataclasses.field(default_factory=dict)
 
     @property
     def gain_threshold(self) -> float:
@@ -745,4 +750,6 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
         validation=validation, inputs_from=obs.inputs_from,
         points=len(dict.fromkeys(obs.point)), observations=n, point_ids=obs.point,
         chi_square=chi_square, chi_square_dof=chi_square_dof,
-        held_covariance=cross[6:], held_correlated=cross_held)
+        held_covariance=cross[6:], held_correlated=cross_held,
+        held_uncertainty={h: float(u_held.get(h, params[h].standard_uncertainty or 0.0))
+                          for h in cross_held})

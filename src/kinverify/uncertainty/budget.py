@@ -331,6 +331,7 @@ class _Calibrated:
     se: Array
     held: list[str]
     correlation: Array
+    held_u: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 def _numbers(rows: object, n: int, m: int) -> bool:
@@ -377,6 +378,15 @@ def _calibrated(mech: PlanarMechanism) -> _Calibrated | None:
         raise InvalidInputError(f"calibration.held_correlation must be a {n} x {h} table of "
                                 f"numbers (a row per estimated parameter, a column per "
                                 f"held_correlated), got {cross!r}", name="held_correlation")
+    held_u = prov.get("held_uncertainty")
+    if held_u is not None and not (isinstance(held_u, list) and len(held_u) == h and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            and v > 0 for v in held_u)):
+        raise InvalidInputError(f"calibration.held_uncertainty must be {h} positive numbers, "
+                                f"one per held_correlated, got {held_u!r}",
+                                name="held_uncertainty")
+    held_lib = ({x: float(v) / display_unit(params[x].unit)[1]
+                 for x, v in zip(held, held_u, strict=True)} if held_u is not None else {})
     factors = [display_unit(params[x].unit)[1] for x in names]
     s = np.array(se, dtype=np.float64) / np.array(factors)
     r = np.eye(n + h)
@@ -401,7 +411,7 @@ def _calibrated(mech: PlanarMechanism) -> _Calibrated | None:
     d = np.sqrt(np.clip(np.diag(r), 1e-300, None))
     r = r / np.outer(d, d)
     np.fill_diagonal(r, 1.0)
-    return _Calibrated(list(names), s, list(held), r)
+    return _Calibrated(list(names), s, list(held), r, held_lib)
 
 
 def position_budget(mech: PlanarMechanism) -> Budget:
@@ -444,6 +454,13 @@ def position_budget(mech: PlanarMechanism) -> Budget:
                 f"device file [parameters]: {kind} {_shown(p.tolerance or 0.0, p.unit)}, held by "
                 f"the calibration of {mech.provenance.get('date', '?')}: normal, correlated with "
                 "its estimates"))
+            u_hold = cal.held_u.get(p.name) if cal is not None else None
+            if u_hold is not None and not math.isclose(u_hold, item.u, rel_tol=1e-5):
+                item = dataclasses.replace(item, u=u_hold, source=(
+                    f"held by the calibration of {mech.provenance.get('date', '?')} with the "
+                    f"standard uncertainty {_shown(u_hold, p.unit)}: the larger of its "
+                    "tolerance's and the change the data suggested; normal, correlated with "
+                    "its estimates"))
         if item is not None:
             inputs.append(item)
     for c, step in zip(mech.inputs, mech.command_resolution, strict=True):
