@@ -63,8 +63,8 @@ def one_seed(n: int, noise: float, seed: int, deviate: list[int]) -> tuple[float
     return ratio, covered
 
 
-@pytest.mark.parametrize(("n", "noise", "seeds"), [(1000, 0.02, 6), (1000, 0.005, 4),
-                                                    (200, 0.02, 8), (30, 0.1, 8)])
+@pytest.mark.parametrize(("n", "noise", "seeds"), [(1000, 0.02, 16), (1000, 0.005, 12),
+                                                    (200, 0.02, 20), (30, 0.1, 20)])
 def test_devices_far_out_of_tolerance_reach_the_noise_floor_and_are_covered(n, noise, seeds):
     deviate = identifiable(random_inputs(CUTTER, n, seed=99), noise)
     ratios, covered = [], []
