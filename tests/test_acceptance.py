@@ -19,8 +19,8 @@ from kinverify.verification.acceptance import Acceptance, decide
 
 
 def test_iso_14253_decides_at_its_boundaries():
-    """error + U <= T conforms; error - U > T does not; between, not decided; without U the
-    error alone decides."""
+    """error + U <= T conforms; error - U > T does not; between, not decided; without U
+    nothing is proven: every observation is not decided, however far from the tolerance."""
     acc = Acceptance(1.0)
     point = ("a", "a", "b", "c")
     e = np.array([0.7, 0.69, 1.25, 1.05])
@@ -36,8 +36,14 @@ def test_iso_14253_decides_at_its_boundaries():
     assert v2.outcome == "FAIL" and {p.point: p.decision for p in v2.points}["b"] == \
         "does not conform"
     v3 = decide(point, e, None, acc, ap={"a": (0.1, None), "b": (0.1, None), "c": (0.1, None)})
-    assert (v3.conforming, v3.nonconforming) == (2, 2) and not v3.with_uncertainty
-    assert "uncertainty is unknown" in v3.sentence
+    assert (v3.conforming, v3.nonconforming, v3.undecided) == (0, 0, 4)
+    assert not v3.with_uncertainty and v3.outcome == "NOT DECIDED"
+    assert "U unknown" in v3.sentence and "--instrument-sigma" in v3.sentence
+    far = decide(("a", "b"), np.array([0.001, 50.0]), None, Acceptance(1.0, ap=1.0, rp=0.5),
+                 ap={"a": (0.001, None), "b": (50.0, None)}, rp={"a": 0.1, "b": 0.9})
+    assert [(p.decision, p.ap_decision) for p in far.points] == [("not decided",) * 2] * 2
+    # RP is a spread, judged as measured: known with or without U
+    assert [p.rp_decision for p in far.points] == ["conforms", "does not conform"]
     ok = decide(("a",), np.array([0.5]), np.array([0.2]), acc, ap={"a": (0.5, 0.2)})
     assert ok.outcome == "PASS" and ok.sentence.startswith("PASS: of 1 observations")
 
@@ -199,3 +205,42 @@ def test_results_are_traceable_and_reproducible(tmp_path, monkeypatch, capsys):
     assert json.loads(Path("d/results.json").read_text())["traceability"]["date"] == "2025-12-14"
     code, _, err = run(capsys, "verify", data, "--out-dir", "e", "--date", "14/12/2026")
     assert code == 2 and "YYYY-MM-DD" in err
+
+
+def test_no_verdict_on_an_unknown_uncertainty_and_a_stated_one_decides(capsys, tmp_path):
+    """No gauge study, no replicates (36 postures, one each): --tolerance 1 is NOT DECIDED on
+    every observation; --instrument-sigma (no --calibrate needed) gives each observation U =
+    sqrt(chi2_3(95.45 %)) sigma (sigma^2 I, no scale term), and the decisions follow
+    ISO 14253-1 from the errors and that U."""
+    from scipy import stats
+
+    data = Path("examples/joint_cutter_calibration.csv")
+    doc = run_json(capsys, "verify", data, "--tolerance", "1", "--out-dir", tmp_path / "a")
+    v = doc["verdict"]
+    assert v["outcome"] == "NOT DECIDED" and not v["with_uncertainty"]
+    assert v["observations"] == {"conforming": 0, "nonconforming": 0, "undecided": 36}
+    html = (tmp_path / "a" / "report.html").read_text()
+    assert ">NOT DECIDED<" in html and ">PASS<" not in html
+    code, out, _ = run(capsys, "verify", data, "--tolerance", "1", "--out-dir", tmp_path / "t")
+    assert code == 0 and "verdict: NOT DECIDED" in out and "U unknown" in out
+    sigma = 0.01
+    doc = run_json(capsys, "verify", data, "--tolerance", "1", "--instrument-sigma", sigma,
+                   "--out-dir", tmp_path / "b")
+    v = doc["verdict"]
+    assert v["with_uncertainty"]
+    results = json.loads((tmp_path / "b" / "results.json").read_text())
+    assert results["uncertainty"]["instrument_sigma"] == sigma
+    assert "as stated" in results["uncertainty"]["instrument_from"]
+    U = math.sqrt(stats.chi2.ppf(math.erf(2 / math.sqrt(2)), 3)) * sigma
+    errors = np.array([o["error"] for o in results["analysis"]["observations"]])
+    for p in v["points"]:
+        assert p["U"] == pytest.approx(U, rel=1e-9)
+    for tol in (1.0, float(np.median(errors))):
+        want = {"conforms": int(np.sum(errors + U <= tol)),
+                "does not conform": int(np.sum(errors - U > tol))}
+        got = run_json(capsys, "verify", data, "--tolerance", tol, "--instrument-sigma", sigma,
+                       "--out-dir", tmp_path / "c")["verdict"]["observations"]
+        assert (got["conforming"], got["nonconforming"], got["undecided"]) == (
+            want["conforms"], want["does not conform"],
+            36 - want["conforms"] - want["does not conform"])
+    assert want["conforms"] > 0 and want["does not conform"] > 0

@@ -52,8 +52,10 @@ from ._common import (
                    "section (kinverify calibrate writes the corrected device file).")
 @click.option("--instrument-sigma", type=INSTRUMENT_SIGMA, default=None,
               metavar="MM",
-              help="With --calibrate: the instrument's standard uncertainty per coordinate, mm "
-                   "(default: from the gauge study, else estimated).")
+              help="The instrument's standard uncertainty per coordinate, mm: the U of the "
+                   "verdict and of the errors (default: the gauge study's, else the "
+                   "replicates' scatter, else unknown: no verdict); with --calibrate, also the "
+                   "calibration's.")
 @names_option("--fix", "With --calibrate: parameters to hold, comma-separated.")
 @names_option("--free", "With --calibrate: parameters to estimate regardless, comma-separated.")
 @click.option("--tolerance", type=FloatRange(0, 1e4, min_open=True), default=None,
@@ -147,12 +149,13 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
             bar.update(task, description="verify: calibrating")
             cal = calibrate(mech, m, gauge=gauge, instrument_sigma=instrument_sigma,
                             fix=split_names(fix), free=split_names(free))
-        elif instrument_sigma is not None or fix or free:
-            raise click.UsageError("--instrument-sigma, --fix and --free need --calibrate")
+        elif fix or free:
+            raise click.UsageError("--fix and --free need --calibrate")
         report = build_report(m, mech, out, gauge=gauge, alpha=alpha, coverage=coverage,
                               confidence=confidence, lock=split_locks(lock), scale=fit_scale,
                               progress=lambda s: bar.update(task, description=f"verify: {s}"),
                               calibration=cal, acceptance=acceptance, traceability=trace,
+                              instrument_sigma=instrument_sigma,
                               pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
                               observations_csv=observations_csv,
                               **labels)

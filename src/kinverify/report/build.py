@@ -183,6 +183,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  progress: Progress | None = None,
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
+                 instrument_sigma: float | None = None,
                  traceability: dict[str, Any] | None = None, pdf: bool = False,
                  paper: str = "A4", observations_csv: bool = False) -> Report:
     """Analyse a campaign and write the report folder.
@@ -213,6 +214,11 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     acceptance : Acceptance, optional
         The tolerance (and AP/RP limits) to judge the device by: the report opens with the
         verdict (:mod:`kinverify.verification.acceptance`).
+    instrument_sigma : float, optional
+        The instrument's standard uncertainty per coordinate as the user states it, mm: the
+        measurement uncertainty of the errors and of the verdict (it replaces the gauge
+        study's repeatability and the replicates' scatter;
+        :func:`kinverify.uncertainty.campaign.campaign_uncertainty`).
     pdf : bool
         Also print the page to ``report.pdf`` (needs Chromium: :func:`.pdf.print_pdf`).
     paper : {"A4", "letter"}
@@ -235,7 +241,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     step("workspace")
     ws = mech.workspace()
     step("uncertainty")
-    unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge)
+    unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge,
+                               instrument_sigma=instrument_sigma)
     doc = results_document(a, mech, ws, gres, data_label=data_label, gauge_label=gauge_label,
                            device_label=device_label, prediction=prediction,
                            calibration=calibration, uncertainty=unc)

@@ -10,7 +10,9 @@ device's tolerances are what make device errors, so they are not part of it):
   distances over sqrt(2), nu = sum(n - 1) degrees of freedom), else from the campaign's own
   replicates (the pooled within-point standard deviation, type A: it holds the instrument's
   repeatability and the device's together, so it is an upper bound of the instrument's), else
-  unknown;
+  unknown; a value the user states (``instrument_sigma``, ``verify --instrument-sigma``: the
+  instrument's certificate, say) replaces both, with infinite degrees of freedom (a gauge
+  study's scale error still applies);
 - the instrument's scale error (a gauge study's slope through the origin, its standard
   uncertainty u_s = sqrt(s^2 + se^2)), uncorrected: u_s^2 m m^T about the campaign frame's
   origin, the same on every replicate (not divided by n).
@@ -41,6 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..campaign.records import GaugeStudy, MeasurementSet
+from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism
 from .budget import Budget, instrument_budget
 from .gum import COVERAGE, GumResult, gum
@@ -148,9 +151,25 @@ def _replicate_sigma(m: MeasurementSet) -> tuple[float | None, int]:
 
 
 def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
-                         gauge: GaugeStudy | None = None) -> CampaignUncertainty:
+                         gauge: GaugeStudy | None = None,
+                         instrument_sigma: float | None = None) -> CampaignUncertainty:
     """Each point's mean error with its measurement uncertainty, and the device's position
-    budget at each point (see the module)."""
+    budget at each point (see the module).
+
+    Parameters
+    ----------
+    m : MeasurementSet
+    mech : PlanarMechanism
+    gauge : GaugeStudy, optional
+        The instrument's gauge study: its repeatability and scale error.
+    instrument_sigma : float, optional
+        The instrument's standard uncertainty per coordinate as the user states it, mm (> 0):
+        it replaces the gauge study's repeatability and the replicates' scatter.
+    """
+    if instrument_sigma is not None and not (math.isfinite(instrument_sigma)
+                                             and instrument_sigma > 0):
+        raise InvalidInputError(f"instrument_sigma must be a positive length in mm, got "
+                                f"{instrument_sigma!r}", name="instrument_sigma")
     ib: Budget | None = None
     sigma: float | None = None
     scale_u: float | None = None
@@ -173,6 +192,11 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
         elif sigma is not None:
             source = (f"the campaign's replicates: pooled standard deviation {sigma:.4g} mm per "
                       f"coordinate, {n_dof} degrees of freedom")
+    if instrument_sigma is not None:
+        sigma, dof = float(instrument_sigma), math.inf
+        source = (f"the instrument's standard uncertainty as stated, {sigma:g} mm per "
+                  "coordinate (--instrument-sigma)"
+                  + (", with the gauge study's scale error" if scale_u is not None else ""))
     origin = np.zeros(3)  # the campaign's frame's origin
     budget = device_budget(mech)
     position: dict[str, GumResult] = {}

@@ -11,12 +11,14 @@ campaign's replicate scatter; the coverage ellipsoid's radius along the error, 9
 - non-conformance is proven when error - U > tolerance;
 - otherwise the observation is **not decided**: the measurement cannot tell.
 
-Without U (no gauge study and no replicates) the errors are judged as measured and the verdict
-says that the uncertainty was not accounted for. Optional limits per point, ISO 9283's AP (the
-distance of the point's barycentre from its nominal: its mean error) and RP, are judged the same
-way (AP with the U of the point's mean error; RP as measured). The device **passes** when every
-judgement is proven conformance, **fails** when any is proven non-conformance, and is otherwise
-**not decided**.
+Without U (no gauge study, no replicates and no stated instrument uncertainty, ``verify
+--instrument-sigma``) nothing is proven either way: ISO 14253-1 decides only with a known U, so
+every observation is **not decided** (U unknown), whatever its error, and the verdict says why.
+Optional limits per point, ISO 9283's AP (the distance of the point's barycentre from its
+nominal: its mean error) and RP, are judged the same way (AP with the U of the point's mean
+error, not decided without it; RP as measured: it is itself a spread). The device **passes**
+when every judgement is proven conformance, **fails** when any is proven non-conformance, and
+is otherwise **not decided**.
 """
 
 from __future__ import annotations
@@ -90,7 +92,12 @@ class Acceptance:
                 "rp_mm": self.rp, "source": self.source}
 
 
-def _decide(value: float, u: float | None, limit: float) -> Decision:
+def _decide(value: float, u: float | None, limit: float, *, as_measured: bool = False
+            ) -> Decision:
+    """ISO 14253-1's rule; an unknown ``u`` proves nothing (not decided), unless the quantity
+    is judged ``as_measured`` (RP, a spread: no U of its own)."""
+    if u is None and not as_measured:
+        return "not decided"
     big = 0.0 if u is None else u
     if value + big <= limit:
         return "conforms"
@@ -149,8 +156,9 @@ class Verdict:
         tol = self.acceptance.max_position_error
         how = ("ISO 14253-1: proven within when error + U <= tolerance, proven beyond when "
                "error - U > tolerance" if self.with_uncertainty else
-               "the measurement's uncertainty is unknown (no gauge study, no replicates): "
-               "errors judged as measured")
+               "U unknown: no gauge study, no replicates and no --instrument-sigma, so ISO "
+               "14253-1 proves neither; state the instrument's standard uncertainty "
+               "(--instrument-sigma MM) or give a gauge study")
         extra = "".join(f"; {name} limit {v:g} mm per point" for name, v in
                         (("AP", self.acceptance.ap), ("RP", self.acceptance.rp)) if v)
         return (f"{self.outcome}: of {n} observations, {self.conforming} within the tolerance "
@@ -201,7 +209,8 @@ def decide(point: tuple[str, ...], errors: NDArray[np.float64], U: NDArray[np.fl
             p, len(idx), float(e[idx].max()), None if U is None else float(U[worst]),
             max((decisions[k] for k in idx), key=_RANK.__getitem__), a, a_u,
             None if acceptance.ap is None else _decide(a, a_u, acceptance.ap), r,
-            None if acceptance.rp is None or r is None else _decide(r, None, acceptance.rp)))
+            None if acceptance.rp is None or r is None else
+            _decide(r, None, acceptance.rp, as_measured=True)))
     return Verdict(acceptance, tuple(rows), decisions.count("conforms"),
                    decisions.count("does not conform"), decisions.count("not decided"),
                    U is not None)
