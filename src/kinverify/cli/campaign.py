@@ -216,7 +216,7 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
         with store.campaign_lock(engine, campaign_id):
             session = store.MeasuringSession(engine, campaign_id, operator=who["operator"],
                                              instrument=who["instrument"], gross_mm=gross,
-                                             repeat_mm=repeat)
+                                             repeat_mm=repeat, serial=who["serial"] or "")
             if session.current is None:
                 console.print(f"campaign {campaign_id}: all {info.planned} planned "
                               "observations are measured; nothing to do")
@@ -374,12 +374,15 @@ def status(db: str, campaign_id: int, as_json: bool) -> None:
 @click.option("--reason", required=True, help="Why the earlier value is superseded.")
 @click.option("--operator", default=None, help="Who corrects.")
 @click.option("--instrument", default=None, help="With which instrument.")
+@click.option("--serial", default="", help="With --instrument: its serial number (the "
+                                           "instrument's record is its name and serial).")
 @click.option("--gross", type=FloatRange(0, 1e4, min_open=True), default=5.0,
               show_default=True, metavar="MM",
               help="A corrected value farther than this from the prediction is refused (a "
                    "wrong run number?); raise it to accept a real large error.")
 def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason: str,
-                operator: str | None, instrument: str | None, gross: float) -> None:
+                operator: str | None, instrument: str | None, serial: str,
+                gross: float) -> None:
     """Supersede an observation's value with a new one, saying why (the old one stays).
 
     Example: kinverify campaign correct --db line3.db --campaign 1 --run 7 --measured
@@ -391,9 +394,13 @@ def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason
     reason = _text(reason, "--reason") or ""
     operator = _text(operator, "--operator")
     instrument = _text(instrument, "--instrument")
+    serial = _text(serial, "--serial") or ""
+    if instrument is None and serial:
+        raise click.UsageError("--serial describes an --instrument: name it")
     with store.connect(db) as engine:
         oid = store.correct(engine, campaign_id, run_order, xyz, reason=reason,
-                            operator=operator, instrument=instrument, gross_mm=gross)
+                            operator=operator, instrument=instrument, gross_mm=gross,
+                            serial=serial)
     console.print(f"campaign {campaign_id}: observation {run_order} corrected (record {oid}); "
                   "the earlier value stays in the store", highlight=False)
 

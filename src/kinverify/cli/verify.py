@@ -66,8 +66,9 @@ from ._common import (
               help="Exit 1 when the verdict is FAIL (for scripted acceptance; a completed "
                    "report exits 0 otherwise).")
 @click.option("--date", default=None, metavar="YYYY-MM-DD",
-              help="The report's date (default: SOURCE_DATE_EPOCH's day, else none: the same "
-                   "inputs give byte-identical output).")
+              help="The report's date (default: SOURCE_DATE_EPOCH's day, else the day of a "
+                   "store's last measurement, else none: the same inputs give byte-identical "
+                   "output).")
 @click.option("--db", default=None, metavar="FILE|URL",
               help="Instead of DATA: a campaign store (with --campaign ID); its device "
                    "version unless --device.")
@@ -101,6 +102,8 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
         raise click.UsageError("--db and --campaign go together")
     if db is not None and data is not None:
         raise click.UsageError("give DATA or --db with --campaign, not both")
+    record: Any = None     # a store's CampaignRecord
+    sigma_from = "--instrument-sigma"
     if db is not None and campaign_id is not None:
         from ..campaign import store
         from ..device_file import mechanism_from_text
@@ -113,9 +116,15 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                 raise click.ClickException(f"--device {device_file} is a {mech.kind}, campaign "
                                            f"{campaign_id} measured a {info.device_kind}")
             m = store.measurement_set(engine, campaign_id)
+            own = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
+            record = store.campaign_record(engine, campaign_id,
+                                           store.export_csv(engine, campaign_id, own)[0])
         data_label = (f"campaign {campaign_id} of {db}, {info.measured} of {info.planned} "
                       "planned observations measured")
         gauge_path = gauge_file
+        if instrument_sigma is None and gauge_path is None and record.instrument_sigma:
+            instrument_sigma = record.instrument_sigma
+            sigma_from = "the store's instrument record"
     else:
         mech = load_mechanism(device_file)
         data_path = data or example_path(COORDINATES_FILE)
@@ -129,7 +138,8 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
         raise click.UsageError("--fail-on-reject needs a tolerance (--tolerance MM or the "
                                "device file's [acceptance] table)")
     trace = _traceability(data, gauge_path, device_file, date,
-                          None if db is None or device_file is not None else info.device_sha256)
+                          None if db is None or device_file is not None else info.device_sha256,
+                          record)
     m = dataclasses.replace(m, source=shown_path(m.source))
     labels: dict[str, Any] = {
         "data_label": shown_path(data_label),
@@ -156,6 +166,8 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                               progress=lambda s: bar.update(task, description=f"verify: {s}"),
                               calibration=cal, acceptance=acceptance, traceability=trace,
                               instrument_sigma=instrument_sigma,
+                              instrument_sigma_from=sigma_from,
+                              record=None if record is None else record.as_dict(),
                               pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
                               observations_csv=observations_csv,
                               **labels)
@@ -215,10 +227,11 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
 
 
 def _traceability(data: Path | None, gauge: Path | None, device_file: Path | None,
-                  date: str | None, device_sha256: str | None) -> dict[str, Any]:
-    from_store = device_sha256 is not None
-    """SHA-256 of every input file and of the device file, the kinverify version and the
-    date (``--date``, else SOURCE_DATE_EPOCH's day, else none)."""
+                  date: str | None, device_sha256: str | None,
+                  record: Any = None) -> dict[str, Any]:
+    """SHA-256 of every input (full; a store's data: its export's, ``record``) and of the
+    device file, the kinverify version and the date with whence it came: ``--date``, else
+    SOURCE_DATE_EPOCH's day, else the day of the store's last measurement, else none."""
     import os
 
     from .._version import __version__
@@ -227,18 +240,24 @@ def _traceability(data: Path | None, gauge: Path | None, device_file: Path | Non
     from ..device_file import device_source_text
     from ..examples import COORDINATES_FILE, example_path
 
+    day: str | None = None
+    day_from: str | None = None
     if date is not None or "SOURCE_DATE_EPOCH" in os.environ:
-        day: str | None = calibration_date(date)
-    else:
-        day = None
+        day = calibration_date(date)
+        day_from = "--date" if date is not None else "SOURCE_DATE_EPOCH"
+    elif record is not None and record.last_day is not None:
+        day, day_from = record.last_day, "the last measurement's day (UTC)"
     if device_sha256 is None:
         device_sha256 = store_sha256(device_source_text(device_file))
     files: dict[str, str | None] = {
-        "data": None if from_store else sha256_of(data if data is not None
-                                                  else example_path(COORDINATES_FILE))}
+        "data": record.data_sha256 if record is not None else sha256_of(
+            data if data is not None else example_path(COORDINATES_FILE))}
     files["gauge"] = sha256_of(gauge) if gauge is not None else None
     files["device"] = device_sha256
-    return {"kinverify": __version__, "date": day, "sha256": files}
+    return {"kinverify": __version__, "date": day, "date_from": day_from,
+            "data_sha256_of": ("the campaign's export (kinverify campaign export)"
+                               if record is not None else "the data file"),
+            "sha256": files}
 
 
 def _acceptance(mech: Any, tolerance: float | None, device_file: Path | None) -> Any:

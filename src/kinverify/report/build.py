@@ -184,6 +184,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
                  instrument_sigma: float | None = None,
+                 instrument_sigma_from: str = "--instrument-sigma",
+                 record: dict[str, Any] | None = None,
                  traceability: dict[str, Any] | None = None, pdf: bool = False,
                  paper: str = "A4", observations_csv: bool = False) -> Report:
     """Analyse a campaign and write the report folder.
@@ -219,6 +221,12 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         measurement uncertainty of the errors and of the verdict (it replaces the gauge
         study's repeatability and the replicates' scatter;
         :func:`kinverify.uncertainty.campaign.campaign_uncertainty`).
+    instrument_sigma_from : str
+        Where it was stated (the uncertainty's conclusion names it).
+    record : dict, optional
+        A stored campaign's record (:meth:`kinverify.campaign.store.CampaignRecord.as_dict`):
+        operators, instruments, times, temperature, notes, corrections (``results.json``'s
+        ``record``, and the page's).
     pdf : bool
         Also print the page to ``report.pdf`` (needs Chromium: :func:`.pdf.print_pdf`).
     paper : {"A4", "letter"}
@@ -242,11 +250,13 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     ws = mech.workspace()
     step("uncertainty")
     unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge,
-                               instrument_sigma=instrument_sigma)
+                               instrument_sigma=instrument_sigma,
+                               instrument_sigma_from=instrument_sigma_from)
     doc = results_document(a, mech, ws, gres, data_label=data_label, gauge_label=gauge_label,
                            device_label=device_label, prediction=prediction,
                            calibration=calibration, uncertainty=unc)
     doc["traceability"] = traceability
+    doc["record"] = record
     doc["verdict"] = (None if acceptance is None else
                       verdict_of(prediction.campaign, a, unc, acceptance).as_dict())
     doc["instrument"] = (None if gres is None else assess_instrument(

@@ -152,7 +152,9 @@ def _replicate_sigma(m: MeasurementSet) -> tuple[float | None, int]:
 
 def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
                          gauge: GaugeStudy | None = None,
-                         instrument_sigma: float | None = None) -> CampaignUncertainty:
+                         instrument_sigma: float | None = None,
+                         instrument_sigma_from: str = "--instrument-sigma"
+                         ) -> CampaignUncertainty:
     """Each point's mean error with its measurement uncertainty, and the device's position
     budget at each point (see the module).
 
@@ -165,6 +167,8 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
     instrument_sigma : float, optional
         The instrument's standard uncertainty per coordinate as the user states it, mm (> 0):
         it replaces the gauge study's repeatability and the replicates' scatter.
+    instrument_sigma_from : str
+        Where the user stated it (the conclusion names it).
     """
     if instrument_sigma is not None and not (math.isfinite(instrument_sigma)
                                              and instrument_sigma > 0):
@@ -195,7 +199,7 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
     if instrument_sigma is not None:
         sigma, dof = float(instrument_sigma), math.inf
         source = (f"the instrument's standard uncertainty as stated, {sigma:g} mm per "
-                  "coordinate (--instrument-sigma)"
+                  f"coordinate ({instrument_sigma_from})"
                   + (", with the gauge study's scale error" if scale_u is not None else ""))
     origin = np.zeros(3)  # the campaign's frame's origin
     budget = device_budget(mech)

@@ -9,6 +9,7 @@ traceable).
 - :mod:`.session`: the guided session's checks (number, range, gross error, repeat);
 - :mod:`.lock`: one session per campaign at a time;
 - :mod:`.export`: the measurement CSV of a stored campaign;
+- :mod:`.records`: a campaign's whole record (who, with what, when, corrections), for a report;
 - :mod:`.history`: a device's campaigns over time and its drift (EWMA control chart).
 """
 
@@ -32,10 +33,12 @@ from .ledger import (
 )
 from .lock import campaign_lock
 from .plans import load_plan
+from .records import CampaignRecord, campaign_record
 from .session import MeasuringSession, Outcome, parse_reading
 
-__all__ = ["CampaignInfo", "MeasuringSession", "Observation", "Outcome", "PlannedObservation",
-           "campaign_info", "campaign_lock", "connect", "correct", "current_observations",
-           "engine_url", "export_csv", "head_revision", "is_store_file", "list_campaigns",
-           "load_plan", "measurement_set", "new_campaign", "new_sqlite_file", "next_unmeasured",
-           "parse_reading", "planned_observations", "record"]
+__all__ = ["CampaignInfo", "CampaignRecord", "MeasuringSession", "Observation", "Outcome",
+           "PlannedObservation", "campaign_info", "campaign_lock", "campaign_record", "connect",
+           "correct", "current_observations", "engine_url", "export_csv", "head_revision",
+           "is_store_file", "list_campaigns", "load_plan", "measurement_set", "new_campaign",
+           "new_sqlite_file", "next_unmeasured", "parse_reading", "planned_observations",
+           "record"]

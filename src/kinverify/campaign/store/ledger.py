@@ -272,8 +272,10 @@ def _check_xyz(measured: Sequence[float]) -> tuple[float, float, float]:
 
 
 def record(engine: Engine, planned_id: int, measured: Sequence[float], *,
-           operator: str | None = None, instrument: str | None = None, note: str = "") -> int:
-    """Commit the first measurement of a planned observation (one transaction); its id.
+           operator: str | None = None, instrument: str | None = None, note: str = "",
+           serial: str = "") -> int:
+    """Commit the first measurement of a planned observation (one transaction); its id
+    (``instrument`` and ``serial`` name the instrument's record together).
 
     Raises
     ------
@@ -286,7 +288,7 @@ def record(engine: Engine, planned_id: int, measured: Sequence[float], *,
             oid = _inserted(conn.execute(insert(observations).values(
                 planned_id=planned_id, measured_x=xyz[0], measured_y=xyz[1], measured_z=xyz[2],
                 measured_at=utc_now(), operator_id=operator_id(conn, operator),
-                instrument_id=instrument_id(conn, instrument), note=note)
+                instrument_id=instrument_id(conn, instrument, serial=serial), note=note)
             ))
     except IntegrityError:
         raise StoreError(f"planned observation {planned_id} is measured already: a second "
@@ -296,7 +298,7 @@ def record(engine: Engine, planned_id: int, measured: Sequence[float], *,
 
 def correct(engine: Engine, campaign_id: int, run_order: int, measured: Sequence[float], *,
             reason: str, operator: str | None = None, instrument: str | None = None,
-            gross_mm: float = math.inf) -> int:
+            gross_mm: float = math.inf, serial: str = "") -> int:
     """Supersede the current measurement of the campaign's observation ``run_order`` with a
     new one, saying why; its id.
 
@@ -334,7 +336,8 @@ def correct(engine: Engine, campaign_id: int, run_order: int, measured: Sequence
             return _inserted(conn.execute(insert(observations).values(
                 planned_id=int(pid), measured_x=xyz[0], measured_y=xyz[1], measured_z=xyz[2],
                 measured_at=utc_now(), operator_id=operator_id(conn, operator),
-                instrument_id=instrument_id(conn, instrument), supersedes_id=current.id,
+                instrument_id=instrument_id(conn, instrument, serial=serial),
+                supersedes_id=current.id,
                 reason=reason.strip())))
     except IntegrityError:
         raise StoreError(f"observation {run_order} was corrected by another session meanwhile: "

@@ -76,6 +76,8 @@ class MeasuringSession:
     campaign_id : int
     operator, instrument : str or None
         Recorded with every observation.
+    serial : str
+        The instrument's serial number (its record is the name and serial together).
     gross_mm : float
         A reading farther than this from the prediction is a gross error.
     repeat_mm : float
@@ -84,7 +86,7 @@ class MeasuringSession:
 
     def __init__(self, engine: Engine, campaign_id: int, *, operator: str | None = None,
                  instrument: str | None = None, gross_mm: float = 5.0,
-                 repeat_mm: float = 0.5) -> None:
+                 repeat_mm: float = 0.5, serial: str = "") -> None:
         for name, v in (("gross_mm", gross_mm), ("repeat_mm", repeat_mm)):
             if not (math.isfinite(v) and v > 0):
                 raise StoreError(f"{name} must be a positive length, got {v}")
@@ -92,6 +94,7 @@ class MeasuringSession:
         self.campaign_id = campaign_id
         self.operator = operator
         self.instrument = instrument
+        self.serial = serial
         self.gross_mm = gross_mm
         self.repeat_mm = repeat_mm
         self._pending: tuple[float, float, float] | None = None
@@ -122,7 +125,7 @@ class MeasuringSession:
             note = (f"gross: {dev:.3f} mm from the prediction, confirmed by a repeat within "
                     f"{self.repeat_mm:g} mm")
         oid = record(self.engine, self.current.id, xyz, operator=self.operator,
-                     instrument=self.instrument, note=note)
+                     instrument=self.instrument, note=note, serial=self.serial)
         self._pending = None
         done = self.current
         self.current = next_unmeasured(self.engine, self.campaign_id)
