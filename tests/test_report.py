@@ -38,7 +38,7 @@ def test_verify_writes_the_report(report, capsys):
         assert (report / "figures" / f"{name}.svg").stat().st_size < 2_000_000
     s = doc["summary"]
     assert s["largest_error"] == {"error": pytest.approx(2.31477, abs=1e-5), "point": "8",
-                                  "replicate": 4}
+                                  "replicate": 4, "index": 17, "U": pytest.approx(0.381, abs=5e-4)}
     assert s["significant"] == ["A (x)", "B (z)", "curvature"]
     assert doc["gauge"]["P1_P2"]["mean"] == pytest.approx(-0.8398, abs=1e-9)
     first = doc["commands"]["points"][0]  # point 6, the spec's example
@@ -137,7 +137,7 @@ def test_the_page_has_contents_and_numbered_figures_and_tables(report):
     doc = json.loads((report / "results.json").read_text())
     contents = page.split('<nav id="contents"')[1].split("</nav>")[0]
     links = re.findall(r'href="#([a-z0-9]+)"', contents)
-    assert links[:2] == ["summary", "device"] and "tolerance" in links
+    assert links[:3] == ["summary", "record", "device"] and "tolerance" in links
     for section in links:                       # every entry leads to its section
         assert f'<section id="{section}"' in page
     for section in re.findall(r'<section id="([a-z0-9]+)"', page):

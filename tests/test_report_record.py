@@ -118,3 +118,92 @@ def test_an_explicit_date_wins_and_a_file_report_says_what_it_lacks(stored, caps
     page = (out / "report.html").read_text()
     assert 'id="record"' in page and "not in a data file" in page
     assert doc["traceability"]["sha256"]["data"] in page
+
+
+def test_the_mean_errors_u_is_its_spread_over_repeated_measurements():
+    """mean_error_U's first-order u against the spread of the mean error over 4000 simulated
+    re-measurements of the same campaign (repeatability sigma per coordinate, independent; a
+    scale error u_s, the same on all): within 4 %; k = 2 for infinite degrees of freedom."""
+    import numpy as np
+
+    from kinverify.uncertainty.campaign import CampaignUncertainty, mean_error_U
+
+    rng = np.random.default_rng(21)
+    n, sigma, us = 30, 0.05, 2e-4
+    nominal = rng.uniform(-300, 300, (n, 3))
+    true = nominal + rng.normal(0, 0.6, (n, 3))          # errors well above the noise
+    unc = CampaignUncertainty((), sigma, "test", us, None, {}, critical=8.0)  # type: ignore[arg-type]
+    got = mean_error_U(unc, true, nominal)
+    assert got is not None and got.k == 2.0 and got.U == pytest.approx(2 * got.u)
+    reps = 4000
+    s = rng.normal(0, us, reps)
+    measured = true[None] * (1 + s[:, None, None]) + rng.normal(0, sigma, (reps, n, 3))
+    means = np.linalg.norm(measured - nominal[None], axis=2).mean(axis=1)
+    assert float(np.std(means, ddof=1)) == pytest.approx(got.u, rel=0.04)
+    # the repeatability part alone is sigma / sqrt(n)
+    alone = mean_error_U(CampaignUncertainty((), sigma, "t", None, None, {}, critical=8.0),  # type: ignore[arg-type]
+                         true, nominal)
+    assert alone is not None and alone.u == pytest.approx(sigma / np.sqrt(n), rel=1e-12)
+    assert mean_error_U(CampaignUncertainty((), None, "", None, None, {}),  # type: ignore[arg-type]
+                        true, nominal) is None
+
+
+def test_the_numbers_that_matter_carry_their_u_and_the_decision(capsys, tmp_path):
+    """The paper's data at 2.5 mm: the largest error's U is the verdict's U of that very
+    observation, the mean error's U is k u; the observations table gives each one's U, the
+    tolerance, the per cent of it used and the decision, coloured; the terminal says ±."""
+    from markupsafe import escape
+
+    from kinverify.formatting import plus_minus
+
+    code, out, err = run(capsys, "verify", "--tolerance", "2.5", "--out-dir", tmp_path / "r")
+    assert code == 0, err
+    doc = json.loads((tmp_path / "r" / "results.json").read_text())
+    s, v = doc["summary"], doc["verdict"]
+    le, po = s["largest_error"], v["per_observation"]
+    obs = doc["analysis"]["observations"]
+    assert obs[le["index"]]["error"] == le["error"] == max(o["error"] for o in obs)
+    assert le["U"] == po["U"][le["index"]] and le["U"] > 0
+    mu = s["mean_error_U"]
+    assert mu["U"] == pytest.approx(mu["k"] * mu["u"]) and mu["k"] > 2   # finite dof: t > 2
+    assert f"largest error {plus_minus(le['error'], le['U'])} mm" in out
+    assert f"mean {plus_minus(s['mean_error'], mu['U'])} mm" in out
+    assert po["decision"].count("not decided") == 2 and po["decision"].count("conforms") == 23
+    for k, o in enumerate(obs):
+        assert po["share_of_tolerance"][k] == pytest.approx(o["error"] / 2.5, rel=1e-12)
+    page = (tmp_path / "r" / "report.html").read_text()
+    table = page[page.index("Nominal and measured points, their difference"):]
+    table = table[:table.index("</table>")]
+    for h in ("<th>U</th>", "<th>tolerance</th>", "<th>% of tolerance</th>",
+              "<th>decision</th>"):
+        assert h in table, h
+    rows = re.findall(r"<tr><td>.*?</tr>", table)
+    assert len(rows) == 25
+    for k, row in enumerate(rows):
+        cls = {"conforms": "conforms", "not decided": "undecided"}[po["decision"][k]]
+        want = f'<td class="{cls}">{po["share_of_tolerance"][k] * 100:.1f}</td>'
+        assert want in row and f'<td class="{cls}">{escape(po["decision"][k])}</td>' in row
+    card = page[page.index('<div class="cards">'):]
+    assert f"{plus_minus(le['error'], le['U'])} mm" in card[:2000]
+
+
+def test_the_error_figure_draws_the_tolerance_and_colours_by_decision():
+    import numpy as np
+
+    from kinverify.campaign.files import load_measurements
+    from kinverify.examples import COORDINATES_FILE, example_path
+    from kinverify.report.figures.verification import DECISION_COLORS, error_order_figure
+    from kinverify.verification.analysis import analyze
+
+    a = analyze(load_measurements(example_path(COORDINATES_FILE)))
+    n = len(a.error)
+    decisions = tuple("does not conform" if e > 2.0 else "conforms" for e in a.error)
+    fig = error_order_figure(a, tolerance=2.0, U=np.full(n, 0.1), decisions=decisions)
+    (ax,) = fig.axes
+    flat = [ln for ln in ax.lines if len(set(np.asarray(ln.get_ydata(), float))) == 1]
+    assert any(np.allclose(ln.get_ydata(), 2.0) for ln in flat)          # the tolerance
+    by = {ln.get_label(): ln for ln in ax.lines}
+    bad = by[f"does not conform ({sum(d != 'conforms' for d in decisions)})"]
+    assert bad.get_color() == DECISION_COLORS["does not conform"]
+    assert set(np.asarray(bad.get_ydata())) == {e for e in a.error if e > 2.0}
+    assert len(ax.collections) == 2                                      # U bars, each group

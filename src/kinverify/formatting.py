@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["fixed", "number", "p_clause", "p_value", "percent", "significant"]
+__all__ = ["fixed", "number", "p_clause", "p_value", "percent", "plus_minus", "significant",
+           "uncertainty_decimals", "with_uncertainty"]
 
 #: p-values below this are written as "< P_FLOOR"; those that would round to 1 as "> 0.999".
 P_FLOOR = 0.001
@@ -73,3 +74,31 @@ def percent(v: float | None, digits: int = 1) -> str:
     """A share (0.899) as ``89.9%`` (as Python's ``:.1%`` writes it in every sentence of the
     report); ``-`` when there is none."""
     return "-" if v is None else f"{v:.{digits}%}"
+
+
+def uncertainty_decimals(U: float, digits: int = 2) -> int:
+    """The decimals that write ``U`` to ``digits`` significant digits (GUM 7.2.6): 2 for
+    0.036, 3 for 0.0036, 0 for 36 (never fewer than 0)."""
+    if not (math.isfinite(U) and U > 0):
+        raise ValueError(f"an uncertainty is a positive finite number, got {U!r}")
+    return max(0, digits - 1 - math.floor(math.log10(U) + 1e-12))
+
+
+def with_uncertainty(value: float, U: float | None, digits: int = 3) -> tuple[str, str | None]:
+    """A result and its uncertainty as text, rounded as GUM 7.2.6 rounds them: U to two
+    significant digits (rounded up, so as not to understate it) and the value to the same
+    decimal; without a (positive) U, the value to ``digits`` decimals and None."""
+    if U is None or not (math.isfinite(U) and U > 0):
+        return number(value, digits), None
+    n = uncertainty_decimals(U)
+    up = math.ceil(U * 10**n - 1e-9) / 10**n
+    if up >= 10 ** (2 - n):   # 0.0996 -> 0.10: now one digit fewer
+        n = max(0, n - 1)
+        up = math.ceil(U * 10**n - 1e-9) / 10**n
+    return f"{value:.{n}f}", f"{up:.{n}f}"
+
+
+def plus_minus(value: float, U: float | None, digits: int = 3) -> str:
+    """``value ± U`` rounded by :func:`with_uncertainty` (the value alone without U)."""
+    v, u = with_uncertainty(value, U, digits)
+    return v if u is None else f"{v} ± {u}"

@@ -197,8 +197,13 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
         colour = {"PASS": "green", "FAIL": "red"}.get(verdict["outcome"], "yellow")
         console.print(styled("  verdict: ", (verdict["outcome"], f"bold {colour}"),
                              verdict["sentence"][len(verdict["outcome"]):]))
-    console.print(f"  largest error {le['error']:.3f} mm at point {le['point']} (replicate "
-               f"{le['replicate']}); mean {s['mean_error']:.3f} mm")
+    from ..formatting import plus_minus
+
+    mu = s["mean_error_U"]
+    console.print(f"  largest error {plus_minus(le['error'], le['U'])} mm at point "
+                  f"{le['point']} (replicate {le['replicate']}); mean "
+                  f"{plus_minus(s['mean_error'], mu['U'] if mu else None)} mm"
+                  + (" (± U, 95.45 %)" if le["U"] is not None else " (U unknown)"))
     console.print(f"  significant at alpha = {alpha:g}: "
                f"{', '.join(s['significant']) if s['significant'] else 'none'}")
     if s["frame_share"] is not None:

@@ -29,9 +29,14 @@ from .._io import atomic_write_bytes, atomic_write_text
 from ..campaign.prediction import predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..mechanism import PlanarMechanism, PlanarWorkspace
-from ..uncertainty.campaign import CampaignUncertainty, campaign_uncertainty, observation_U
+from ..uncertainty.campaign import (
+    CampaignUncertainty,
+    campaign_uncertainty,
+    mean_error_U,
+    observation_U,
+)
 from ..verification.acceptance import Acceptance, Verdict, decide
-from ..verification.analysis import Analysis, analyze
+from ..verification.analysis import OBSERVATIONS_LISTED, Analysis, analyze
 from ..verification.instrument import assess_instrument
 from ..verification.stats.gauge import gauge_study
 from .document import first_observations, observations_table, results_document
@@ -71,9 +76,11 @@ def _outline_in_frame(ws: PlanarWorkspace, mech: PlanarMechanism, a: Analysis
     return ws.boundary - mech.frame_origin(m.frame)
 
 
-def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace
+def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
+             judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None
              ) -> dict[str, tuple[str, Any]]:
-    """name -> (caption, Figure) for every figure that applies."""
+    """name -> (caption, Figure) for every figure that applies (``judged``: the tolerance,
+    each observation's U or None, and its decision, for the error-by-order figure)."""
     from . import figures as fg
 
     outline = _outline_in_frame(ws, mech, a)
@@ -86,8 +93,13 @@ def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace
                       "number of d(point)/d(inputs) over it. Squares: the campaign's points.",
                       fg.workspace_figure(ws, mech, points=pts,
                                           points_label="campaign points")),
-        "error_order": ("Position error against observation order (the paper's Fig. 12).",
-                        fg.error_order_figure(a)),
+        "error_order": ("Position error against observation order (the paper's Fig. 12)"
+                        + ("" if judged is None else
+                           ", with the tolerance and each error's U (bars), coloured by its "
+                           "decision (ISO 14253-1)") + ".",
+                        fg.error_order_figure(a) if judged is None else
+                        fg.error_order_figure(a, tolerance=judged[0], U=judged[1],
+                                              decisions=judged[2])),
     }
     if a.normality is not None:
         out["normal_probability"] = ("Normal probability plot of the regression residuals with "
@@ -257,14 +269,31 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                            calibration=calibration, uncertainty=unc)
     doc["traceability"] = traceability
     doc["record"] = record
-    doc["verdict"] = (None if acceptance is None else
-                      verdict_of(prediction.campaign, a, unc, acceptance).as_dict())
+    pc = prediction.campaign
+    U_obs = observation_U(unc, pc.measured, pc.nominal)
+    mean_U = mean_error_U(unc, pc.measured, pc.nominal)
+    worst = int(np.argmax(a.error))
+    doc["summary"]["largest_error"] |= {"index": worst,
+                                        "U": None if U_obs is None else float(U_obs[worst])}
+    doc["summary"]["mean_error_U"] = None if mean_U is None else mean_U.as_dict()
+    doc["verdict"] = None
+    if acceptance is not None:
+        verdict = verdict_of(pc, a, unc, acceptance)
+        doc["verdict"] = verdict.as_dict()
+        doc["verdict"]["per_observation"] = None if len(pc) > OBSERVATIONS_LISTED else {
+            "U": None if U_obs is None else U_obs.tolist(),
+            "decision": list(verdict.decisions),
+            "share_of_tolerance": (a.error / acceptance.max_position_error).tolist()}
     doc["instrument"] = (None if gres is None else assess_instrument(
         gres, a.error, None if acceptance is None else acceptance.max_position_error).as_dict())
     from .figures._save import encode_figures
 
     step("figures")
-    drawn = _figures(a, mech, ws) | _uncertainty_figures(unc, mech, ws, prediction.campaign)
+    judged = None
+    if acceptance is not None:
+        judged = (acceptance.max_position_error, U_obs, verdict.decisions)
+    drawn = (_figures(a, mech, ws, judged)
+             | _uncertainty_figures(unc, mech, ws, prediction.campaign))
     if calibration is not None:
         drawn |= _calibration_figures(calibration)
     doc["figures"] = {k: f"figures/{k}.png" for k in drawn}

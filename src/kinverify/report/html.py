@@ -24,6 +24,8 @@ def _environment() -> Environment:
     env.filters["sentence"] = lambda t: t[:1].upper() + t[1:]
     env.filters["pct"] = formatting.percent
     env.filters["g"] = formatting.significant
+    env.filters["pm"] = lambda v, U=None: formatting.plus_minus(v, U)
+    env.filters["ru"] = lambda U: formatting.with_uncertainty(1.0, U)[1] or "-"
     # a budget's rows, largest share of the variance (on either coordinate) first
     env.filters["by_share"] = lambda rows: sorted(rows, key=lambda r: -max(r["share"]))
     return env

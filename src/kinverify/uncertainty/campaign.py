@@ -50,7 +50,7 @@ from .gum import COVERAGE, GumResult, gum
 from .table import device_budget
 
 __all__ = ["CampaignUncertainty", "PointError", "campaign_uncertainty", "critical_mahalanobis2",
-           "observation_U"]
+           "mean_error_U", "observation_U"]
 
 Array = NDArray[np.float64]
 
@@ -281,3 +281,52 @@ def critical_mahalanobis2(dof: float, dimension: int = 3, coverage: float = COVE
     if math.isinf(dof):
         return float(stats.chi2.ppf(coverage, p))
     return float(p * stats.f.ppf(coverage, p, dof))
+
+
+@dataclasses.dataclass(frozen=True)
+class MeanErrorU:
+    """The expanded uncertainty of the mean position error, mm: U = k u (coverage 95.45 %)."""
+
+    U: float
+    u: float
+    k: float
+    dof: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"U": self.U, "u": self.u, "k": self.k,
+                "dof": None if math.isinf(self.dof) else self.dof}
+
+
+def mean_error_U(unc: CampaignUncertainty, measured: Array, nominal: Array) -> MeanErrorU | None:
+    """The uncertainty of the mean of the observations' position errors |e_i| from the
+    measurement alone (None when it is unknown), to first order (GUM 5.1.2): |e_i| moves by
+    d_i . delta m_i for a change delta m_i of the measured point (d_i the error's direction),
+    so the repeatability, independent from one observation to the next, gives sigma^2 / n and
+    the uncorrected scale error, the same on all, u_s mean(d_i . m_i):
+    u^2 = sigma^2 / n + u_s^2 mean(d_i . m_i)^2. k is Student's t at 95.45 % (two-sided) for
+    the Welch-Satterthwaite degrees of freedom (sigma's; the scale term's are infinite), 2
+    for infinite ones.
+
+    Parameters
+    ----------
+    measured, nominal : ndarray, shape (n, 3)
+        mm, the campaign's frame.
+    """
+    if unc.instrument_sigma is None or unc.critical is None:
+        return None
+    from scipy import stats
+
+    m = np.asarray(measured, dtype=np.float64)
+    e = m - np.asarray(nominal, dtype=np.float64)
+    n = len(m)
+    length = np.linalg.norm(e, axis=1)
+    d = np.zeros_like(e)
+    np.divide(e, length[:, None], out=d, where=length[:, None] > 0)
+    rep2 = unc.instrument_sigma**2 / n
+    scale2 = 0.0 if unc.scale_u is None else (unc.scale_u * float(
+        np.mean(np.einsum("ij,ij->i", d, m))))**2
+    u = math.sqrt(rep2 + scale2)
+    dof = (math.inf if math.isinf(unc.instrument_dof) or rep2 == 0 else
+           u**4 / (rep2**2 / unc.instrument_dof))
+    k = 2.0 if math.isinf(dof) else float(stats.t.ppf(0.5 + COVERAGE / 2, dof))
+    return MeanErrorU(k * u, u, k, dof)

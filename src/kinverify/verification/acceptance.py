@@ -143,6 +143,8 @@ class Verdict:
     nonconforming: int
     undecided: int
     with_uncertainty: bool
+    #: Each observation's decision, in the campaign's order.
+    decisions: tuple[Decision, ...] = ()
 
     @property
     def outcome(self) -> Literal["PASS", "FAIL", "NOT DECIDED"]:
@@ -213,4 +215,4 @@ def decide(point: tuple[str, ...], errors: NDArray[np.float64], U: NDArray[np.fl
             _decide(r, None, acceptance.rp, as_measured=True)))
     return Verdict(acceptance, tuple(rows), decisions.count("conforms"),
                    decisions.count("does not conform"), decisions.count("not decided"),
-                   U is not None)
+                   U is not None, tuple(decisions))

@@ -36,8 +36,19 @@ def _point_colors(points: list[str]) -> dict[str, str]:
     return {p: _COLORS[i % len(_COLORS)] for i, p in enumerate(points)}
 
 
-def error_order_figure(a: Analysis) -> Figure:
-    """Position error against observation order (the paper's Fig. 12), coloured by point."""
+#: The colour of each ISO 14253-1 decision, as the report's tables colour it.
+DECISION_COLORS = {"conforms": "#1a7f37", "not decided": "#bf8700",
+                   "does not conform": "#cf222e"}
+
+
+def error_order_figure(a: Analysis, *, tolerance: float | None = None,
+                       U: NDArray[np.float64] | None = None,
+                       decisions: tuple[str, ...] | None = None) -> Figure:
+    """Position error against observation order (the paper's Fig. 12), coloured by point;
+    with a ``tolerance`` (mm), its line, each error's expanded uncertainty ``U`` (mm, bars)
+    and the observations coloured by their ``decisions`` instead."""
+    if tolerance is not None and decisions is not None:
+        return _judged_order_figure(a, tolerance, U, decisions)
     m = a.measurements
     order = m.order
     idx = np.argsort(order)
@@ -57,6 +68,42 @@ def error_order_figure(a: Analysis) -> Figure:
                                          " (file order: no run order recorded)"))
     ax.set_ylabel("position error |measured - nominal| (mm)")
     ax.set_title("Position error by observation order")
+    ax.legend(fontsize=8, ncol=3)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def _judged_order_figure(a: Analysis, tolerance: float, U: NDArray[np.float64] | None,
+                         decisions: tuple[str, ...]) -> Figure:
+    m = a.measurements
+    order = m.order
+    fig = Figure(figsize=(8, 4), layout="constrained")
+    ax = fig.subplots()
+    many = len(m) > RASTER_ABOVE
+    idx = np.argsort(order)
+    if not many:
+        ax.plot(order[idx], a.error[idx], "-", color="0.8", lw=1, zorder=1)
+    dec = np.asarray(decisions)
+    for name, colour in DECISION_COLORS.items():
+        k = np.flatnonzero(dec == name)
+        if k.size == 0:
+            continue
+        if U is not None and not many:
+            ax.errorbar(order[k], a.error[k], yerr=U[k], fmt="none", ecolor=colour, lw=1,
+                        capsize=2, zorder=2)
+        ax.plot(order[k], a.error[k], "." if many else "o", ms=1.5 if many else 6,
+                color=colour, label=f"{name} ({k.size})", zorder=3, rasterized=many)
+    ax.axhline(tolerance, color="#cf222e", ls="-", lw=1.5,
+               label=f"tolerance {tolerance:g} mm")
+    ax.axhline(a.error.mean(), color="k", ls="--", lw=1,
+               label=f"mean {a.error.mean():.3f} mm")
+    ax.set_ylim(bottom=0, top=max(float(a.error.max() + (0 if U is None else U.max())),
+                                  tolerance) * 1.08)
+    ax.set_xlabel("observation order" + ("" if m.run_order is not None else
+                                         " (file order: no run order recorded)"))
+    ax.set_ylabel("position error |measured - nominal| (mm)")
+    ax.set_title("Position error by observation order, against the tolerance"
+                 + ("" if U is not None else " (U unknown: not decided)"))
     ax.legend(fontsize=8, ncol=3)
     ax.grid(alpha=0.3)
     return fig
