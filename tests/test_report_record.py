@@ -207,3 +207,59 @@ def test_the_error_figure_draws_the_tolerance_and_colours_by_decision():
     assert bad.get_color() == DECISION_COLORS["does not conform"]
     assert set(np.asarray(bad.get_ydata())) == {e for e in a.error if e > 2.0}
     assert len(ax.collections) == 2                                      # U bars, each group
+
+
+def test_one_frame_for_every_figure_of_a_report(capsys, tmp_path):
+    """The paper's campaign is in the home frame, whose origin is not the device's: the
+    workspace figure's squares, the uncertainty map's squares and the ellipses' centres are
+    the campaign's nominal points in the home frame, where the error vectors start; every
+    coordinate axis and framed caption says "home frame"."""
+    import numpy as np
+    from matplotlib.patches import Ellipse
+
+    from kinverify.campaign.files import load_measurements
+    from kinverify.campaign.prediction import predicted_campaign
+    from kinverify.device_file import load_mechanism
+    from kinverify.examples import COORDINATES_FILE, example_path
+    from kinverify.report.build import FRAMED_FIGURES, _figures, _uncertainty_figures
+    from kinverify.report.document import first_observations
+    from kinverify.uncertainty.campaign import campaign_uncertainty
+    from kinverify.verification.analysis import analyze
+
+    mech = load_mechanism(None)
+    m = predicted_campaign(load_measurements(example_path(COORDINATES_FILE)), mech).campaign
+    assert m.frame == "home" and np.abs(mech.frame_origin("home")).max() > 10
+    a = analyze(m)
+    ws = mech.workspace()
+    drawn = _figures(a, mech, ws) | _uncertainty_figures(
+        campaign_uncertainty(m, mech), mech, ws, m)
+    want = mech.project(m.nominal[first_observations(m)])           # home frame, (5, 2)
+
+    def squares(fig):
+        return [np.column_stack([ln.get_xdata(), ln.get_ydata()]) for ax in fig.axes
+                for ln in ax.lines if ln.get_marker() == "s"]
+
+    (ws_sq,) = squares(drawn["workspace"][1])
+    (map_sq,) = squares(drawn["uncertainty_map"][1])
+    centres = np.array([p.center for p in drawn["uncertainty_ellipses"][1].axes[0].patches
+                        if isinstance(p, Ellipse)])
+    for got in (ws_sq, map_sq, centres):
+        assert np.allclose(got, want, atol=1e-9)
+    vec_ax = drawn["error_vectors"][1].axes[0]
+    tails = np.vstack([q.get_offsets() for q in vec_ax.collections if hasattr(q, "U")])
+    assert all(np.min(np.linalg.norm(tails - w, axis=1)) < 1e-9 for w in want)
+    for name in FRAMED_FIGURES:
+        if name in drawn:
+            for ax in drawn[name][1].axes:
+                if ax.get_xlabel() and "condition" not in ax.get_ylabel():
+                    assert "home frame" in ax.get_xlabel() + ax.get_ylabel(), (name, ax)
+    code, _, err = run(capsys, "verify", "--out-dir", tmp_path / "r")
+    assert code == 0, err
+    doc = json.loads((tmp_path / "r" / "results.json").read_text())
+    assert doc["frame"]["name"] == "home"
+    page = (tmp_path / "r" / "report.html").read_text()
+    assert "Every coordinate of this report, its tables and figures, is in the home frame" \
+        in page
+    captions = re.findall(r'<figure id="fig-([a-z_]+)">.*?<figcaption>(.*?)</figcaption>', page)
+    framed = [c for name, c in captions if name in FRAMED_FIGURES]
+    assert len(framed) >= 4 and all("(home frame, mm)" in c for c in framed)

@@ -47,7 +47,11 @@ from .pdf import print_pdf, require_chromium
 if TYPE_CHECKING:
     from ..calibration import Calibration
 
-__all__ = ["Report", "build_report"]
+__all__ = ["FRAMED_FIGURES", "Report", "build_report", "figure_frame"]
+
+#: The figures drawn in coordinates (their captions name the frame).
+FRAMED_FIGURES = ("workspace", "error_vectors", "error_map", "uncertainty_map",
+                  "uncertainty_ellipses")
 
 Progress = Callable[[str], None]
 
@@ -76,6 +80,13 @@ def _outline_in_frame(ws: PlanarWorkspace, mech: PlanarMechanism, a: Analysis
     return ws.boundary - mech.frame_origin(m.frame)
 
 
+def figure_frame(m: MeasurementSet, mech: PlanarMechanism) -> str:
+    """The one frame every figure and table of a report is drawn in: the campaign's (the
+    frame its coordinates were measured in), else, when the device does not know it, the
+    device frame (then the device's figures cannot show the campaign's points)."""
+    return m.frame if m.frame in mech.frames else "device"
+
+
 def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
              judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None
              ) -> dict[str, tuple[str, Any]]:
@@ -85,14 +96,15 @@ def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
 
     outline = _outline_in_frame(ws, mech, a)
     m = a.measurements
+    frame = figure_frame(m, mech)
     pts = None
     if m.frame in mech.frames:
-        pts = mech.to_device(mech.project(m.nominal[first_observations(m)]), m.frame)
+        pts = mech.project(m.nominal[first_observations(m)])     # the campaign's frame
     out: dict[str, tuple[str, Any]] = {
         "workspace": ("The device (at its reference posture), its workspace, and the condition "
                       "number of d(point)/d(inputs) over it. Squares: the campaign's points.",
-                      fg.workspace_figure(ws, mech, points=pts,
-                                          points_label="campaign points")),
+                      fg.workspace_figure(ws, mech, points=pts, points_label="campaign points",
+                                          frame=frame)),
         "error_order": ("Position error against observation order (the paper's Fig. 12)"
                         + ("" if judged is None else
                            ", with the tolerance and each error's U (bars), coloured by its "
@@ -155,17 +167,19 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
     from ..uncertainty import gum_map
     from .figures import uncertainty as fu
 
-    grid, result = gum_map(mech, unc.budget, 101)
-    names = [p for p in m.points if p in unc.position]
+    grid, result = gum_map(mech, unc.budget, 101)          # device frame
+    frame = figure_frame(m, mech)
+    names = [p for p in m.points if p in unc.position]     # only when frame is m.frame
     pts = None
     if names:
         first = [int(m.indices(p)[0]) for p in names]
-        pts = mech.to_device(mech.project(m.nominal[first]), m.frame)
+        pts = mech.project(m.nominal[first])               # the campaign's frame
     out: dict[str, tuple[str, Any]] = {
         "uncertainty_map": ("The device's expanded uncertainty (k = 2) in its least certain "
                             "direction over the workspace, from its position budget "
                             "(tolerances, quantisation). Squares: the campaign's points.",
-                            fu.uncertainty_map_figure(mech, ws, grid, result, pts))}
+                            fu.uncertainty_map_figure(mech, ws, grid, result, pts,
+                                                      frame=frame))}
     if names and pts is not None:
         results = [unc.position[p] for p in names]
         worst = int(np.argmax([float(r.U_max) for r in results]))
@@ -175,7 +189,8 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
                                      fu.budget_figure(results[worst], names[worst]))
         out["uncertainty_ellipses"] = ("The 95 % coverage ellipse of the device's point at "
                                        "each of the campaign's points, magnified.",
-                                       fu.ellipses_figure(mech, ws, pts, results, names))
+                                       fu.ellipses_figure(mech, ws, pts, results, names,
+                                                          frame=frame))
     return out
 
 
@@ -296,7 +311,16 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
              | _uncertainty_figures(unc, mech, ws, prediction.campaign))
     if calibration is not None:
         drawn |= _calibration_figures(calibration)
+    frame = figure_frame(pc, mech)
+    for name, (caption, fig) in list(drawn.items()):
+        if name in FRAMED_FIGURES:
+            drawn[name] = (f"{caption} ({frame} frame, mm)", fig)
     doc["figures"] = {k: f"figures/{k}.png" for k in drawn}
+    doc["frame"] = {"name": frame, "note": (
+        f"every coordinate of this report, its tables and figures, is in the {frame} frame"
+        + ("" if frame == pc.frame else f" (the campaign's frame {pc.frame!r} is not one of "
+           "the device's: the device's figures are drawn in its own frame, without the "
+           "campaign's points)"))}
     encoded = encode_figures({name: fig for name, (_, fig) in drawn.items()})
     with report_folder(out) as work:
         images = {}

@@ -1,7 +1,8 @@
 """Figures of an uncertainty budget: where over the workspace the point is least certain, what
 the budget is made of (a Pareto chart), and the coverage ellipses at a campaign's points.
 
-Coordinates are the device frame's, mm (the map and the ellipses), as the workspace figure's.
+Coordinates are those of the ``frame`` each figure is given (default the device frame), mm;
+a report draws them in the campaign's frame, as every other figure of it.
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ from ...uncertainty.gum import ELLIPSE_PROBABILITY, GumResult
 __all__ = ["budget_figure", "ellipses_figure", "uncertainty_map_figure"]
 
 
-def _outline(ax: object, ws: PlanarWorkspace) -> None:
+def _outline(ax: object, ws: PlanarWorkspace, origin: NDArray[np.float64]) -> None:
     for k, line in enumerate(ws.outlines):
-        closed = np.vstack([line, line[:1]])
+        closed = np.vstack([line, line[:1]]) - origin
         ax.plot(closed[:, 0], closed[:, 1], "-", color="k", lw=1.0,  # type: ignore[attr-defined]
                 label="workspace" if k == 0 else None)
 
@@ -29,11 +30,16 @@ def _outline(ax: object, ws: PlanarWorkspace) -> None:
 def uncertainty_map_figure(mech: PlanarMechanism, ws: PlanarWorkspace,
                            grid: NDArray[np.float64], result: GumResult,
                            points: NDArray[np.float64] | None = None, *,
-                           points_label: str = "campaign points") -> Figure:
+                           points_label: str = "campaign points",
+                           frame: str = "device") -> Figure:
     """U of the point in its least certain direction over the workspace. The colour scale
     stops at the 95th percentile (beyond it, near a singularity, the colour saturates: the
-    largest value is marked and written), so that the usable workspace is not one colour."""
+    largest value is marked and written), so that the usable workspace is not one colour.
+    ``grid`` is in the device frame (as :func:`kinverify.uncertainty.gum_map` gives it),
+    ``points`` in ``frame``; the figure is drawn in ``frame``."""
     a, b = mech.output_names
+    origin = mech.frame_origin(frame)
+    grid = grid - origin
     fig = Figure(figsize=(7.5, 5.5), layout="constrained")
     ax = fig.subplots()
     u = np.asarray(result.U_max)
@@ -43,7 +49,7 @@ def uncertainty_map_figure(mech: PlanarMechanism, ws: PlanarWorkspace,
                          cmap="viridis", vmax=top, rasterized=True)  # an SVG holds one image
     fig.colorbar(mesh, ax=ax, extend="max" if finite.size and finite.max() > top else
                  "neither", label="U, least certain direction (mm)")
-    _outline(ax, ws)
+    _outline(ax, ws, origin)
     if points is not None and len(points):
         ax.plot(points[:, 0], points[:, 1], "s", mfc="none", mec="tab:red", ms=7,
                 label=points_label)
@@ -52,8 +58,8 @@ def uncertainty_map_figure(mech: PlanarMechanism, ws: PlanarWorkspace,
         ax.plot(*grid[k], "x", color="tab:red", ms=9, clip_on=False,
                 label=f"largest U {finite.max():.3g} mm")
     ax.set_aspect("equal")
-    ax.set_xlabel(f"{a} (mm, device frame)")
-    ax.set_ylabel(f"{b} (mm, device frame)")
+    ax.set_xlabel(f"{a} ({frame} frame, mm)")
+    ax.set_ylabel(f"{b} ({frame} frame, mm)")
     ax.set_title("Expanded uncertainty of the point over the workspace")
     fig.legend(fontsize=8, loc="outside lower center", ncol=3)
     return fig
@@ -88,12 +94,16 @@ def budget_figure(result: GumResult, point: str = "") -> Figure:
 
 
 def ellipses_figure(mech: PlanarMechanism, ws: PlanarWorkspace, points: NDArray[np.float64],
-                    results: list[GumResult], labels: list[str]) -> Figure:
-    """The 95 % coverage ellipse at each point, magnified to be seen (the factor is shown)."""
+                    results: list[GumResult], labels: list[str], *,
+                    frame: str = "device") -> Figure:
+    """The 95 % coverage ellipse at each point, magnified to be seen (the factor is shown);
+    ``points`` and the figure in ``frame`` (the frames differ by a translation: the ellipses
+    are the same in each)."""
     a, b = mech.output_names
+    origin = mech.frame_origin(frame)
     fig = Figure(figsize=(7, 5.5), layout="constrained")
     ax = fig.subplots()
-    _outline(ax, ws)
+    _outline(ax, ws, origin)
     span = float(np.ptp(ws.boundary, axis=0).max()) if len(ws.boundary) else 1.0
     largest = max((float(r.ellipse_axes[0]) for r in results
                    if np.isfinite(r.ellipse_axes[0])), default=0.0)
@@ -108,7 +118,7 @@ def ellipses_figure(mech: PlanarMechanism, ws: PlanarWorkspace, points: NDArray[
         ax.annotate(label, tuple(p), textcoords="offset points", xytext=(4, 4), fontsize=8)
     ax.plot(points[:, 0], points[:, 1], "+", color="tab:red")
     ax.set_aspect("equal")
-    ax.set_xlabel(f"{a} (mm, device frame)")
-    ax.set_ylabel(f"{b} (mm, device frame)")
+    ax.set_xlabel(f"{a} ({frame} frame, mm)")
+    ax.set_ylabel(f"{b} ({frame} frame, mm)")
     ax.set_title(f"{ELLIPSE_PROBABILITY:.0%} coverage ellipses, magnified {magnify:g} times")
     return fig
