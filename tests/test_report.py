@@ -61,8 +61,10 @@ def test_report_numbers_are_analyze_json(report, capsys):
                   f"{analyzed['iso9283']['8']['ap']:.3f}",
                   f"{analyzed['registration']['residual']['rms']:.3f}"):
         assert value in html, value
+    from kinverify.formatting import typeset
+
     for c in analyzed["conclusions"]:
-        assert escape(c) in html
+        assert escape(typeset(c)) in html      # the page typesets (α, A², "99 %")
 
 
 def test_results_are_byte_identical(report, tmp_path):
@@ -145,10 +147,10 @@ def test_the_page_has_contents_and_numbered_figures_and_tables(report):
     figures = [int(n) for n in re.findall(r"<b>Figure (\d+)\.</b>", page)]
     assert figures == list(range(1, len(doc["figures"]) + 1))
     tables = [int(n) for n in re.findall(r"<b>Table (\d+)\.</b>", page)]
-    assert tables == list(range(1, page.count("<table>") + 1))
+    assert tables == list(range(1, page.count("<table") + 1))
     assert "@page { size: A4;" in page and "counter(pages)" in page
-    assert page.count("<thead>") == page.count("<table>")   # header rows repeat on each page
-    assert page.count('<div class="scroll"><table>') == page.count("<table>")   # narrow screens
+    assert page.count("<thead>") == page.count("<table")   # header rows repeat on each page
+    assert page.count('<div class="scroll"><table') == page.count("<table")   # narrow screens
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None,

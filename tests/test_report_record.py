@@ -263,3 +263,50 @@ def test_one_frame_for_every_figure_of_a_report(capsys, tmp_path):
     captions = re.findall(r'<figure id="fig-([a-z_]+)">.*?<figcaption>(.*?)</figcaption>', page)
     framed = [c for name, c in captions if name in FRAMED_FIGURES]
     assert len(framed) >= 4 and all("(home frame, mm)" in c for c in framed)
+
+
+def test_results_are_rounded_by_their_uncertainty():
+    """GUM 7.2.6: U to two significant digits (rounded up), the value to the same decimal; a
+    column at the decimals of its smallest U; typeset text."""
+    from kinverify.formatting import column_decimals, plus_minus, typeset, with_uncertainty
+
+    assert with_uncertainty(2.31477, 0.3810) == ("2.31", "0.39")
+    assert with_uncertainty(1.3549, 0.00746) == ("1.3549", "0.0075")
+    assert with_uncertainty(123.4, 36.2) == ("123", "37")
+    assert with_uncertainty(1.34, 0.0996) == ("1.34", "0.10")         # not 0.100
+    assert with_uncertainty(0.5, None) == ("0.500", None)
+    assert plus_minus(0.5061, 0.0604) == "0.506 ± 0.061"
+    assert column_decimals([0.38, 0.052, None]) == 3 and column_decimals([None]) == 3
+    assert column_decimals([1.2, 3.4]) == 1
+    assert typeset("alpha = 0.01 (--alpha), A^2 = 0.5, 0.19 mm -> 0.018 mm, +/- 0.1, 99%") \
+        == "α = 0.01 (--alpha), A² = 0.5, 0.19 mm → 0.018 mm, ± 0.1, 99 %"
+
+
+def test_the_checker_finds_what_it_looks_for():
+    from typography import ascii_forms, mixed_columns, page_text
+
+    bad = ("<table><thead><tr><th>a</th><th>b</th></tr></thead><tr><td>p</td><td>0.041</td>"
+           "</tr><tr><td>q</td><td>0.0581</td></tr></table><p>A^2 at alpha, 99% -> +/-</p>")
+    assert mixed_columns(bad) == ["column 1 of [a | b]: ['0.041', '0.0581']"]
+    assert mixed_columns(bad.replace("<table>", '<table class="mixed">')) == []
+    assert len(ascii_forms(page_text(bad))) == 5
+    assert ascii_forms(page_text("<code>--alpha</code> α A² → ± 99 %")) == []
+
+
+@pytest.mark.parametrize("args", [
+    ["--tolerance", "2.5"],
+    ["examples/joint_cutter_calibration.csv", "--calibrate", "--instrument-sigma", "0.01",
+     "--tolerance", "1"],
+])
+def test_one_typography_in_the_report_and_the_terminal(capsys, tmp_path, args):
+    """No ASCII stand-in (->, +/-, alpha, A^2, 99%) in the page's text or the terminal, and no
+    table column of one quantity written with different decimals."""
+    from typography import ascii_forms, mixed_columns, page_text
+
+    code, out, err = run(capsys, "verify", *args, "--out-dir", tmp_path / "r")
+    assert code == 0, err
+    page = (tmp_path / "r" / "report.html").read_text()
+    assert ascii_forms(page_text(page)) == []
+    assert mixed_columns(page) == []
+    assert ascii_forms(out) == []
+    assert "α = 0.01" in out and " %" in out

@@ -8,10 +8,23 @@ shown. A p-value below 0.001 is written ``< 0.001``, never ``0``, and one above 
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["fixed", "number", "p_clause", "p_value", "percent", "plus_minus", "significant",
-           "uncertainty_decimals", "with_uncertainty"]
+__all__ = [
+    "column_decimals",
+    "fixed",
+    "number",
+    "p_clause",
+    "p_value",
+    "percent",
+    "plus_minus",
+    "significant",
+    "typeset",
+    "uncertainty_decimals",
+    "with_uncertainty",
+]
 
 #: p-values below this are written as "< P_FLOOR"; those that would round to 1 as "> 0.999".
 P_FLOOR = 0.001
@@ -102,3 +115,28 @@ def plus_minus(value: float, U: float | None, digits: int = 3) -> str:
     """``value ± U`` rounded by :func:`with_uncertainty` (the value alone without U)."""
     v, u = with_uncertainty(value, U, digits)
     return v if u is None else f"{v} ± {u}"
+
+
+def column_decimals(us: Iterable[float | None], default: int = 3) -> int:
+    """The decimals of a table column of results with their uncertainties: those that write
+    the column's smallest positive U to two significant digits (so that every row's U has at
+    least two), ``default`` when no U is known. One column, one number of decimals."""
+    known = [float(u) for u in us if u is not None and math.isfinite(u) and u > 0]
+    return uncertainty_decimals(min(known)) if known else default
+
+
+#: ASCII stand-ins and the characters kinverify writes for people (report and terminal).
+_TYPESET = ((re.compile(r"\s->\s"), " → "), (re.compile(r"\+/-"), "±"),
+            (re.compile(r"(?<![-\w])alpha\b"), "\N{GREEK SMALL LETTER ALPHA}"),
+            (re.compile(r"\bA\^2"), "A²"),
+            (re.compile(r"(\d)%"), r"\1 %"))
+
+
+def typeset(text: str) -> str:
+    """One typography for text shown to people: ``→`` for ``->``, ``±`` for ``+/-``, ``α``
+    for ``alpha`` (not an option such as ``--alpha``), ``A²`` for ``A^2``, and a space between
+    a number and its per cent sign (``99 %``, as SI writes it). The JSON documents keep the
+    words their code writes; only what is shown is typeset."""
+    for pattern, replacement in _TYPESET:
+        text = pattern.sub(replacement, text)
+    return text

@@ -1,14 +1,18 @@
 """The report's page: ``report.html`` rendered from the document with Jinja2.
 
 One self-contained page: figures inlined as PNG data URIs, no script, nothing fetched. Numbers
-are formatted by :mod:`kinverify.formatting`, as on the terminal.
+are formatted by :mod:`kinverify.formatting`, as on the terminal: a table's column with the
+same decimals throughout, a result with its U rounded by it (GUM 7.2.6), every text typeset
+(→, ±, α, A², "99 %").
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from jinja2 import Environment, PackageLoader, StrictUndefined
+from markupsafe import Markup
 
 from .. import formatting
 from ..verification.analysis import OBSERVATIONS_LISTED
@@ -16,10 +20,26 @@ from ..verification.analysis import OBSERVATIONS_LISTED
 __all__ = ["OBSERVATIONS_IN_PAGE", "PAPER_SIZES", "render_html"]
 
 
+def _finalize(value: Any) -> Any:
+    """Every text the page shows, typeset (:func:`kinverify.formatting.typeset`)."""
+    if isinstance(value, Markup):       # a macro's output: typeset where it was rendered
+        return value
+    return formatting.typeset(value) if isinstance(value, str) else value
+
+
+def _fixed(v: Any, digits: int = 3) -> str:
+    if isinstance(v, float) and math.isfinite(v):
+        return formatting.fixed(v, digits)
+    return formatting.number(v, digits)
+
+
 def _environment() -> Environment:
     env = Environment(loader=PackageLoader("kinverify.report", "templates"), autoescape=True,
-                      undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True)
-    env.filters["f"] = formatting.number
+                      undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+                      finalize=_finalize)
+    # a table's column: always the same decimals (a tiny value is 0.000, not 0.000591)
+    env.filters["f"] = _fixed
+    env.filters["udec"] = formatting.column_decimals
     env.filters["p"] = formatting.p_value
     env.filters["sentence"] = lambda t: t[:1].upper() + t[1:]
     env.filters["pct"] = formatting.percent
