@@ -125,7 +125,8 @@ def test_verify_on_a_large_campaign_says_it_in_every_output(tmp_path, capsys):
     sentence = next(c for c in doc["analysis"]["conclusions"]
                     if c.startswith("Factorial analysis"))
     assert {"A (x)", "B (z)"} <= _listed(sentence, "significant at alpha = 0.01: ")
-    assert "significant at α = 0.01: A (x), B (z)" in " ".join(out.split())   # typeset
+    alpha = "\N{GREEK SMALL LETTER ALPHA}"                       # the terminal typesets
+    assert f"significant at {alpha} = 0.01: A (x), B (z)" in " ".join(out.split())
     from kinverify.formatting import typeset
 
     assert html.escape(typeset(sentence)) in (tmp_path / "report" / "report.html").read_text()

@@ -279,7 +279,8 @@ def test_results_are_rounded_by_their_uncertainty():
     assert column_decimals([0.38, 0.052, None]) == 3 and column_decimals([None]) == 3
     assert column_decimals([1.2, 3.4]) == 1
     assert typeset("alpha = 0.01 (--alpha), A^2 = 0.5, 0.19 mm -> 0.018 mm, +/- 0.1, 99%") \
-        == "α = 0.01 (--alpha), A² = 0.5, 0.19 mm → 0.018 mm, ± 0.1, 99 %"
+        == ("\N{GREEK SMALL LETTER ALPHA} = 0.01 (--alpha), A² = 0.5, 0.19 mm → 0.018 mm, "
+            "± 0.1, 99 %")
 
 
 def test_the_checker_finds_what_it_looks_for():
@@ -290,7 +291,8 @@ def test_the_checker_finds_what_it_looks_for():
     assert mixed_columns(bad) == ["column 1 of [a | b]: ['0.041', '0.0581']"]
     assert mixed_columns(bad.replace("<table>", '<table class="mixed">')) == []
     assert len(ascii_forms(page_text(bad))) == 5
-    assert ascii_forms(page_text("<code>--alpha</code> α A² → ± 99 %")) == []
+    good = "<code>--alpha</code> \N{GREEK SMALL LETTER ALPHA} A² → ± 99 %"
+    assert ascii_forms(page_text(good)) == []
 
 
 @pytest.mark.parametrize("args", [
@@ -309,4 +311,4 @@ def test_one_typography_in_the_report_and_the_terminal(capsys, tmp_path, args):
     assert ascii_forms(page_text(page)) == []
     assert mixed_columns(page) == []
     assert ascii_forms(out) == []
-    assert "α = 0.01" in out and " %" in out
+    assert "\N{GREEK SMALL LETTER ALPHA} = 0.01" in out and " %" in out
