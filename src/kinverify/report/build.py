@@ -29,9 +29,14 @@ from .._io import atomic_write_bytes, atomic_write_text
 from ..campaign.prediction import predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..mechanism import PlanarMechanism, PlanarWorkspace
-from ..uncertainty.campaign import CampaignUncertainty, campaign_uncertainty, observation_U
+from ..uncertainty.campaign import (
+    CampaignUncertainty,
+    campaign_uncertainty,
+    mean_error_U,
+    observation_U,
+)
 from ..verification.acceptance import Acceptance, Verdict, decide
-from ..verification.analysis import Analysis, analyze
+from ..verification.analysis import OBSERVATIONS_LISTED, Analysis, analyze
 from ..verification.calibrated_frame import calibrated_frame_errors
 from ..verification.instrument import assess_instrument
 from ..verification.stats.gauge import gauge_study
@@ -43,7 +48,11 @@ from .pdf import print_pdf, require_chromium
 if TYPE_CHECKING:
     from ..calibration import Calibration
 
-__all__ = ["Report", "build_report"]
+__all__ = ["FRAMED_FIGURES", "Report", "build_report", "figure_frame"]
+
+#: The figures drawn in coordinates (their captions name the frame).
+FRAMED_FIGURES = ("workspace", "error_vectors", "error_map", "uncertainty_map",
+                  "uncertainty_ellipses")
 
 Progress = Callable[[str], None]
 
@@ -72,23 +81,38 @@ def _outline_in_frame(ws: PlanarWorkspace, mech: PlanarMechanism, a: Analysis
     return ws.boundary - mech.frame_origin(m.frame)
 
 
-def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace
+def figure_frame(m: MeasurementSet, mech: PlanarMechanism) -> str:
+    """The one frame every figure and table of a report is drawn in: the campaign's (the
+    frame its coordinates were measured in), else, when the device does not know it, the
+    device frame (then the device's figures cannot show the campaign's points)."""
+    return m.frame if m.frame in mech.frames else "device"
+
+
+def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
+             judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None
              ) -> dict[str, tuple[str, Any]]:
-    """name -> (caption, Figure) for every figure that applies."""
+    """name -> (caption, Figure) for every figure that applies (``judged``: the tolerance,
+    each observation's U or None, and its decision, for the error-by-order figure)."""
     from . import figures as fg
 
     outline = _outline_in_frame(ws, mech, a)
     m = a.measurements
+    frame = figure_frame(m, mech)
     pts = None
     if m.frame in mech.frames:
-        pts = mech.to_device(mech.project(m.nominal[first_observations(m)]), m.frame)
+        pts = mech.project(m.nominal[first_observations(m)])     # the campaign's frame
     out: dict[str, tuple[str, Any]] = {
         "workspace": ("The device (at its reference posture), its workspace, and the condition "
                       "number of d(point)/d(inputs) over it. Squares: the campaign's points.",
-                      fg.workspace_figure(ws, mech, points=pts,
-                                          points_label="campaign points")),
-        "error_order": ("Position error against observation order (the paper's Fig. 12).",
-                        fg.error_order_figure(a)),
+                      fg.workspace_figure(ws, mech, points=pts, points_label="campaign points",
+                                          frame=frame)),
+        "error_order": ("Position error against observation order (the paper's Fig. 12)"
+                        + ("" if judged is None else
+                           ", with the tolerance and each error's U (bars), coloured by its "
+                           "decision (ISO 14253-1)") + ".",
+                        fg.error_order_figure(a) if judged is None else
+                        fg.error_order_figure(a, tolerance=judged[0], U=judged[1],
+                                              decisions=judged[2])),
     }
     if a.normality is not None:
         out["normal_probability"] = ("Normal probability plot of the regression residuals with "
@@ -144,17 +168,19 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
     from ..uncertainty import gum_map
     from .figures import uncertainty as fu
 
-    grid, result = gum_map(mech, unc.budget, 101)
-    names = [p for p in m.points if p in unc.position]
+    grid, result = gum_map(mech, unc.budget, 101)          # device frame
+    frame = figure_frame(m, mech)
+    names = [p for p in m.points if p in unc.position]     # only when frame is m.frame
     pts = None
     if names:
         first = [int(m.indices(p)[0]) for p in names]
-        pts = mech.to_device(mech.project(m.nominal[first]), m.frame)
+        pts = mech.project(m.nominal[first])               # the campaign's frame
     out: dict[str, tuple[str, Any]] = {
         "uncertainty_map": ("The device's expanded uncertainty (k = 2) in its least certain "
                             "direction over the workspace, from its position budget "
                             "(tolerances, quantisation). Squares: the campaign's points.",
-                            fu.uncertainty_map_figure(mech, ws, grid, result, pts))}
+                            fu.uncertainty_map_figure(mech, ws, grid, result, pts,
+                                                      frame=frame))}
     if names and pts is not None:
         results = [unc.position[p] for p in names]
         worst = int(np.argmax([float(r.U_max) for r in results]))
@@ -164,7 +190,8 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
                                      fu.budget_figure(results[worst], names[worst]))
         out["uncertainty_ellipses"] = ("The 95 % coverage ellipse of the device's point at "
                                        "each of the campaign's points, magnified.",
-                                       fu.ellipses_figure(mech, ws, pts, results, names))
+                                       fu.ellipses_figure(mech, ws, pts, results, names,
+                                                          frame=frame))
     return out
 
 
@@ -184,6 +211,9 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  progress: Progress | None = None,
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
+                 instrument_sigma: float | None = None,
+                 instrument_sigma_from: str = "--instrument-sigma",
+                 record: dict[str, Any] | None = None,
                  traceability: dict[str, Any] | None = None, pdf: bool = False,
                  paper: str = "A4", observations_csv: bool = False) -> Report:
     """Analyse a campaign and write the report folder.
@@ -214,6 +244,17 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     acceptance : Acceptance, optional
         The tolerance (and AP/RP limits) to judge the device by: the report opens with the
         verdict (:mod:`kinverify.verification.acceptance`).
+    instrument_sigma : float, optional
+        The instrument's standard uncertainty per coordinate as the user states it, mm: the
+        measurement uncertainty of the errors and of the verdict (it replaces the gauge
+        study's repeatability and the replicates' scatter;
+        :func:`kinverify.uncertainty.campaign.campaign_uncertainty`).
+    instrument_sigma_from : str
+        Where it was stated (the uncertainty's conclusion names it).
+    record : dict, optional
+        A stored campaign's record (:meth:`kinverify.campaign.store.CampaignRecord.as_dict`):
+        operators, instruments, times, temperature, notes, corrections (``results.json``'s
+        ``record``, and the page's).
     pdf : bool
         Also print the page to ``report.pdf`` (needs Chromium: :func:`.pdf.print_pdf`).
     paper : {"A4", "letter"}
@@ -236,7 +277,9 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     step("workspace")
     ws = mech.workspace()
     step("uncertainty")
-    unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge)
+    unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge,
+                               instrument_sigma=instrument_sigma,
+                               instrument_sigma_from=instrument_sigma_from)
     data_sha256 = ((traceability or {}).get("sha256") or {}).get("data")
     doc = results_document(a, mech, ws, gres, data_label=data_label, gauge_label=gauge_label,
                            device_label=device_label, prediction=prediction,
@@ -244,17 +287,44 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                            calibrated_frame=calibrated_frame_errors(prediction.campaign, mech,
                                                                     data_sha256))
     doc["traceability"] = traceability
-    doc["verdict"] = (None if acceptance is None else
-                      verdict_of(prediction.campaign, a, unc, acceptance).as_dict())
+    doc["record"] = record
+    pc = prediction.campaign
+    U_obs = observation_U(unc, pc.measured, pc.nominal)
+    mean_U = mean_error_U(unc, pc.measured, pc.nominal)
+    worst = int(np.argmax(a.error))
+    doc["summary"]["largest_error"] |= {"index": worst,
+                                        "U": None if U_obs is None else float(U_obs[worst])}
+    doc["summary"]["mean_error_U"] = None if mean_U is None else mean_U.as_dict()
+    doc["verdict"] = None
+    if acceptance is not None:
+        verdict = verdict_of(pc, a, unc, acceptance)
+        doc["verdict"] = verdict.as_dict()
+        doc["verdict"]["per_observation"] = None if len(pc) > OBSERVATIONS_LISTED else {
+            "U": None if U_obs is None else U_obs.tolist(),
+            "decision": list(verdict.decisions),
+            "share_of_tolerance": (a.error / acceptance.max_position_error).tolist()}
     doc["instrument"] = (None if gres is None else assess_instrument(
         gres, a.error, None if acceptance is None else acceptance.max_position_error).as_dict())
     from .figures._save import encode_figures
 
     step("figures")
-    drawn = _figures(a, mech, ws) | _uncertainty_figures(unc, mech, ws, prediction.campaign)
+    judged = None
+    if acceptance is not None:
+        judged = (acceptance.max_position_error, U_obs, verdict.decisions)
+    drawn = (_figures(a, mech, ws, judged)
+             | _uncertainty_figures(unc, mech, ws, prediction.campaign))
     if calibration is not None:
         drawn |= _calibration_figures(calibration)
+    frame = figure_frame(pc, mech)
+    for name, (caption, fig) in list(drawn.items()):
+        if name in FRAMED_FIGURES:
+            drawn[name] = (f"{caption} ({frame} frame, mm)", fig)
     doc["figures"] = {k: f"figures/{k}.png" for k in drawn}
+    doc["frame"] = {"name": frame, "note": (
+        f"every coordinate of this report, its tables and figures, is in the {frame} frame"
+        + ("" if frame == pc.frame else f" (the campaign's frame {pc.frame!r} is not one of "
+           "the device's: the device's figures are drawn in its own frame, without the "
+           "campaign's points)"))}
     encoded = encode_figures({name: fig for name, (_, fig) in drawn.items()})
     with report_folder(out) as work:
         images = {}

@@ -10,7 +10,9 @@ device's tolerances are what make device errors, so they are not part of it):
   distances over sqrt(2), nu = sum(n - 1) degrees of freedom), else from the campaign's own
   replicates (the pooled within-point standard deviation, type A: it holds the instrument's
   repeatability and the device's together, so it is an upper bound of the instrument's), else
-  unknown;
+  unknown; a value the user states (``instrument_sigma``, ``verify --instrument-sigma``: the
+  instrument's certificate, say) replaces both, with infinite degrees of freedom (a gauge
+  study's scale error still applies);
 - the instrument's scale error (a gauge study's slope through the origin, its standard
   uncertainty u_s = sqrt(s^2 + se^2)), uncorrected: u_s^2 m m^T about the campaign frame's
   origin, the same on every replicate (not divided by n).
@@ -41,13 +43,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..campaign.records import GaugeStudy, MeasurementSet
+from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism
 from .budget import Budget, instrument_budget
 from .gum import COVERAGE, GumResult, gum
 from .table import device_budget
 
 __all__ = ["CampaignUncertainty", "PointError", "campaign_uncertainty", "critical_mahalanobis2",
-           "observation_U"]
+           "mean_error_U", "observation_U"]
 
 Array = NDArray[np.float64]
 
@@ -148,9 +151,29 @@ def _replicate_sigma(m: MeasurementSet) -> tuple[float | None, int]:
 
 
 def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
-                         gauge: GaugeStudy | None = None) -> CampaignUncertainty:
+                         gauge: GaugeStudy | None = None,
+                         instrument_sigma: float | None = None,
+                         instrument_sigma_from: str = "--instrument-sigma"
+                         ) -> CampaignUncertainty:
     """Each point's mean error with its measurement uncertainty, and the device's position
-    budget at each point (see the module)."""
+    budget at each point (see the module).
+
+    Parameters
+    ----------
+    m : MeasurementSet
+    mech : PlanarMechanism
+    gauge : GaugeStudy, optional
+        The instrument's gauge study: its repeatability and scale error.
+    instrument_sigma : float, optional
+        The instrument's standard uncertainty per coordinate as the user states it, mm (> 0):
+        it replaces the gauge study's repeatability and the replicates' scatter.
+    instrument_sigma_from : str
+        Where the user stated it (the conclusion names it).
+    """
+    if instrument_sigma is not None and not (math.isfinite(instrument_sigma)
+                                             and instrument_sigma > 0):
+        raise InvalidInputError(f"instrument_sigma must be a positive length in mm, got "
+                                f"{instrument_sigma!r}", name="instrument_sigma")
     ib: Budget | None = None
     sigma: float | None = None
     scale_u: float | None = None
@@ -173,6 +196,11 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
         elif sigma is not None:
             source = (f"the campaign's replicates: pooled standard deviation {sigma:.4g} mm per "
                       f"coordinate, {n_dof} degrees of freedom")
+    if instrument_sigma is not None:
+        sigma, dof = float(instrument_sigma), math.inf
+        source = (f"the instrument's standard uncertainty as stated, {sigma:g} mm per "
+                  f"coordinate ({instrument_sigma_from})"
+                  + (", with the gauge study's scale error" if scale_u is not None else ""))
     origin = np.zeros(3)  # the campaign's frame's origin
     budget = device_budget(mech)
     position: dict[str, GumResult] = {}
@@ -253,3 +281,52 @@ def critical_mahalanobis2(dof: float, dimension: int = 3, coverage: float = COVE
     if math.isinf(dof):
         return float(stats.chi2.ppf(coverage, p))
     return float(p * stats.f.ppf(coverage, p, dof))
+
+
+@dataclasses.dataclass(frozen=True)
+class MeanErrorU:
+    """The expanded uncertainty of the mean position error, mm: U = k u (coverage 95.45 %)."""
+
+    U: float
+    u: float
+    k: float
+    dof: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"U": self.U, "u": self.u, "k": self.k,
+                "dof": None if math.isinf(self.dof) else self.dof}
+
+
+def mean_error_U(unc: CampaignUncertainty, measured: Array, nominal: Array) -> MeanErrorU | None:
+    """The uncertainty of the mean of the observations' position errors |e_i| from the
+    measurement alone (None when it is unknown), to first order (GUM 5.1.2): |e_i| moves by
+    d_i . delta m_i for a change delta m_i of the measured point (d_i the error's direction),
+    so the repeatability, independent from one observation to the next, gives sigma^2 / n and
+    the uncorrected scale error, the same on all, u_s mean(d_i . m_i):
+    u^2 = sigma^2 / n + u_s^2 mean(d_i . m_i)^2. k is Student's t at 95.45 % (two-sided) for
+    the Welch-Satterthwaite degrees of freedom (sigma's; the scale term's are infinite), 2
+    for infinite ones.
+
+    Parameters
+    ----------
+    measured, nominal : ndarray, shape (n, 3)
+        mm, the campaign's frame.
+    """
+    if unc.instrument_sigma is None or unc.critical is None:
+        return None
+    from scipy import stats
+
+    m = np.asarray(measured, dtype=np.float64)
+    e = m - np.asarray(nominal, dtype=np.float64)
+    n = len(m)
+    length = np.linalg.norm(e, axis=1)
+    d = np.zeros_like(e)
+    np.divide(e, length[:, None], out=d, where=length[:, None] > 0)
+    rep2 = unc.instrument_sigma**2 / n
+    scale2 = 0.0 if unc.scale_u is None else (unc.scale_u * float(
+        np.mean(np.einsum("ij,ij->i", d, m))))**2
+    u = math.sqrt(rep2 + scale2)
+    dof = (math.inf if math.isinf(unc.instrument_dof) or rep2 == 0 else
+           u**4 / (rep2**2 / unc.instrument_dof))
+    k = 2.0 if math.isinf(dof) else float(stats.t.ppf(0.5 + COVERAGE / 2, dof))
+    return MeanErrorU(k * u, u, k, dof)
