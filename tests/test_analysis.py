@@ -103,7 +103,7 @@ def test_gauge_json_keys(capsys):
     assert all(keys <= set(v) for v in d.values())
     assert d["P1_P2"]["confidence_level"] == pytest.approx(0.270, abs=0.005)
     code, out, _ = run(capsys, "gauge")
-    assert code == 0 and "Confidence level (99.0%)" in out and "reads short" in out
+    assert code == 0 and "Confidence level (99.0 %)" in out and "reads short" in out
 
 
 @pytest.mark.parametrize(("args", "message"), [

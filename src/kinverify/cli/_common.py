@@ -17,6 +17,7 @@ from rich.console import Console
 from rich.text import Text
 
 from ..csvfile import MAX_COORDINATE
+from ..formatting import typeset
 from ..mechanism import PlanarMechanism
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "FloatRange",
     "Pair",
     "Triple",
+    "TypesetConsole",
     "analysis_options",
     "console",
     "device_note",
@@ -45,14 +47,24 @@ __all__ = [
 # text are never hard-wrapped (a long path stays whole: the terminal or the pager wraps).
 # User text (file names, point ids) is never read as markup or emoji codes: styles are given
 # explicitly (:func:`styled`).
-console = Console(highlight=False, width=None if sys.stdout.isatty() else 120, soft_wrap=True,
-                  markup=False, emoji=False)
+class TypesetConsole(Console):
+    """A console that writes every text it is given in the one typography of what kinverify
+    shows people (:func:`kinverify.formatting.typeset`: →, ±, α, A², "99 %"): plain strings,
+    table cells, titles and captions alike, measured as shown (so tables keep their shape)."""
+
+    def render_str(self, text: str, **kwargs: Any) -> Text:
+        return super().render_str(typeset(text), **kwargs)
+
+
+console = TypesetConsole(highlight=False, width=None if sys.stdout.isatty() else 120,
+                         soft_wrap=True, markup=False, emoji=False)
 
 
 def styled(*parts: str | tuple[str, str]) -> Text:
     """One line of plain text with styled pieces, ``"text"`` or ``("text", "bold red")``:
     nothing in it is read as Rich markup."""
-    return Text.assemble(*parts)
+    return Text.assemble(*(typeset(p) if isinstance(p, str) else (typeset(p[0]), p[1])
+                           for p in parts))
 
 device_option = click.option(
     "--device", "device_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
