@@ -379,3 +379,19 @@ def test_nothing_estimated_prints_and_reports_one_model_not_a_pair(capsys, tmp_p
     page = (tmp_path / "r" / "report.html").read_text()
     assert "Nothing estimated: the nominal device with its best-fit frame" in page
     assert "rms, calibrated" not in page
+
+
+@pytest.mark.parametrize("args", [
+    ("calibrate", JC_CAMPAIGN, "--instrument-sigma", "0.01"),
+    ("calibrate",),
+    ("analyze",),
+    ("gauge",),
+    ("uncertainty", "--at", "0,300"),
+    ("design", "--optimal", "12", "--instrument-sigma", "0.01"),
+])
+def test_every_commands_terminal_has_one_typography(capsys, args):
+    """The terminal writes what the report writes (→, ±, α, A², "99 %"), tables included."""
+    from typography import ascii_forms
+    code, out, err = run(capsys, *args)
+    assert code in (0, 2), err
+    assert ascii_forms(out) == [], ascii_forms(out)[:3]
