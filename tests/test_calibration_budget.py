@@ -83,7 +83,7 @@ def _reference_covariance(cutter, cal, obs, corrected, q):
     names = [*cal.estimated, *held]
     k = len(cal.estimated)
     # each hold counted with the uncertainty the calibration gave it (its tolerance's, or the
-    # larger change the data suggested)
+    # part of its change the noise does not explain added)
     u_held = np.array([cal.held_uncertainty.get(n, params[n].standard_uncertainty)
                        for n in held])
     g = np.column_stack([_refit_sensitivity(cutter, cal, obs, n) for n in held])   # (k, h)

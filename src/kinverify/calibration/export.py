@@ -224,7 +224,7 @@ def _provenance(cal: Calibration, campaign: str, digest: str, date: str,
         record["held_correlated"] = list(cal.held_correlated)
         record["held_correlation"] = [[float(f"{v:.6g}") for v in row] for row in cross]
         # the standard uncertainty each hold was counted with (units at the user's edge): a
-        # statistical hold's is the larger of its tolerance's and the change the data suggested
+        # statistical hold's adds the part of its change the noise does not explain
         held_u = []
         for n in cal.held_correlated:
             p = cal.mechanism.parameters[n]

@@ -77,11 +77,17 @@ Array = NDArray[np.float64]
 
 #: A residual coordinate beyond this many instrument sigmas flags its observation.
 OUTLIER_SIGMAS = 3.5
-#: The level of the tests that decide a statistical hold (a parameter the data move at this
-#: level is estimated, however poorly determined) and the model's chi-square test.
-HOLD_ALPHA = 0.05
-#: The Wald test's two-sided critical value at :data:`HOLD_ALPHA`, standard errors.
-HOLD_Z = float(scipy.stats.norm.isf(HOLD_ALPHA / 2.0))
+#: A parameter the data move by more than this many noise standard errors is estimated,
+#: however poorly determined (the Wald test of a statistical hold): three, so that the
+#: parameters kept by chance are few (a kept parameter is a selected one: one kept at two
+#: standard errors by chance is not covered by its estimate +/- 2 standard errors).
+HOLD_Z = 3.0
+#: The level of the tests that decide a statistical hold: the Wald test's two-sided level at
+#: :data:`HOLD_Z`, and that of the likelihood ratio (or F) test of the residuals.
+HOLD_ALPHA = float(2.0 * scipy.stats.norm.sf(HOLD_Z))
+#: The level of the model's chi-square test (whether it explains the measurements to their
+#: noise), either tail.
+FIT_ALPHA = 0.05
 
 
 def instrument_sigma_of(gauge: GaugeStudy) -> float:
@@ -212,8 +218,8 @@ class Calibration:
     held_correlated : tuple of str
     held_uncertainty : dict
         ``{name: u}`` of each of ``held_correlated``: the standard uncertainty its hold was
-        counted with, in its unit (its tolerance's, or for a statistical hold the larger of
-        that and the change the data suggested).
+        counted with, in its unit (its tolerance's; for a statistical hold, with the part of
+        its change the noise does not explain added, sqrt(u^2 + max(change^2 - se^2, 0))).
     """
 
     mechanism: PlanarMechanism
@@ -298,7 +304,7 @@ class Calibration:
     def model_fit(self) -> str:
         """Whether the model explains the measurements to their noise, in one sentence: the
         chi-square test of the residual coordinates the fit kept (outliers apart) against the
-        instrument's sigma, on their degrees of freedom, at :data:`HOLD_ALPHA` either way."""
+        instrument's sigma, on their degrees of freedom, at :data:`FIT_ALPHA` either way."""
         rs, s = self.residual_sigma, self.instrument_sigma
         if self.sigma_from.startswith("estimated"):
             return (f"the residuals are {rs:.3g} mm per coordinate; the instrument's "
@@ -321,12 +327,12 @@ class Calibration:
                     f"instrument's uncertainty ({s:.3g} mm), far beyond what a calibration "
                     "explains: check the measurements' units (mm) and that --device is the "
                     "campaign's device")
-        if p_upper < HOLD_ALPHA:
+        if p_upper < FIT_ALPHA:
             return (f"the residuals ({rs:.3g} mm per coordinate) exceed the instrument's "
                     f"uncertainty ({s:.3g} mm): {test}, {p_clause(p_upper)}: the model leaves "
                     "an error it does not explain (an effect it lacks, a wrong device file, or "
                     "an instrument less precise than stated)")
-        if p_lower < HOLD_ALPHA:
+        if p_lower < FIT_ALPHA:
             return (f"the residuals ({rs:.3g} mm per coordinate) are smaller than the "
                     f"instrument's uncertainty ({s:.3g} mm) allows: {test}, lower tail "
                     f"{p_clause(p_lower)}: the instrument is more precise than stated, or the "
@@ -450,8 +456,9 @@ def _solve(mech: PlanarMechanism, obs: Observations, candidates: list[int], fram
 
     Returns the fit, the identifiability, the holds, the parameters kept although poorly
     determined (with the test that kept them), the statistically held parameters' standard
-    uncertainties (the larger of their tolerance's and the change the data suggested: a part
-    out of its tolerance by less than the noise can show is not assumed within it), the
+    uncertainties (sqrt(u^2 + max(change^2 - se^2, 0)): their tolerance's and the part of
+    their change the noise does not explain; a part out of its tolerance by less than the
+    noise can show is not assumed within it), the
     instrument sigma (``sigma``, or the
     residuals' robust spread when None) and the loss scale: the larger of that sigma and the
     spread (a stated sigma below what the residuals show would make the robust loss an
@@ -467,7 +474,7 @@ def _solve(mech: PlanarMechanism, obs: Observations, candidates: list[int], fram
     1 - :data:`HOLD_ALPHA` with as many degrees of freedom as parameters held (the likelihood
     ratio test against the model with every identifiable parameter free). When the sigma is
     not stated, or the full model's residuals exceed it (their chi-square test rejects at
-    :data:`HOLD_ALPHA`), the rise is judged against the full model's own residual variance
+    :data:`FIT_ALPHA`), the rise is judged against the full model's own residual variance
     instead (the F test). Either test keeps it estimated, and the reason names the test.
     """
     params = mech.parameters
@@ -496,7 +503,7 @@ def _solve(mech: PlanarMechanism, obs: Observations, candidates: list[int], fram
     # residuals to it (chi-square test), else the full model's own residual variance (F test)
     chi2_full = ss_full / sigma**2
     use_f = (not stated or dof_full < 1
-             or float(scipy.stats.chi2.sf(chi2_full, max(dof_full, 1))) < HOLD_ALPHA)
+             or float(scipy.stats.chi2.sf(chi2_full, max(dof_full, 1))) < FIT_ALPHA)
     s2_full = ss_full / dof_full if dof_full >= 1 else math.inf
     kept: dict[str, str] = {}
     u_held: dict[str, float] = {}
@@ -523,8 +530,8 @@ def _solve(mech: PlanarMechanism, obs: Observations, candidates: list[int], fram
         p_wald = float(2.0 * scipy.stats.norm.sf(z))
         if z > HOLD_Z:
             kept[p.name] = (f"{poorly}, but the data move it {_in_unit(change, p.unit)} from "
-                            f"nominal, {z:.3g} standard errors (Wald test, {p_clause(p_wald)} "
-                            f"< {HOLD_ALPHA:g}): estimated, not held")
+                            f"nominal, {z:.3g} standard errors (Wald test: more than "
+                            f"{HOLD_Z:g}, {p_clause(p_wald)}): estimated, not held")
             continue
         trial_free = [j for j in free if j != i]
         trial = fit(Problem(mech, obs, trial_free),
@@ -544,7 +551,7 @@ def _solve(mech: PlanarMechanism, obs: Observations, candidates: list[int], fram
             test = (f"raises the residuals' chi-square by {stat:.3g} on {dof} degree(s) of "
                     f"freedom (likelihood ratio test, {p_clause(p_lr)}")
         if p_lr < HOLD_ALPHA:
-            kept[p.name] = (f"{poorly}, but holding it {test} < {HOLD_ALPHA:g}): estimated, "
+            kept[p.name] = (f"{poorly}, but holding it {test} < {HOLD_ALPHA:.2g}): estimated, "
                             "not held")
             continue
         held[p.name] = (f"{poorly}, and the data do not move it: its change "
@@ -552,7 +559,10 @@ def _solve(mech: PlanarMechanism, obs: Observations, candidates: list[int], fram
                         f"{p_clause(p_wald)}) and holding it {test}): estimating it would add "
                         "noise; held at its nominal value")
         stat_held.append(i)
-        u_held[p.name] = max(u, abs(change))
+        # the part of its change the noise does not explain (E[change^2] = delta^2 + se^2)
+        # added to its tolerance's uncertainty: a part out of its tolerance by less than
+        # the noise can show is not assumed within it
+        u_held[p.name] = math.sqrt(u**2 + max(change**2 - se[k]**2, 0.0))
         free = trial_free
         result = trial
 
@@ -580,7 +590,7 @@ def _consider_covariance(result: FitResult, mech: PlanarMechanism, obs: Observat
     A gauge parameter counts only when it is not a pure convention at the solution: when a
     held parameter (an offset held by the file, say) keeps the estimates from absorbing its
     rigid motion exactly. ``u_held`` overrides a held parameter's standard uncertainty (a
-    statistical hold's: the larger of its tolerance's and the change the data suggested).
+    statistical hold's: its tolerance's and the part of its change the noise does not explain).
     """
     params = mech.parameters
     uncertain = [i for i in held if params[i].uncertain]

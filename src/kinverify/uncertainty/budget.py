@@ -458,9 +458,9 @@ def position_budget(mech: PlanarMechanism) -> Budget:
             if u_hold is not None and not math.isclose(u_hold, item.u, rel_tol=1e-5):
                 item = dataclasses.replace(item, u=u_hold, source=(
                     f"held by the calibration of {mech.provenance.get('date', '?')} with the "
-                    f"standard uncertainty {_shown(u_hold, p.unit)}: the larger of its "
-                    "tolerance's and the change the data suggested; normal, correlated with "
-                    "its estimates"))
+                    f"standard uncertainty {_shown(u_hold, p.unit)}: its tolerance's "
+                    "and the part of its change the noise does not explain; normal, "
+                    "correlated with its estimates"))
         if item is not None:
             inputs.append(item)
     for c, step in zip(mech.inputs, mech.command_resolution, strict=True):
