@@ -14,7 +14,6 @@ The same study over 110 seeds per case is ``bench/bench_calibration_coverage.py`
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 import kinverify as kv
 from calsim import campaign, random_inputs
