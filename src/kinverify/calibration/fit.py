@@ -320,7 +320,7 @@ class Calibration:
         apart = (f", the {len(self.outliers)} flagged observation(s) apart"
                  if self.outliers else "")
         test = (f"chi-square {self.chi_square:.4g} on {dof} degrees of freedom{apart}, "
-                f"{rs / s:.3g} times the instrument's variance per degree")
+                f"{self.chi_square / dof:.3g} per degree")
         ratio = rs / s
         if ratio > 100.0:
             return (f"the residuals ({rs:.3g} mm per coordinate) are {ratio:.3g} times the "

@@ -206,6 +206,6 @@ class Pair(click.ParamType):
 
 
 def fail(message: str) -> int:
-    """Print one error line on stderr; return exit code 2."""
-    click.echo(f"kinverify: error: {' '.join(message.split())}", err=True)
+    """Print one error line on stderr (typeset as the terminal is); return exit code 2."""
+    click.echo(f"kinverify: error: {typeset(' '.join(message.split()))}", err=True)
     return 2
