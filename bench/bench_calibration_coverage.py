@@ -23,8 +23,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from calsim import random_inputs
-from test_calibration_holds import CUTTER, NAMES, identifiable, one_seed
+from test_calibration_holds import NAMES, study  # noqa: E402
 
 CASES = [(1000, 0.02), (1000, 0.005), (200, 0.02), (60, 0.05), (30, 0.1)]
 
@@ -35,12 +34,7 @@ def main(seeds: int) -> int:
     worst = True
     for n, noise in CASES:
         t0 = time.perf_counter()
-        deviate = identifiable(random_inputs(CUTTER, n, seed=99), noise)
-        ratios, covered = [], []
-        for seed in range(seeds):
-            ratio, cov = one_seed(n, noise, seed, deviate)
-            ratios.append(ratio)
-            covered += cov
+        ratios, covered, deviate = study(n, noise, seeds)
         r = np.array(ratios)
         ok = r.max() <= 1.10 and np.mean(covered) >= 0.90
         worst &= bool(ok)

@@ -62,6 +62,18 @@ def one_seed(n: int, noise: float, seed: int, deviate: list[int]) -> tuple[float
     return ratio, covered
 
 
+def study(n: int, noise: float, seeds: int) -> tuple[list[float], list[bool], list[int]]:
+    """One case over ``seeds`` devices: each seed's ratio, the coverage of every estimate,
+    and the parameters deviated."""
+    deviate = identifiable(random_inputs(CUTTER, n, seed=99), noise)
+    ratios, covered = [], []
+    for seed in range(seeds):
+        ratio, cov = one_seed(n, noise, seed, deviate)
+        ratios.append(ratio)
+        covered += cov
+    return ratios, covered, deviate
+
+
 CASES = [(1000, 0.02, 16), (1000, 0.005, 12), (200, 0.02, 20), (30, 0.1, 40)]
 
 
@@ -72,12 +84,7 @@ def test_devices_far_out_of_tolerance_reach_the_noise_floor_and_are_covered():
     judged with the others: 40 pairs cannot tell 90 % from 95 %)."""
     pooled = []
     for n, noise, seeds in CASES:
-        deviate = identifiable(random_inputs(CUTTER, n, seed=99), noise)
-        ratios, covered = [], []
-        for seed in range(seeds):
-            ratio, cov = one_seed(n, noise, seed, deviate)
-            ratios.append(ratio)
-            covered += cov
+        ratios, covered, _ = study(n, noise, seeds)
         assert max(ratios) <= 1.10, (n, noise, ratios)
         if len(covered) >= 100:
             assert np.mean(covered) >= 0.90, (n, noise, np.mean(covered), len(covered))
