@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from test_calibration_holds import NAMES, study  # noqa: E402
+from test_calibration_holds import NAMES, study
 
 CASES = [(1000, 0.02), (1000, 0.005), (200, 0.02), (60, 0.05), (30, 0.1)]
 
