@@ -378,7 +378,9 @@ def test_nothing_estimated_prints_and_reports_one_model_not_a_pair(capsys, tmp_p
     assert code == 0, err
     page = (tmp_path / "r" / "report.html").read_text()
     assert "Nothing estimated: the nominal device with its best-fit frame" in page
-    assert "rms, calibrated" not in page
+    for pair in ("rms, calibrated", "nominal → calibrated", "before and after the calibration",
+                 "The calibrated parameters", "calibrated on the other points"):
+        assert pair not in page, pair
 
 
 @pytest.mark.parametrize("args", [

@@ -157,9 +157,12 @@ def _calibration_figures(cal: Calibration) -> dict[str, tuple[str, Any]]:
                                         "threshold, combinations it cannot identify at all; "
                                         "near the instrument's sigma, ones the noise hides.",
                                         fc.singular_values_figure(cal)),
-        "calibration_points": ("Each point's rms error with the nominal parameters and a "
-                               "best-fit frame, calibrated, and calibrated on the other points "
-                               "only (held out).", fc.point_errors_figure(cal)),
+        "calibration_points": (("Each point's rms error with the nominal parameters and a "
+                                "best-fit frame, calibrated, and calibrated on the other points "
+                                "only (held out)." if cal.estimated else
+                                "Each point's rms error with the nominal parameters and a "
+                                "best-fit frame: nothing was estimated, so there is no "
+                                "calibrated model to compare."), fc.point_errors_figure(cal)),
     }
 
 

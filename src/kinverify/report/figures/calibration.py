@@ -97,7 +97,9 @@ def point_errors_figure(cal: Calibration) -> Figure:
     ax.set_xticks(x, points, rotation=90 if len(points) > 12 else 0, fontsize=8)
     ax.set_xlabel("point")
     ax.set_ylabel("rms error (mm)")
-    ax.set_title("Error per point before and after the calibration")
+    ax.set_title("Error per point before and after the calibration" if cal.estimated else
+                 "Error per point of the nominal device with its best-fit frame (nothing "
+                 "estimated)")
     top = max(float(np.max(values)) for _, values, _ in series)
     ax.set_ylim(0.0, 1.3 * top if top > 0 else 1.0)  # room for the legend above the bars
     ax.legend(fontsize=8, ncol=len(series), loc="upper center")
