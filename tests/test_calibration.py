@@ -223,8 +223,10 @@ def test_no_error_to_correct_means_no_gain(five_bar):
     m = campaign(five_bar, five_bar, random_inputs(five_bar, 20, seed=11), noise=0.01, seed=7)
     cal = calibrate(five_bar, m, instrument_sigma=0.01)
     h = cal.validation.holdout
-    assert not cal.gain and h.nominal_rms - h.calibrated_rms <= cal.gain_threshold
-    assert "no better by more than the instrument's uncertainty" in cal.verdict
+    assert not cal.gain and cal.removed <= cal.gain_threshold
+    assert cal.removed == pytest.approx(
+        math.sqrt(max(h.nominal_rms**2 - h.calibrated_rms**2, 0.0)))
+    assert "is no more than the instrument's uncertainty of a point" in cal.verdict
 
 
 # ------------------------------------------------------------------ the paper's campaign
@@ -464,6 +466,9 @@ def test_held_out_validation_leaves_the_flagged_outliers_apart(five_bar):
     assert d.flagged_calibrated_rms > 10 * d.calibrated_rms
     assert len(d.calibrated) == 36          # every observation still predicted, none dropped
     assert "flagged as outliers are validated apart" in cal.verdict
+    # the fit's sentence quotes the residuals of what it kept, as its chi-square tests them
+    quoted = float(cal.model_fit.split("the residuals (")[1].split(" mm")[0])
+    assert quoted == pytest.approx(0.01, rel=0.3) and cal.residual_sigma > 3 * quoted
 
 
 def test_nothing_estimated_means_one_model_and_no_pair(five_bar):
@@ -520,3 +525,46 @@ def test_a_held_parameters_combination_is_exact_or_says_what_it_leaves():
     printed2 = sum(float(c) * jac2[:, names.index(n)] for c, n in terms2)
     assert printed2 == pytest.approx(jac2[:, names.index(held2)], rel=1e-3, abs=1e-3)
     assert "exactly" in reason2 and "% of its effect" not in reason2
+
+
+
+def test_a_noisy_small_campaign_removes_the_systematic_error_it_can_and_says_so(cutter):
+    """30 postures at 0.1 mm of a cutter far out of tolerance (R +0.4, L -0.5, L2 +0.3, R1
+    -0.3 mm, e2_offset -60 counts): the held-out rms reaches the noise floor (sqrt(3) x 0.1
+    mm, within 10 %), and what it removes, in quadrature, is more than the instrument's
+    uncertainty of a point, so the calibration is a gain (the rms difference alone, 0.08 mm,
+    is not: the noise adds in quadrature to both)."""
+    names = cutter.parameters.names
+    delta = dict.fromkeys(names, 0.0) | {"R": 0.4, "L": -0.5, "L2": 0.3, "R1": -0.3,
+                                         "e2_offset": -60.0}
+    true = cutter.with_parameters(cutter.parameters.to_vector()
+                                  + np.array([delta[n] for n in names]))
+    m = campaign(cutter, true, random_inputs(cutter, 30, seed=41), noise=0.1, seed=42)
+    cal = calibrate(cutter, m, instrument_sigma=0.1)
+    h = cal.validation.holdout
+    assert cal.estimated
+    assert h.calibrated_rms <= 1.10 * math.sqrt(3.0) * 0.1
+    assert h.nominal_rms - h.calibrated_rms < cal.gain_threshold < cal.removed
+    assert cal.gain and "removes a systematic error" in cal.verdict
+
+
+
+def test_a_gain_must_be_significant_over_the_points(five_bar):
+    """The same held-out rms values, once from every point improving and once from two
+    points improving hugely while the others worsen: only the first is a gain (Wilcoxon's
+    signed-rank test over the points, one-sided, below 0.05); the second's gain is unproven."""
+    import dataclasses
+    true = five_bar.with_parameters(five_bar.parameters.to_vector() + FB_DELTA)
+    m = campaign(five_bar, true, random_inputs(five_bar, 12, seed=43), noise=0.01, seed=44)
+    cal = calibrate(five_bar, m, instrument_sigma=0.01)
+    h = cal.validation.holdout
+    assert cal.gain and cal.gain_p < 0.05
+    nominal = np.full(12, 0.3)
+    calibrated = np.full(12, 0.35)
+    calibrated[:2] = 0.0
+    nominal[:2] = np.sqrt(0.3**2 + 5 * (0.35**2 - 0.3**2) + 0.2)   # the rms still falls
+    lopsided = dataclasses.replace(cal, validation=dataclasses.replace(
+        cal.validation, holdout=dataclasses.replace(h, nominal=nominal, calibrated=calibrated)))
+    assert lopsided.removed > lopsided.gain_threshold
+    assert lopsided.gain_p > 0.05 and not lopsided.gain
+    assert "not significantly over the points" in lopsided.verdict

@@ -149,7 +149,7 @@ def test_no_gain_refuses_the_file_unless_forced(capsys, tmp_path):
     out = tmp_path / "c.toml"
     code, stdout, err = run(capsys, "calibrate", "--out", out)  # the paper's five points
     assert code == 2 and not out.exists()
-    assert "no better by more than the instrument's uncertainty" in err and "--force" in err
+    assert "on a bound of 10 tolerances, where no estimate is trusted" in err and "--force" in err
     assert "verdict:" in stdout  # the result is shown before the refusal
     code, _, err = run(capsys, "calibrate", "--out", out, "--force", "--date", "2026-12-14")
     assert code == 0, err

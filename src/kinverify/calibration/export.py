@@ -33,8 +33,10 @@ the named frame ``calibrated`` in ``[calibration.frame]`` (:mod:`kinverify.measu
 with the campaign frame it maps; ``verify`` and ``analyze`` show the errors in it beside the
 errors as measured.
 
-A calibration whose held-out error does not fall by more than the instrument's uncertainty is
-refused (:class:`~kinverify.errors.CalibrationRefusedError`) unless ``force``; one that did not
+A calibration without a held-out gain (:attr:`Calibration.gain`: the systematic error it
+removes, in quadrature, more than the instrument's uncertainty of a point, significantly over
+the points, with no estimate on a bound) is refused
+(:class:`~kinverify.errors.CalibrationRefusedError`) unless ``force``; one that did not
 converge always is. The diff is between the input and the corrected file, both as kinverify
 writes them (so that it shows the values changed and the provenance added, not the input's
 comments and layout).

@@ -256,21 +256,65 @@ class Calibration:
 
     @property
     def gain_threshold(self) -> float:
-        """What the held-out rms must fall by to count as a gain: the instrument's standard
-        uncertainty of a point, sqrt(3) sigmas per coordinate, mm."""
+        """What the systematic error removed must exceed to count as a gain: the instrument's
+        standard uncertainty of a point, sqrt(3) sigmas per coordinate, mm."""
         return math.sqrt(3.0) * self.instrument_sigma
 
     @property
-    def gain(self) -> bool:
-        """Whether the held-out rms falls by more than :attr:`gain_threshold` (False without a
-        validation, or when a held-out posture could not be predicted)."""
+    def removed(self) -> float | None:
+        """The systematic error the calibration removes from held-out points, in quadrature:
+        sqrt(nominal_rms^2 - calibrated_rms^2), mm (0 when it removes none; None without a
+        validation, or when a held-out posture could not be predicted). The noise adds in
+        quadrature to both rms values, so their difference would understate what is removed
+        where the noise is comparable to it."""
         v = self.validation
         if v is None or v.holdout is None:
-            return False
+            return None
         h = v.holdout
         if not (math.isfinite(h.nominal_rms) and math.isfinite(h.calibrated_rms)):
-            return False
-        return bool(h.nominal_rms - h.calibrated_rms > self.gain_threshold)
+            return None
+        return math.sqrt(max(h.nominal_rms**2 - h.calibrated_rms**2, 0.0))
+
+    @property
+    def gain_p(self) -> float | None:
+        """The one-sided p of the held-out improvement: Wilcoxon's signed-rank test of each
+        point's nominal minus calibrated mean squared held-out error (the flagged outliers
+        apart; a point's replicates are one sample, held out together), None without a
+        validation or with no point changed."""
+        v = self.validation
+        if v is None or v.holdout is None or self.removed is None:
+            return None
+        h = v.holdout
+        keep = np.ones(len(h.nominal), dtype=bool)
+        keep[list(h.flagged)] = False
+        ids = np.asarray(self.point_ids, dtype=object)[keep]
+        if ids.size == 0:
+            return None
+        _, group = np.unique(ids, return_inverse=True)
+        count = np.bincount(group)
+        diff = (np.bincount(group, weights=h.nominal[keep] ** 2)
+                - np.bincount(group, weights=h.calibrated[keep] ** 2)) / count
+        if not np.any(diff != 0):
+            return None
+        with np.errstate(all="ignore"):
+            p = scipy.stats.wilcoxon(diff, alternative="greater").pvalue
+        return float(p)
+
+    @property
+    def gain(self) -> bool:
+        """Whether the calibration is a gain: the systematic error removed (:attr:`removed`)
+        exceeds :attr:`gain_threshold`, and the held-out improvement over the points is
+        significant (:attr:`gain_p` below :data:`FIT_ALPHA`). False without a validation,
+        when a held-out posture could not be predicted, or when nothing is estimated."""
+        removed, p = self.removed, self.gain_p
+        return (bool(self.estimated) and removed is not None and removed > self.gain_threshold
+                and p is not None and p < FIT_ALPHA and not self.on_bound)
+
+    @property
+    def on_bound(self) -> tuple[str, ...]:
+        """The estimated parameters on a bound of :data:`BOUND_FACTOR` tolerances: no
+        estimate there (the device file or the model is wrong), so no gain either."""
+        return tuple(n for n, p in self.parameters.items() if p.at_bound)
 
     @property
     def identified(self) -> str:
@@ -322,8 +366,10 @@ class Calibration:
         test = (f"chi-square {self.chi_square:.4g} on {dof} degrees of freedom{apart}, "
                 f"{self.chi_square / dof:.3g} per degree")
         ratio = rs / s
+        rs = s * math.sqrt(self.chi_square / dof)   # of what the fit kept: the test's own
         if ratio > 100.0:
-            return (f"the residuals ({rs:.3g} mm per coordinate) are {ratio:.3g} times the "
+            return (f"the residuals ({self.residual_sigma:.3g} mm per coordinate) are "
+                    f"{ratio:.3g} times the "
                     f"instrument's uncertainty ({s:.3g} mm), far beyond what a calibration "
                     "explains: check the measurements' units (mm) and that --device is the "
                     "campaign's device")
@@ -364,24 +410,45 @@ class Calibration:
         if not (math.isfinite(h.nominal_rms) and math.isfinite(h.calibrated_rms)):
             return ("a held-out posture could not be assembled with the parameters fitted "
                     "without it: the gain is unproven")
-        bound = [n for n, p in self.parameters.items() if p.at_bound]
-        caveat = (f"; {', '.join(bound)} on a bound of {BOUND_FACTOR:g} tolerances: the device "
-                  "file or the model may be wrong there" if bound else "")
+        bound = self.on_bound
+        caveat = ""
         if h.flagged and h.flagged_nominal_rms is not None \
                 and h.flagged_calibrated_rms is not None:
             caveat += (f"; the {len(h.flagged)} observation(s) flagged as outliers are "
                        f"validated apart: held-out rms {h.flagged_nominal_rms:.4g} mm -> "
                        f"{h.flagged_calibrated_rms:.4g} mm")
+        removed = self.removed or 0.0
+        test = (f"Wilcoxon's test of the {self.points} point(s)' improvement, "
+                f"{p_clause(self.gain_p)}")
+        if removed > self.gain_threshold and bound:
+            return (f"held-out rms {h.nominal_rms:.4g} mm -> {h.calibrated_rms:.4g} mm "
+                    f"({h.method}): it removes {removed:.3g} mm (in quadrature), but with "
+                    f"{', '.join(bound)} on a bound of {BOUND_FACTOR:g} tolerances, where no "
+                    "estimate is trusted: the device file or the model is wrong there, and "
+                    "the gain is not a calibration's (check the device file and the model)"
+                    + caveat)
+        if removed > self.gain_threshold and not self.gain:
+            return (f"held-out rms {h.nominal_rms:.4g} mm -> {h.calibrated_rms:.4g} mm "
+                    f"({h.method}): it removes {removed:.3g} mm (in quadrature), more than "
+                    f"the instrument's uncertainty of a point ({self.gain_threshold:.3g} mm), "
+                    f"but not significantly over the points ({test}, not below "
+                    f"{FIT_ALPHA:g}): the gain is unproven (measure more postures spread over "
+                    "the workspace, kinverify design --optimal N)" + caveat)
         if self.gain:
             return (f"held-out rms {h.nominal_rms:.4g} mm -> {h.calibrated_rms:.4g} mm "
-                    f"({h.ratio:.3g} times smaller, {h.method}): the calibration helps"
-                    + caveat)
+                    f"({h.ratio:.3g} times smaller, {h.method}): it removes a systematic error "
+                    f"of {removed:.3g} mm (in quadrature), more than the instrument's "
+                    f"uncertainty of a point ({self.gain_threshold:.3g} mm), significantly "
+                    f"({test}): the calibration helps" + caveat)
         return (f"held-out rms {h.nominal_rms:.4g} mm -> {h.calibrated_rms:.4g} mm "
-                f"({h.method}): no better by more than the instrument's uncertainty "
+                f"({h.method}): the systematic error it removes, {removed:.3g} mm in "
+                f"quadrature, is no more than the instrument's uncertainty of a point "
                 f"({self.gain_threshold:.3g} mm); the nominal device with a fitted frame is as "
                 "good (to do better: measure more postures spread over the workspace, "
                 "kinverify design --optimal N, and check the device file and the instrument's "
-                "sigma)" + caveat)
+                "sigma)" + (f"; {', '.join(bound)} on a bound of {BOUND_FACTOR:g} tolerances: "
+                            "the device file or the model may be wrong there" if bound else "")
+                + caveat)
 
     def as_dict(self) -> dict[str, Any]:
         """Every number, JSON-ready (the document of ``kinverify calibrate --json``)."""
@@ -392,6 +459,7 @@ class Calibration:
         return {
             "kinverify": __version__, "status": self.status, "message": self.message,
             "verdict": self.verdict, "gain": self.gain, "gain_threshold": self.gain_threshold,
+            "removed": self.removed, "gain_p": self.gain_p,
             "identified": self.identified, "model_fit": self.model_fit,
             "mechanism": {"kind": self.mechanism.kind, "name": self.mechanism.name},
             "inputs_from": self.inputs_from, "observations": self.observations,
