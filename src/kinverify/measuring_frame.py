@@ -131,6 +131,11 @@ class MeasuringFrame:
             if not isinstance(table[key], str) or not table[key].isidentifier():
                 raise DeviceFileError("must be a frame's name (a word)", key=f"{where}.{key}",
                                       value=table[key], source=source)
+        if frames is not None and table["name"] in frames:
+            raise DeviceFileError(f"must not name one of the device's frames "
+                                  f"({', '.join(frames)}): the points it maps are not in that "
+                                  "frame (e.g. \"calibrated\")", key=f"{where}.name",
+                                  value=table["name"], source=source)
         if frames is not None and table["campaign_frame"] not in frames:
             raise DeviceFileError(f"must be one of the device's frames ({', '.join(frames)})",
                                   key=f"{where}.campaign_frame", value=table["campaign_frame"],
