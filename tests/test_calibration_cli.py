@@ -390,6 +390,9 @@ def test_nothing_estimated_prints_and_reports_one_model_not_a_pair(capsys, tmp_p
     ("gauge",),
     ("uncertainty", "--at", "0,300"),
     ("design", "--optimal", "12", "--instrument-sigma", "0.01"),
+    ("device",),
+    ("plan", "--out", "-"),
+    ("analyze", JC_CAMPAIGN),
 ])
 def test_every_commands_terminal_has_one_typography(capsys, args):
     """The terminal writes what the report writes (→, ±, α, A², "99 %"), tables included."""

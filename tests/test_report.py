@@ -97,7 +97,7 @@ def test_a_campaign_without_design_still_gets_a_report(tmp_path, capsys):
     code, stdout, err = run(capsys, "verify", data, "--out-dir", out)
     assert code == 0, err
     html = (out / "report.html").read_text()
-    assert "Not a factorial campaign: " in html and "a 2^2 design needs 4 corner points" in html
+    assert "Not a factorial campaign: " in html and "a 2² design needs 4 corner points" in html
     assert "No gauge study was given" in html
     assert "not computed: not computed" not in html.lower()
     assert "ISO 9283 repeatability needs at least 2" in html  # the section says why it is missing

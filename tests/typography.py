@@ -9,7 +9,9 @@ from html.parser import HTMLParser
 
 #: ASCII forms and what the report writes instead.
 ASCII_FORMS = {r"->": "→", r"\+/-": "±", r"(?<![-\w])alpha\b": "\N{GREEK SMALL LETTER ALPHA}",
-               r"A\^2": "A²", r"\d%": "a space before %"}
+               r"\^[23]\b": "² or ³", r"\s<=\s": "≤", r"\s>=\s": "≥", r"\s\+-\s": "±",
+               r"\(\w+ x \w+\)": "\N{MULTIPLICATION SIGN}",
+               r"\d%": "a space before %"}
 _NUMBER = re.compile("^[-\N{MINUS SIGN}]?\\d+(?:\\.(\\d+))?$")
 
 

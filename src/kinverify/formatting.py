@@ -128,15 +128,21 @@ def column_decimals(us: Iterable[float | None], default: int = 3) -> int:
 #: ASCII stand-ins and the characters kinverify writes for people (report and terminal).
 _TYPESET = ((re.compile(r"\s->\s"), " → "), (re.compile(r"\+/-"), "±"),
             (re.compile(r"(?<![-\w])alpha\b"), "\N{GREEK SMALL LETTER ALPHA}"),
-            (re.compile(r"\bA\^2"), "A²"),
+            (re.compile(r"\^2\b"), "²"), (re.compile(r"\^3\b"), "³"),
+            (re.compile(r"(?<=\s)<=(?=\s)"), "≤"), (re.compile(r"(?<=\s)>=(?=\s)"), "≥"),
+            (re.compile(r"(?<=\s)\+-(?=\s)"), "±"),
+            # an interaction's name: AB (x \N{MULTIPLICATION SIGN} z)
+            (re.compile(r"\((\w+) x (\w+)\)"), "(\\1 \N{MULTIPLICATION SIGN} \\2)"),
             (re.compile(r"(\d)%"), r"\1 %"))
 
 
 def typeset(text: str) -> str:
-    """One typography for text shown to people: ``→`` for ``->``, ``±`` for ``+/-``, ``α``
-    for ``alpha`` (not an option such as ``--alpha``), ``A²`` for ``A^2``, and a space between
-    a number and its per cent sign (``99 %``, as SI writes it). The JSON documents keep the
-    words their code writes; only what is shown is typeset."""
+    """One typography for text shown to people: ``→`` for ``->``, ``±`` for ``+/-`` and
+    ``+-``, ``α`` for ``alpha`` (not an option such as ``--alpha``), ``²`` and ``³`` for ``^2``
+    and ``^3`` (``A²``, ``mm²``, ``2²``), ``≤`` and ``≥`` for ``<=`` and ``>=``, the
+    multiplication sign in an interaction's name (``AB (x x z)`` written with it), and a space
+    between a number and its per cent sign (``99 %``, as SI writes it). The JSON documents keep
+    the words their code writes; only what is shown is typeset."""
     for pattern, replacement in _TYPESET:
         text = pattern.sub(replacement, text)
     return text
