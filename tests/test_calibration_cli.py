@@ -400,3 +400,22 @@ def test_every_commands_terminal_has_one_typography(capsys, args):
     code, out, err = run(capsys, *args)
     assert code in (0, 2), err
     assert ascii_forms(out) == [], ascii_forms(out)[:3]
+
+
+def test_calibrate_writes_each_estimate_to_the_digits_its_uncertainty_deserves(capsys):
+    """GUM 7.2.6: the standard uncertainty with two significant digits, the estimate and its
+    change to the same decimal (the JSON keeps every digit)."""
+    code, out, err = run(capsys, "calibrate", JC_CAMPAIGN, "--instrument-sigma", "0.01")
+    assert code == 0, err
+    doc = run_json(capsys, "calibrate", JC_CAMPAIGN, "--instrument-sigma", "0.01")
+    for name in doc["estimated"]:
+        row = next(line for line in out.splitlines() if line.startswith(f"│ {name} "))
+        cells = [c.strip() for c in row.strip("│").split("│")]
+        estimate, change, u = cells[3], cells[4], cells[5]
+        digits = u.replace("-", "").replace(".", "").lstrip("0")
+        assert len(digits) == 2, (name, u)
+        decimals = len(u.split(".")[1]) if "." in u else 0
+        for shown in (estimate, change):
+            assert (len(shown.split(".")[1]) if "." in shown else 0) == decimals, (name, row)
+        p = doc["parameters"][name]
+        assert float(estimate) == pytest.approx(p["estimate"], abs=0.51 * 10**-decimals)

@@ -9,6 +9,7 @@ import click
 from rich.table import Table
 
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
+from ..formatting import with_uncertainty
 from ._common import (
     INSTRUMENT_SIGMA,
     console,
@@ -125,6 +126,13 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
             console.print(export.diff, markup=False, highlight=False)
 
 
+def _signed(value: float, u: float | None) -> str:
+    """``+0.3014 ± 0.0019``: a signed result with its uncertainty, rounded by GUM 7.2.6."""
+    v, shown = with_uncertainty(value, u, 4)
+    v = v if v.startswith("-") else "+" + v
+    return v if shown is None else f"{v} ± {shown}"
+
+
 def _shown(value: float | None, unit: str, digits: int = 6) -> str:
     from ..mechanism import display_unit
 
@@ -155,13 +163,22 @@ def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str,
                       ("noise's", "right"), ("change/sigma", "right"), ("note", "left")):
         t.add_column(col, justify=just)  # type: ignore[arg-type]
     for name, p in cal.parameters.items():
-        unit = display_unit(p.unit)[0]
+        unit, factor = display_unit(p.unit)
         ratio = p.change_over_sigma
         note = ", ".join(n for n, flag in (("at a bound", p.at_bound),
                                             ("beyond its tolerance", p.beyond_tolerance)) if flag)
-        t.add_row(name, unit, _shown(p.nominal, p.unit), _shown(p.estimate, p.unit) if not p.held
-                  else "held", _shown(p.change, p.unit, 4) if not p.held else "",
-                  _shown(p.std_error, p.unit, 3), _shown(p.std_error_noise, p.unit, 3),
+        if p.held:
+            cells = ["held", "", "", ""]
+        else:
+            # GUM 7.2.6: the uncertainty to two significant digits (rounded up), the estimate
+            # and its change to the same decimal; the noise's part to two digits
+            se = p.std_error * factor if p.std_error is not None else None
+            estimate, u = with_uncertainty(p.estimate * factor, se, 6)
+            change, _ = with_uncertainty(p.change * factor, se, 6)
+            noise = (with_uncertainty(0.0, p.std_error_noise * factor)[1]
+                     if p.std_error_noise is not None else None)
+            cells = [estimate, change, u or "", noise or ""]
+        t.add_row(name, unit, _shown(p.nominal, p.unit), *cells,
                   "" if ratio is None else f"{ratio:+.2f}", note)
     console.print(t)
     held = cal.identifiability.held
@@ -171,12 +188,10 @@ def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str,
             console.print(f"    {name}: {reason}", markup=False, highlight=False)
     f = cal.frame
     se = f["std_errors"]
-    rot = ", ".join(f"{d} {v:+.4f} +/- {se[d]:.4f}" for d, v in zip(("rx", "ry", "rz"),
-                                                                    f["rotation_deg"],
-                                                                    strict=True))
-    tra = ", ".join(f"{d} {v:+.4f} +/- {se[d]:.4f}" for d, v in zip(("tx", "ty", "tz"),
-                                                                    f["translation"],
-                                                                    strict=True))
+    rot = ", ".join(f"{d} {_signed(v, se[d])}" for d, v in zip(("rx", "ry", "rz"),
+                                                             f["rotation_deg"], strict=True))
+    tra = ", ".join(f"{d} {_signed(v, se[d])}" for d, v in zip(("tx", "ty", "tz"),
+                                                             f["translation"], strict=True))
     console.print(f"  measuring frame: rotation (deg) {rot}; translation (mm) {tra}")
     corr = sorted(cal.identifiability.correlated, key=lambda c: -abs(c[2]))
     mech_corr = [c for c in corr if c[0] in cal.estimated and c[1] in cal.estimated]
