@@ -84,8 +84,11 @@ def test_a_stored_campaigns_whole_record_is_in_the_report(stored, monkeypatch):
     times = [o["measured_at"] for o in rec["observations"]]
     assert len(times) == 10 and all(_dt.datetime.fromisoformat(t).tzinfo for t in times)
     assert [o["run_order"] for o in rec["observations"]] == list(range(1, 11))
-    assert rec["measured_from"] == min(times) and rec["measured_to"] == max(times)
     (fix,) = rec["corrections"]
+    first = [o["measured_at"] for o in rec["observations"] if o["reason"] is None]
+    assert rec["measured_from"] == min(times + [o["measured_at"] for o in rec["superseded"]])
+    # the measurements end before the correction, which is said apart
+    assert rec["measured_to"] == max(first) < fix["measured_at"] == rec["corrected_to"]
     assert fix["run_order"] == 3 and fix["reason"] == "probe touched the fixture"
     assert fix["operator"] == "bo" and fix["current"]
     assert [o["run_order"] for o in rec["superseded"]] == [3]
@@ -97,9 +100,12 @@ def test_a_stored_campaigns_whole_record_is_in_the_report(stored, monkeypatch):
     assert doc["uncertainty"]["instrument_sigma"] == 0.02 and doc["verdict"]["with_uncertainty"]
     assert "store's instrument record" in doc["uncertainty"]["instrument_from"]
     page = _html.unescape(re.sub(r"<[^>]+>", " ", (stored["out"] / "report.html").read_text()))
+    (old,) = rec["superseded"]
+    superseded = "(" + ", ".join(f"{v:.4f}" for v in old["measured"]) + ") mm measured at"
     for text in ("ann (5 observations)", "bo (5 observations)", "Leica AT960", "LT-4711",
                  "DAkkS D-K-15070 2026-03", "21.5 °C", "after the gearbox swap",
-                 "probe touched the fixture", want, t["sha256"]["device"], *times):
+                 "probe touched the fixture", want, t["sha256"]["device"], *times,
+                 superseded, "superseded by (", f"corrected until {fix['measured_at']}"):
         assert text in page, text
 
 

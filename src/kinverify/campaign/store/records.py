@@ -80,18 +80,26 @@ class CampaignRecord:
 
     @property
     def measured_from(self) -> str | None:
-        """The first current measurement's time (UTC, ISO 8601)."""
-        return min((o.measured_at for o in self.current), default=None)
+        """The first measurement's time (UTC, ISO 8601)."""
+        return min((o.measured_at for o in self.observations), default=None)
 
     @property
     def measured_to(self) -> str | None:
-        """The last current measurement's time (UTC, ISO 8601)."""
-        return max((o.measured_at for o in self.current), default=None)
+        """The last measurement's time, corrections apart (UTC, ISO 8601)."""
+        return max((o.measured_at for o in self.observations if o.reason is None),
+                   default=None)
+
+    @property
+    def corrected_to(self) -> str | None:
+        """The last correction's time (UTC, ISO 8601), or None without one."""
+        return max((o.measured_at for o in self.corrections), default=None)
 
     @property
     def last_day(self) -> str | None:
-        """The UTC day (YYYY-MM-DD) of the last measurement: the report's date by default."""
-        return None if self.measured_to is None else self.measured_to[:10]
+        """The UTC day (YYYY-MM-DD) of the last measurement, a correction included: the
+        report's date by default."""
+        last = max(filter(None, (self.measured_to, self.corrected_to)), default=None)
+        return None if last is None else last[:10]
 
     @property
     def operators(self) -> dict[str, int]:
@@ -116,6 +124,7 @@ class CampaignRecord:
         return {
             "campaign": self.info.as_dict(),
             "measured_from": self.measured_from, "measured_to": self.measured_to,
+            "corrected_to": self.corrected_to,
             "operators": self.operators,
             "instruments": [i.as_dict() for i in self.instruments],
             "instrument_sigma": self.instrument_sigma,
