@@ -600,3 +600,20 @@ def test_a_posture_near_a_singularity_is_said_so(capsys):
         fb.jacobian_inputs(fb.checked_inverse(np.array([46.26, -41.11]), "device")))))
     code, out, _ = run(capsys, "uncertainty", "--device", FIVE_BAR, "--at", "46.26,-41.11")
     assert code == 0 and "near a singularity" in out
+
+
+def test_the_terminal_writes_the_results_uncertainties_with_two_digits_rounded_up(capsys):
+    """GUM 7.2.6: u and U of the point, the ellipse's semi-axes and U in the least certain
+    direction to two significant digits, never below the full-precision value of --json."""
+    import re
+    code, out, err = run(capsys, "uncertainty", "--at", "24.987,25.354", "--frame", "home")
+    assert code == 0, err
+    doc = run_json(capsys, "uncertainty", "--at", "24.987,25.354", "--frame", "home")
+    line = next(x for x in out.splitlines() if x.startswith("  combined:"))
+    shown = dict(re.findall(r"(U\(\w\)|u\(\w\)) = ([0-9.]+) mm", line))
+    full = {"u(x)": doc["u_combined"][0], "u(z)": doc["u_combined"][1], "U(x)": doc["U"][0],
+            "U(z)": doc["U"][1]}
+    assert set(shown) == set(full)
+    for key, text in shown.items():
+        assert len(text.replace(".", "").lstrip("0")) == 2, (key, text)
+        assert full[key] <= float(text) <= full[key] * 1.1 + 1e-12, (key, text)

@@ -8,6 +8,7 @@ from typing import Any
 import click
 from rich.table import Table
 
+from ..formatting import with_uncertainty
 from ._common import (
     INSTRUMENT_SIGMA,
     Pair,
@@ -203,6 +204,11 @@ def _print_summary(docs: list[dict[str, Any]], results: list[Any]) -> None:
     console.print(t)
 
 
+def _two(u: float) -> str:
+    """An uncertainty to two significant digits, rounded up (GUM 7.2.6)."""
+    return with_uncertainty(0.0, u)[1] or f"{u:.4f}"
+
+
 def _dof(v: float | None) -> str:
     if v is None:
         return "inf"
@@ -248,14 +254,16 @@ def _print_point(doc: dict[str, Any], r: Any) -> None:
     dof_text = ("; ".join(f"{c} {_dof(v)}" for c, v in zip(r.axes, dof, strict=True))
                 if doc["budget_correlated"] is False else f"none ({doc['dof_reason']})")
     u, k, big_u = doc["u_combined"], doc["k"], doc["U"]
+    # the results, as GUM 7.2.6 writes them: an uncertainty to two significant digits,
+    # rounded up (the budget's rows and the Monte Carlo keep the digits they are compared by)
     console.print("  combined: " + ", ".join(
-        f"u({c}) = {u[i]:.4f} mm, k = {k[i]:.3f}, U({c}) = {big_u[i]:.4f} mm"
+        f"u({c}) = {_two(u[i])} mm, k = {k[i]:.3f}, U({c}) = {_two(big_u[i])} mm"
         for i, c in enumerate(r.axes)) + f"; degrees of freedom: {dof_text}")
     e = doc["ellipse"]
     console.print(f"  {e['probability']:.0%} coverage ellipse: semi-axes "
-                  f"{e['semi_axes'][0]:.4f} and {e['semi_axes'][1]:.4f} mm, major axis at "
+                  f"{_two(e['semi_axes'][0])} and {_two(e['semi_axes'][1])} mm, major axis at "
                   f"{e['angle_deg']:.1f} deg from {a}; U in the least certain direction "
-                  f"{doc['U_max']:.4f} mm")
+                  f"{_two(doc['U_max'])} mm")
     if "monte_carlo" in doc:
         mc = doc["monte_carlo"]
         how = "adaptive" if mc["adaptive"] else "fixed"
