@@ -122,6 +122,33 @@ def _complete(out: Path) -> str:
     return str(doc["inputs"]["data"])
 
 
+def _no_process_outlives_it(out: Path) -> None:
+    """Wait (a state, not a delay: up to a minute on a busy machine) until no process of a
+    killed verify into ``out`` is left: its figure-encoding child dies with it (Linux)."""
+    proc = Path("/proc")
+    if not proc.is_dir():
+        return
+    needle = str(out).encode()
+
+    def alive() -> list[str]:
+        found = []
+        for entry in proc.iterdir():
+            if entry.name.isdigit():
+                try:
+                    cmdline = (entry / "cmdline").read_bytes()
+                    state = (entry / "stat").read_text().split(") ")[-1][:1]
+                except OSError:
+                    continue
+                if needle in cmdline and state != "Z":
+                    found.append(entry.name)
+        return found
+
+    deadline = time.monotonic() + 60
+    while alive():
+        assert time.monotonic() < deadline, f"processes outlive the killed verify: {alive()}"
+        time.sleep(0.05)
+
+
 def test_sigkill_at_any_moment_leaves_one_complete_report(tmp_path):
     """verify into a folder holding a report of another campaign, killed at random moments:
     the folder is always that old report or the complete new one."""
@@ -141,6 +168,7 @@ def test_sigkill_at_any_moment_leaves_one_complete_report(tmp_path):
         time.sleep(delay)
         proc.send_signal(signal.SIGKILL)
         proc.wait()
+        _no_process_outlives_it(out)
         seen.add(_complete(out))
         if _complete(out) != "old":   # a new report landed: make the next one replace an old
             (out / "results.json").write_text(json.dumps(

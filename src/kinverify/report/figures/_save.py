@@ -53,6 +53,22 @@ def _encode_pending(names: list[str]) -> dict[str, tuple[bytes, bytes]]:
     return {name: _png_and_svg(_PENDING[name]) for name in names}
 
 
+def _die_with_parent(parent: int) -> None:
+    """The encoding child's start: ask Linux to kill it when its parent dies (a killed verify
+    must not leave a process waiting forever for work that never comes); elsewhere, or if the
+    parent is already gone, nothing more than a check."""
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):   # not Linux: the pool's own shutdown stands
+        pass
+    if os.getppid() != parent:   # the parent died before the request took effect
+        os._exit(1)
+
+
 def encode_figures(figures: dict[str, Figure]) -> dict[str, tuple[bytes, bytes]]:
     """Each figure's (PNG, SVG) bytes, by name, in the order given."""
     names = list(figures)
@@ -64,8 +80,9 @@ def encode_figures(figures: dict[str, Figure]) -> dict[str, tuple[bytes, bytes]]
     _PENDING.update({name: figures[name] for name in theirs})
     done: dict[str, tuple[bytes, bytes]] = {}
     try:
-        with ProcessPoolExecutor(max_workers=1,
-                                 mp_context=multiprocessing.get_context("fork")) as pool:
+        with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
+                                 initializer=_die_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
             child = pool.submit(_encode_pending, theirs)
             done.update({name: _png_and_svg(figures[name]) for name in mine})
             try:
