@@ -516,7 +516,7 @@ def test_a_person_types_the_readings_at_a_prompt(tmp_path, capsys):
 
 @pytest.mark.parametrize(("change", "message"), [
     ("nominal", "from where its commanded inputs put it"),
-    ("run_order", "a whole number >= 1"),
+    ("run_order", "a whole number ≥ 1"),
     ("count", "whole counts"),
 ])
 def test_a_plan_inconsistent_with_its_device_is_refused(tmp_path, capsys, change, message):

@@ -379,7 +379,7 @@ def test_uncertainty_over_a_campaign_with_the_gauge(capsys, tmp_path):
 @pytest.mark.parametrize(("args", "message"), [
     (["--at", "500,500", "--frame", "home"], "out of reach"),
     (["--input", "Rz=0.1"], "unknown input"),
-    (["--input", "R=-0.1"], ">= 0"),
+    (["--input", "R=-0.1"], "≥ 0"),
     (["--input", "R=0.1:cauchy"], "distribution must be one of"),
     (["--frame", "moon"], "frame must be one of"),
     (["--trials", "20000"], "needs --monte-carlo"),
