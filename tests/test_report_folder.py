@@ -178,3 +178,53 @@ def test_sigkill_at_any_moment_leaves_one_complete_report(tmp_path):
     assert run_beside[-1] == "report"   # only dead runs' folders beside it, never inside
     subprocess.run(cmd, check=True, capture_output=True)   # the next run clears them
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().split(") ")[-1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                kids.append(int(entry.name))
+    return kids
+
+
+def _cpu_ticks(pid: int) -> int:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().split(") ")[-1].split()
+    except OSError:
+        return 1 << 30   # gone: as good as done
+    return int(fields[11]) + int(fields[12])
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir() or sys.platform != "linux",
+                    reason="reads /proc to find the figure encoder (Linux)")
+@pytest.mark.parametrize("how", ["SIGINT to the group", "SIGHUP"])
+def test_a_signal_while_figures_are_encoded_leaves_one_line_and_no_process(tmp_path, how):
+    """Ctrl-C (SIGINT to the whole process group) or SIGHUP while the forked encoder works:
+    the parent says one line, the child prints nothing and dies with it. The moment is the
+    encoder's own progress (its first 0.2 s of CPU), never the clock."""
+    out = tmp_path / "report"
+    proc = subprocess.Popen([sys.executable, "-m", "kinverify", "verify", "--out-dir", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    kids: list[int] = []
+    while proc.poll() is None and not kids:
+        kids = _children(proc.pid)
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    while proc.poll() is None and kids and _cpu_ticks(kids[0]) < 20:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    if how == "SIGHUP":
+        proc.send_signal(signal.SIGHUP)
+    else:
+        os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, err
+    _no_process_outlives_it(out)

@@ -310,6 +310,19 @@ def test_a_bad_line_from_an_instrument_stops_the_session_keeping_the_rest(tmp_pa
     assert run_json(capsys, "campaign", "status", "--db", db, "--campaign", cid)["measured"] == 1
 
 
+def _wait_for_commits(db, count: int, proc: subprocess.Popen) -> None:
+    """Wait until the store holds ``count`` observations or the session has ended (a state;
+    a minute at most, for a machine that is very busy)."""
+    deadline = time.monotonic() + 60
+    with connect(db) as engine:
+        while proc.poll() is None:
+            with engine.connect() as conn:
+                if conn.execute(text("SELECT count(*) FROM observations")).scalar_one() >= count:
+                    return
+            assert time.monotonic() < deadline, f"no {count}th commit within a minute"
+            time.sleep(0.005)
+
+
 def _kill_campaign(db, kills, seed):
     """Sessions fed the campaign's readings, each killed (SIGKILL) at a random moment; after
     each, the store holds exactly a prefix of the run order, every value the one fed, none
@@ -348,7 +361,13 @@ def _kill_campaign(db, kills, seed):
         feeder = threading.Thread(target=trickle, daemon=True)
         reader.start()
         feeder.start()
-        time.sleep(float(rng.uniform(0.3, 2.5)))
+        # the kill's moment is the session's own progress, never the clock: during start-up
+        # (k = 0), or a jitter after its k-th commit is seen in the store (between readings,
+        # or inside the next commit: the readings come every 10 ms)
+        k = int(rng.integers(0, 6))
+        if k:
+            _wait_for_commits(db, measured + k, proc)
+        time.sleep(float(rng.uniform(0.0, 0.3 if k == 0 else 0.02)))
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=60)
         feeder.join(timeout=10)
@@ -380,10 +399,10 @@ def _kill_campaign(db, kills, seed):
 
 
 def test_no_measurement_is_lost_when_a_session_is_killed(tmp_path):
-    """50 sessions killed with SIGKILL at random moments (during start-up, between readings,
-    in a commit)."""
+    """50 sessions killed with SIGKILL at moments of their own progress (during start-up,
+    between readings, in a commit), however busy the machine."""
     landed, measured, total = _kill_campaign(tmp_path / "kill.db", 50, seed=2026)
-    assert landed >= 45 and measured > 0, (landed, measured, total)   # kills mid-campaign
+    assert landed == 50 and measured > 0, (landed, measured, total)   # kills mid-campaign
 
 
 def test_no_measurement_is_lost_on_postgresql_either(postgres):

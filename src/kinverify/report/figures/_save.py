@@ -54,12 +54,17 @@ def _encode_pending(names: list[str]) -> dict[str, tuple[bytes, bytes]]:
 
 
 def _die_with_parent(parent: int) -> None:
-    """The encoding child's start: ask Linux to kill it when its parent dies (a killed verify
-    must not leave a process waiting forever for work that never comes); elsewhere, or if the
-    parent is already gone, nothing more than a check."""
+    """The encoding child's start: ignore Ctrl-C (the parent answers it), and ask Linux to kill
+    it when its parent dies (a killed verify must not leave a process waiting forever for work
+    that never comes); elsewhere, or if the parent is already gone, nothing more than a
+    check."""
+    import signal
+
+    # Ctrl-C reaches the whole process group: the parent says the one line, the child is
+    # quiet (no KeyboardInterrupt traceback of its own) and dies with the parent
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         import ctypes
-        import signal
 
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)   # PR_SET_PDEATHSIG
