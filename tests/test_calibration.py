@@ -568,3 +568,18 @@ def test_a_gain_must_be_significant_over_the_points(five_bar):
     assert lopsided.removed > lopsided.gain_threshold
     assert lopsided.gain_p > 0.05 and not lopsided.gain
     assert "not significantly over the points" in lopsided.verdict
+
+
+def test_a_calibration_of_pure_noise_is_no_gain(cutter):
+    """Measurements that are pure noise (130 mm per coordinate, the instrument stated at
+    0.01 mm): whatever the fit moves, the held-out rms barely changes and not consistently
+    over the points, so no gain and no corrected file (issue 22, item 18: it 'helped')."""
+    import dataclasses
+    m = campaign(cutter, cutter, random_inputs(cutter, 30, seed=51), noise=0.0, seed=52)
+    rng = np.random.default_rng(54)
+    noise = dataclasses.replace(m, measured=m.nominal + rng.normal(0.0, 130.0, m.nominal.shape))
+    assert calibrate(cutter, noise, instrument_sigma=0.01).estimated == ()
+    cal = calibrate(cutter, noise, instrument_sigma=0.01, free=("L2", "R1", "e2_offset"))
+    h = cal.validation.holdout
+    assert h.calibrated_rms < h.nominal_rms and cal.removed > cal.gain_threshold   # 'helps'
+    assert cal.gain_p >= 0.05 and not cal.gain                 # but not over the points
