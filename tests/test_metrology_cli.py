@@ -37,8 +37,13 @@ def test_tcp_from_csv_and_export(capsys, tmp_path):
     assert d["tcp"] == pytest.approx(tcp.tolist(), abs=1e-6)
     assert d["point"] == pytest.approx(point.tolist(), abs=1e-6)
     assert d["max_error"] < 1e-6 and len(d["errors"]) == 4
-    tool = load_rapid(out).tools[0]
+    module = load_rapid(out)
+    tool = module.tools[0]
     assert tool.name == "tTip" and tool.tframe_trans == pytest.approx(tcp, abs=1e-6)
+    # a module a controller loads, not a bare declaration (issue 22, item 9)
+    lines = out.read_text().splitlines()
+    assert module.modules == ("tool",) and lines[0] == "MODULE tool"
+    assert lines[-1] == "ENDMODULE" and lines[1].lstrip().startswith("! kinverify")
 
 
 def test_tcp_from_the_rapid_example(capsys):
@@ -68,6 +73,7 @@ def test_frame_from_file_and_options(capsys, tmp_path):
              "--rapid-out", rapid)
     w = load_rapid(rapid).wobjs[0]
     assert w.uframe_rot.tolist() == [1, 0, 0, 0]
+    assert load_rapid(rapid).modules == ("w",) and rapid.read_text().endswith("ENDMODULE\n")
     # RAPID input with robtargets named X1, X2, Y1
     module = tmp_path / "pts.mod"
     module.write_text("\n".join(

@@ -180,3 +180,11 @@ def test_strings_may_hold_semicolons_and_numbers_must_be_finite():
         parse_rapid("CONST robtarget p:=" + RT.format(x="1E999") + ";")
     with pytest.raises(RapidSyntaxError, match="at most 16 nested"):
         parse_rapid("CONST robtarget p:=" + "[" * 10_000 + "]" * 10_000 + ";")
+
+
+def test_a_module_is_read_with_its_name_and_an_unclosed_one_refused():
+    text = ("MODULE Cell1\n  CONST robtarget p1:=[[1,2,3],[1,0,0,0],[0,0,0,0],"
+            "[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE\n")
+    assert parse_rapid(text).modules == ("Cell1",)
+    with pytest.raises(RapidSyntaxError, match="MODULE line"):
+        parse_rapid(text.replace("ENDMODULE\n", ""))

@@ -19,8 +19,8 @@ from ._common import (
 
 _rapid_out_option = click.option(
     "--rapid-out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-    help="Also write the RAPID declaration to this file (atomically; refused if it exists, "
-         "unless --force).")
+    help="Also write the RAPID declaration to this file, as a module a controller loads "
+         "(MODULE ... ENDMODULE; atomically; refused if it exists, unless --force).")
 
 
 def _vec3(v: Any, digits: int = 4) -> str:
@@ -45,8 +45,9 @@ def tcp(file: Path, name: str, mass: float, rapid_out: Path | None, force: bool,
     Example: kinverify tcp examples/tcp_poses.mod --rapid-out pointer.mod
     """
     from .._io import atomic_write_text
+    from .._version import __version__
     from ..metrology.inputs import read_poses
-    from ..metrology.rapid import tooldata_declaration
+    from ..metrology.rapid import rapid_module, tooldata_declaration
     from ..metrology.tcp import calibrate_tcp
 
     rec = read_poses(file)
@@ -54,7 +55,9 @@ def tcp(file: Path, name: str, mass: float, rapid_out: Path | None, force: bool,
     decl = tooldata_declaration(name, cal.tcp, mass=mass)
     if rapid_out:
         refuse_existing(rapid_out, force, "--rapid-out")
-        atomic_write_text(rapid_out, decl + "\n")
+        atomic_write_text(rapid_out, rapid_module(
+            rapid_out, [decl], f"kinverify {__version__} tcp: {len(rec.names)} poses of "
+            f"{file.name}; the load (mass {mass:g} kg) is not measured"))
     if as_json:
         emit_json({"source": rec.source, "poses": list(rec.names)} | cal.as_dict()
                    | {"tooldata": decl})
@@ -93,8 +96,9 @@ def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Pa
     Example: kinverify frame --x1 0,0,0 --x2 100,0,0 --y1 0,50,0
     """
     from .._io import atomic_write_text
+    from .._version import __version__
     from ..metrology.inputs import read_points
-    from ..metrology.rapid import wobjdata_declaration
+    from ..metrology.rapid import rapid_module, wobjdata_declaration
     from ..metrology.workobject import workobject_from_points
 
     given = [v is not None for v in (x1, x2, y1)]
@@ -109,7 +113,8 @@ def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Pa
     decl = wobjdata_declaration(name, wo.origin, wo.rapid_quaternion)
     if rapid_out:
         refuse_existing(rapid_out, force, "--rapid-out")
-        atomic_write_text(rapid_out, decl + "\n")
+        atomic_write_text(rapid_out, rapid_module(
+            rapid_out, [decl], f"kinverify {__version__} frame: 3-point method"))
     if as_json:
         emit_json(wo.as_dict() | {"wobjdata": decl})
         return

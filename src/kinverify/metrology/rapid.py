@@ -40,6 +40,7 @@ __all__ = [
     "WobjData",
     "load_rapid",
     "parse_rapid",
+    "rapid_module",
     "tooldata_declaration",
     "wobjdata_declaration",
 ]
@@ -134,6 +135,7 @@ class RapidModule:
     wobjs: tuple[WobjData, ...]
     tools: tuple[ToolData, ...]
     uninitialized: tuple[tuple[str, str, int], ...]  # (type, name, line)
+    modules: tuple[str, ...] = ()   # the MODULE ... ENDMODULE blocks' names, in order
 
     def robtarget(self, name: str) -> RobTarget:
         """The robtarget declared as ``name`` (case-insensitive, as RAPID)."""
@@ -445,8 +447,16 @@ def parse_rapid(text: str, source: str = "<text>") -> RapidModule:
         raise RapidSyntaxError(f"a declaration 'CONST|PERS|VAR {first.group(1)} name := "
                                "[...];' (is the ';' missing?)", source=source,
                                line=clean.count("\n", 0, first.start()) + 1)
+    opened = [(m.group(1), masked.count("\n", 0, m.start()) + 1)
+              for m in re.finditer(r"^[ \t]*MODULE[ \t]+([A-Za-z]\w*)", masked,
+                                   re.IGNORECASE | re.MULTILINE)]
+    closed = len(re.findall(r"^[ \t]*ENDMODULE\b", masked, re.IGNORECASE | re.MULTILINE))
+    if len(opened) != closed:
+        raise RapidSyntaxError(f"{len(opened)} MODULE line(s) and {closed} ENDMODULE: a module "
+                               "is 'MODULE name ... ENDMODULE'", source=source,
+                               line=opened[-1][1] if opened else 1)
     return RapidModule(source, tuple(robtargets), tuple(wobjs), tools=tuple(tools),
-                       uninitialized=tuple(uninit))
+                       uninitialized=tuple(uninit), modules=tuple(n for n, _ in opened))
 
 
 def load_rapid(path: str | Path) -> RapidModule:
@@ -483,6 +493,22 @@ def _check_name(name: str) -> None:
 
         raise InvalidInputError(f"'{name}' is not a RAPID identifier (a letter, then letters, "
                                 "digits or '_', at most 32 characters)", name="name")
+
+
+def rapid_module(path: str | Path, declarations: list[str], comment: str) -> str:
+    """A RAPID module holding ``declarations``, as a controller loads it::
+
+        MODULE <name>
+          ! <comment>
+          PERS tooldata ...;
+        ENDMODULE
+
+    The module is named for the file (its stem, when that is a RAPID identifier, else
+    ``kinverify_data``); a controller refuses a bare declaration as a module."""
+    stem = Path(path).stem
+    name = stem if re.fullmatch(r"[A-Za-z]\w{0,31}", stem) else "kinverify_data"
+    body = "".join(f"  {d}\n" for d in declarations)
+    return f"MODULE {name}\n  ! {comment}\n{body}ENDMODULE\n"
 
 
 def tooldata_declaration(name: str, tcp: Any, rot: Any = (1.0, 0.0, 0.0, 0.0), *,
