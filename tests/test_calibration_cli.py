@@ -148,9 +148,11 @@ def test_the_corrected_device_verifies_better_on_another_campaign(capsys, tmp_pa
 def test_no_gain_refuses_the_file_unless_forced(capsys, tmp_path):
     out = tmp_path / "c.toml"
     code, stdout, err = run(capsys, "calibrate", "--out", out)  # the paper's five points
-    assert code == 2 and not out.exists()
-    assert "on a bound of 10 tolerances, where no estimate is trusted" in err and "--force" in err
-    assert "verdict:" in stdout  # the result is shown before the refusal
+    # a result, not a bad input (issue 22, item 11): exit 1, one line, the verdict once
+    assert code == 1 and not out.exists()
+    assert err.count("\n") == 1 and "not written: no held-out gain" in err and "--force" in err
+    assert "on a bound of 10 tolerances, where no estimate is trusted" in stdout
+    assert stdout.count("where no estimate is trusted") == 1 and "verdict:" in stdout
     code, _, err = run(capsys, "calibrate", "--out", out, "--force", "--date", "2026-12-14")
     assert code == 0, err
     prov = kv.load_mechanism(out).provenance

@@ -53,8 +53,8 @@ __all__ = ["calibrate"]
               help="Seed of the k-fold split.")
 @click.option("--out", type=click.Path(dir_okay=False), default=None,
               callback=lambda _c, _p, v: None if v is None else nonempty_path(v, "--out"),
-              help="Write the corrected device file here (refused without a held-out gain, or "
-                   "if it exists, unless --force).")
+              help="Write the corrected device file here (without a held-out gain it is not "
+                   "written, exit 1; an existing file is refused unless --force).")
 @click.option("--force", is_flag=True, help="Write --out without a held-out gain, or over an "
                                             "existing file.")
 @click.option("--date", default=None, metavar="YYYY-MM-DD",
@@ -117,7 +117,11 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
     else:
         _print(cal, doc, data_path, device_note(mech, device_file), m.notes)
     if refused is not None:
-        raise refused
+        # a result, not a bad input: one line (the verdict is above, or in the JSON), exit 1
+        why = ("the calibration did not converge" if refused.reason == "not converged" else
+               "no held-out gain (the verdict says why); --force writes it anyway")
+        click.echo(f"kinverify calibrate: {out} not written: {why}", err=True)
+        raise click.exceptions.Exit(1)
     if export is not None and out is not None:
         export.write(out)
         if not as_json:
