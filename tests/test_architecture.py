@@ -8,6 +8,7 @@ import importlib
 from pathlib import Path
 
 import click
+import pytest
 
 import kinverify
 from kinverify.cli import app
@@ -139,3 +140,20 @@ def test_the_command_line_starts_without_the_heavy_libraries():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip().splitlines()[-1] == "[]"
+
+
+@pytest.mark.parametrize("package", ["kinverify.calibration", "kinverify.verification",
+                                     "kinverify.report"])
+def test_a_lazy_package_lists_what_it_offers(package):
+    """dir() and a notebook's tab completion show the package's parts (imported when first
+    asked for), not its own plumbing (issue 22, item 8)."""
+    module = importlib.import_module(package)
+    assert dir(module) == sorted(module.__all__)
+    for name in dir(module):
+        assert getattr(module, name) is not None, name
+
+
+def test_the_top_level_leaks_no_plumbing():
+    import kinverify as kv
+    assert "annotations" not in dir(kv) and not hasattr(kv, "annotations")
+    assert set(kv.__all__) <= set(dir(kv))

@@ -80,3 +80,6 @@ __all__ = [
     "load_mechanism",
     "write_device_file",
 ]
+
+# `from __future__ import annotations` binds a name a user would only trip over
+del annotations

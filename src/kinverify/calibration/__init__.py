@@ -38,6 +38,12 @@ _WHERE = {"Calibration": ".fit", "ParameterEstimate": ".fit", "calibrate": ".fit
           "observations": ".problem", "HoldOut": ".validation", "Validation": ".validation"}
 
 
+def __dir__() -> list[str]:
+    """What the package offers (its parts are imported when first asked for): for
+    ``dir()`` and a notebook's tab completion."""
+    return sorted(__all__)
+
+
 def __getattr__(name: str) -> Any:
     """Import a part (and scipy.optimize with :mod:`.fit`) when it is first asked for: a
     command that only reads a calibration's dates or hashes does not pay for the solver."""

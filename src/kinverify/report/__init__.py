@@ -17,6 +17,12 @@ __all__ = ["Report", "build_report", "results_document"]
 _WHERE = {"Report": ".build", "build_report": ".build", "results_document": ".document"}
 
 
+def __dir__() -> list[str]:
+    """What the package offers (its parts are imported when first asked for): for
+    ``dir()`` and a notebook's tab completion."""
+    return sorted(__all__)
+
+
 def __getattr__(name: str) -> Any:
     """Import :mod:`.build` (matplotlib, Jinja2) only when a report is built, not when a
     command needs only the document (``analyze --json``)."""

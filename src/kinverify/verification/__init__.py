@@ -23,6 +23,12 @@ _WHERE = {"Analysis": ".analysis", "analyze": ".analysis", "Registration": ".reg
           "register": ".registration"}
 
 
+def __dir__() -> list[str]:
+    """What the package offers (its parts are imported when first asked for): for
+    ``dir()`` and a notebook's tab completion."""
+    return sorted(__all__)
+
+
 def __getattr__(name: str) -> Any:
     """Import a part when it is first asked for: the registration alone (a calibration's
     starting frame) does not pay for the analysis's statsmodels and pandas (issue 21, item
