@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import subprocess
 import sys
 import venv
@@ -26,6 +27,9 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 STAMP = VENV / ".kinverify-installed"
+#: pip's note that a configured package location (a folder of this machine) is missing.
+_UNACTIONABLE = re.compile(r"WARNING: Location '.*' is ignored: it is neither a file nor a "
+                           r"directory\.")
 
 
 def _ensure_env() -> None:
@@ -37,9 +41,21 @@ def _ensure_env() -> None:
     if not (BIN / "python").exists():
         print("dev.py: creating .venv", file=sys.stderr)
         venv.EnvBuilder(with_pip=True, clear=False).create(VENV)
-    print("dev.py: installing kinverify and its test tools into .venv", file=sys.stderr)
-    pip = [str(BIN / "python"), "-m", "pip", "--disable-pip-version-check", "-q"]
-    subprocess.run([*pip, "install", "-e", f"{ROOT}[test]"], check=True)
+    print("dev.py: installing kinverify and its test tools into .venv (the first time takes "
+          "2 to 4 minutes; later runs skip it)", file=sys.stderr, flush=True)
+    # pip's progress on a terminal, its summary alone when piped (CI); its notes about this
+    # machine's package index folders that do not exist are dropped: nobody can act on them
+    quiet = [] if sys.stderr.isatty() else ["-q"]
+    pip = [str(BIN / "python"), "-m", "pip", "--disable-pip-version-check", *quiet]
+    proc = subprocess.Popen([*pip, "install", "-e", f"{ROOT}[test]"], stderr=subprocess.PIPE,
+                            text=True, errors="replace")
+    assert proc.stderr is not None
+    for line in proc.stderr:
+        if not _UNACTIONABLE.match(line):
+            sys.stderr.write(line)
+    if proc.wait():
+        sys.exit(f"dev.py: error: pip could not install kinverify (exit {proc.returncode}: "
+                 "its message is above)")
     STAMP.write_text(wanted)
 
 
