@@ -617,3 +617,12 @@ def test_the_terminal_writes_the_results_uncertainties_with_two_digits_rounded_u
     for key, text in shown.items():
         assert len(text.replace(".", "").lstrip("0")) == 2, (key, text)
         assert full[key] <= float(text) <= full[key] * 1.1 + 1e-12, (key, text)
+
+
+def test_the_in_memory_monte_carlo_refuses_more_trials_than_it_can_hold(cutter, q6):
+    """3 x 10^8 trials ran 35 s and died of MemoryError (issue 22, item 19): refused at once,
+    naming the limit and the streamed function that takes them."""
+    b = position_budget(cutter)
+    with pytest.raises(InvalidInputError, match=r"trials beyond 10,000,000 are held in memory"
+                                                r".*monte_carlo_streamed"):
+        monte_carlo(cutter, b, q6, frame="home", trials=3 * 10**8)

@@ -204,13 +204,23 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
     Raises
     ------
     InvalidInputError
-        Fewer than 2 trials, ndig outside 1-4, or no valid trial.
+        Fewer than the minimum of trials, more than :data:`MAX_TRIALS` (held in memory: use
+        :func:`~kinverify.uncertainty.streamed.monte_carlo_streamed`), ndig outside 1-4, or no
+        valid trial.
     """
     if trials is not None and (isinstance(trials, bool) or not isinstance(trials, int)
                                or trials < MIN_TRIALS):
         raise InvalidInputError(f"trials must be a whole number >= {MIN_TRIALS:,} (JCGM 101 "
                                 "7.2: a 95 % coverage interval needs far more than a few "
                                 f"hundred), got {trials!r}", name="trials")
+    if trials is not None and trials > MAX_TRIALS:
+        # every trial's point is held for the exact quantiles (about 17 bytes each, more
+        # while sorting): refused before any work, not a MemoryError after it
+        raise InvalidInputError(f"trials beyond {MAX_TRIALS:,} are held in memory here "
+                                f"(about {trials * 17 / 1e9:.3g} GB for {trials:,}): use "
+                                "kinverify.uncertainty.streamed.monte_carlo_streamed, which "
+                                "streams them (the command line does beyond that)",
+                                name="trials")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise InvalidInputError(f"seed must be a whole number >= 0, got {seed!r}", name="seed")
     if isinstance(ndig, bool) or not isinstance(ndig, int) or not 1 <= ndig <= 4:
