@@ -189,49 +189,45 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
         if rejected:
             raise click.exceptions.Exit(1)
         return
-    from ..formatting import plus_minus, typeset
-
-    def _say(*parts: Any) -> None:
-        """Print, typeset (one typography with the report: →, ±, α, A², "99 %")."""
-        console.print(*(typeset(p) if isinstance(p, str) else p for p in parts))
+    from ..formatting import plus_minus
 
     le = s["largest_error"]
-    _say(styled(("kinverify verify", "bold"),
+    console.print(styled(("kinverify verify", "bold"),
                          f": {len(m)} observations of {len(m.points)} points "
                          f"({labels['data_label']}); device: {labels['device_label']}"))
     if verdict is not None:
         colour = {"PASS": "green", "FAIL": "red"}.get(verdict["outcome"], "yellow")
-        _say(styled("  verdict: ", (verdict["outcome"], f"bold {colour}"),
-                             typeset(verdict["sentence"][len(verdict["outcome"]):])))
+        console.print(styled("  verdict: ", (verdict["outcome"], f"bold {colour}"),
+                             verdict["sentence"][len(verdict["outcome"]):]))
 
     mu = s["mean_error_U"]
-    _say(f"  largest error {plus_minus(le['error'], le['U'])} mm at point "
+    console.print(f"  largest error {plus_minus(le['error'], le['U'])} mm at point "
                   f"{le['point']} (replicate {le['replicate']}); mean "
                   f"{plus_minus(s['mean_error'], mu['U'] if mu else None)} mm"
                   + (" (± U, 95.45 %)" if le["U"] is not None else " (U unknown)"))
     _print_calibrated_frame(s["calibrated_frame"])
-    _say(f"  significant at alpha = {alpha:g}: "
+    console.print(f"  significant at alpha = {alpha:g}: "
                f"{', '.join(s['significant']) if s['significant'] else 'none'}")
     if s["frame_share"] is not None:
-        _say(f"  frame misalignment explains {s['frame_share']:.1%} of the mean-square "
+        console.print(f"  frame misalignment explains {s['frame_share']:.1%} of the mean-square "
                    f"error (rms after a best-fit frame {s['residual_rms_after_frame_fit']:.3f} mm)")
     tb = report.analysis.tolerance
     if tb is not None:
-        _say(f"  tolerance bound: {tb.coverage:.0%} of errors below {tb.bound:.3f} mm "
+        console.print(f"  tolerance bound: {tb.coverage:.0%} of errors below {tb.bound:.3f} mm "
                       f"({tb.confidence:.0%} confidence)")
-    _say(f"  {report.document['analysis']['nominal_from']['note']}")
+    console.print(f"  {report.document['analysis']['nominal_from']['note']}")
     instrument = report.document["instrument"]
     if instrument is not None:
-        _say(f"  instrument: {'; '.join(instrument['sentences'])}")
+        console.print(f"  instrument: {'; '.join(instrument['sentences'])}")
     unc = report.document["uncertainty"]
     if unc is not None:
-        _say(f"  uncertainty: {unc['conclusion']}")
+        console.print(f"  uncertainty: {unc['conclusion']}")
     if cal is not None:
-        _say(f"  calibration: {cal.verdict}; estimated: "
+        console.print(f"  calibration: {cal.verdict}; estimated: "
                       f"{', '.join(cal.estimated) or 'none'}")
     for note in notes:
-        _say(f"  note: {note}")
-    _say(f"  wrote {report.html}, {report.results}, {len(report.figures)} figures in "
+        console.print(f"  note: {note}")
+    console.print(f"  wrote {report.html}, {report.results}, {len(report.figures)} figures in "
                f"{out / 'figures'}" + (f", {pdf_path}" if pdf_path else ""))
     if rejected:
         raise click.exceptions.Exit(1)

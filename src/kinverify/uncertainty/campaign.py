@@ -243,6 +243,17 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
                                position, dof, crit)
 
 
+def _error_directions(measured: Array, nominal: Array) -> tuple[Array, Array, Array]:
+    """The measured points (n, 3), each error's unit direction (n, 3; 0 where there is no
+    error) and its length (n,), mm, the campaign's frame."""
+    m = np.asarray(measured, dtype=np.float64)
+    e = m - np.asarray(nominal, dtype=np.float64)
+    length = np.linalg.norm(e, axis=1)
+    d = np.zeros_like(e)
+    np.divide(e, length[:, None], out=d, where=length[:, None] > 0)
+    return m, d, np.asarray(length)
+
+
 def observation_U(unc: CampaignUncertainty, measured: Array, nominal: Array) -> Array | None:
     """The expanded uncertainty of each single observation's position error, mm (None when
     the measurement's uncertainty is unknown): the coverage ellipsoid's radius along the
@@ -256,14 +267,10 @@ def observation_U(unc: CampaignUncertainty, measured: Array, nominal: Array) -> 
     if unc.instrument_sigma is None or unc.critical is None:
         return None
     sigma = unc.instrument_sigma
-    m = np.asarray(measured, dtype=np.float64)
-    e = m - np.asarray(nominal, dtype=np.float64)
-    length = np.linalg.norm(e, axis=1)
+    m, d, length = _error_directions(measured, nominal)
     if sigma <= 0:
         return np.zeros(len(m))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        d = np.where(length[:, None] > 0, e / np.where(length > 0, length, 1.0)[:, None],
-                     np.array([1.0, 0.0, 0.0]))
+    d[length == 0] = (1.0, 0.0, 0.0)   # no error: the ellipsoid's radius along any axis
     s2 = 0.0 if unc.scale_u is None else unc.scale_u**2
     dm = np.einsum("ij,ij->i", d, m)
     q = (1.0 - s2 * dm**2 / (sigma**2 + s2 * np.einsum("ij,ij->i", m, m))) / sigma**2
@@ -316,12 +323,8 @@ def mean_error_U(unc: CampaignUncertainty, measured: Array, nominal: Array) -> M
         return None
     from scipy import stats
 
-    m = np.asarray(measured, dtype=np.float64)
-    e = m - np.asarray(nominal, dtype=np.float64)
+    m, d, _ = _error_directions(measured, nominal)
     n = len(m)
-    length = np.linalg.norm(e, axis=1)
-    d = np.zeros_like(e)
-    np.divide(e, length[:, None], out=d, where=length[:, None] > 0)
     rep2 = unc.instrument_sigma**2 / n
     scale2 = 0.0 if unc.scale_u is None else (unc.scale_u * float(
         np.mean(np.einsum("ij,ij->i", d, m))))**2
