@@ -7,6 +7,7 @@
     python3 dev.py bench           print the score: every performance goal in one table
                                    (bench/score.py; by hand, never in CI)
     python3 dev.py bench --all     the score, then every other benchmark in bench/
+    python3 dev.py bench --start   only the score's everyday commands (--help, a warm verify)
     python3 dev.py kinverify ARGS  run any kinverify command
 
 Each creates `.venv` beside this file on first use and installs the package into it
@@ -79,7 +80,8 @@ def main(argv: list[str]) -> int:
         return (_run([str(BIN / "ruff"), "check", ".", *rest])
                 or _run([str(BIN / "python"), "-m", "mypy"]))
     if what == "bench":
-        code = _run([str(BIN / "python"), str(ROOT / "bench" / "score.py")])
+        start = ["--start"] if rest == ["--start"] else []
+        code = _run([str(BIN / "python"), str(ROOT / "bench" / "score.py"), *start])
         if code or rest != ["--all"]:
             return code
         for script in sorted((ROOT / "bench").glob("bench_*.py")):

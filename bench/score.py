@@ -1,13 +1,17 @@
 """The score: every performance goal of issue 14 in one table, measured in one run.
 
-Run by hand (never in CI):  python3 dev.py bench   (or .venv/bin/python bench/score.py)
+Run by hand (never in CI):  python3 dev.py bench   (or .venv/bin/python bench/score.py);
+``python3 dev.py bench --start`` (``score.py --start``): only the everyday commands' rows.
 
 Each row: the operation and its size, this project's result, the pure-numpy reference (the
 numpy backend, measured in the same process), the limit measured in the same run (memory
 bandwidth: a copy of 256 MB, on one thread and on every thread, divided by the bytes the
 operation must move per point), the ratio to that limit, the goal and whether it is met.
 Timings are the best of several runs (this machine shares its cores); the command lines run
-as fresh processes, their peak memory read from the kernel (wait4).
+as fresh processes, their peak memory read from the kernel (wait4). The everyday commands
+(``--help``, a warm verify of the embedded example) are the median of 5 runs, with their CPU
+time (theirs and their children's), beside ``python -c 'import numpy'`` timed the same way in
+the same run, and their ratio to the goal.
 """
 
 from __future__ import annotations
@@ -15,7 +19,9 @@ from __future__ import annotations
 import datetime
 import os
 import platform
+import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -218,15 +224,44 @@ def analysis_rows(folder: Path) -> None:
         "<= 5 s", t <= 5.0)
 
 
+def _timed(cmd: list[str]) -> tuple[float, float]:
+    """Wall time and CPU time (user + system, of the process and every process it waited
+    for: the figure encoder too), s, of a command in a fresh process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                          check=False)
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed: {proc.stderr.strip()}")
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def _median_of_5(cmd: list[str]) -> tuple[float, float]:
+    """The median wall time of 5 runs and the median CPU time, s."""
+    runs = [_timed(cmd) for _ in range(5)]
+    return (statistics.median(w for w, _ in runs), statistics.median(c for _, c in runs))
+
+
 def start_rows(folder: Path) -> None:
-    helps = [_run(["--help"])[0] for _ in range(5)]
-    row("`kinverify --help`", "-", f"{min(helps):.2f} s", "-", "-", "-", "<= 0.3 s",
-        min(helps) <= 0.3)
+    """The everyday commands as a user runs them (the installed ``kinverify`` script), beside
+    ``python -c 'import numpy'`` in the same run: median of 5 each (issue 22, item 14)."""
+    script = Path(sys.executable).with_name("kinverify")
+    kinverify = [str(script)] if script.exists() else [sys.executable, "-m", "kinverify"]
+    numpy_wall, numpy_cpu = _median_of_5([sys.executable, "-c", "import numpy"])
+    reference = f"`import numpy` {numpy_wall:.2f} s, CPU {numpy_cpu:.2f} s"
+    wall, cpu = _median_of_5([*kinverify, "--help"])
+    row("`kinverify --help`, median of 5", "-", f"{wall:.2f} s, CPU {cpu:.2f} s",
+        f"{reference} (x{wall / numpy_wall:.1f})", "-", f"{wall / 0.3:.2f} of the goal",
+        "<= 0.3 s", wall <= 0.3)
     out = folder / "warm"
-    _run(["verify", "--out-dir", str(out)])   # warm: the files and the compiled bytecode
-    walls = [_run(["verify", "--out-dir", str(out)])[0] for _ in range(3)]
-    row("`kinverify verify` on the embedded example, warm", "25 observations",
-        f"{min(walls):.1f} s", "-", "-", "-", "<= 3 s", min(walls) <= 3.0)
+    _timed([*kinverify, "verify", "--out-dir", str(out)])   # warm: files, bytecode, caches
+    wall, cpu = _median_of_5([*kinverify, "verify", "--out-dir", str(out)])
+    row("`kinverify verify` on the embedded example, warm, median of 5",
+        "25 observations, 13 figures", f"{wall:.1f} s, CPU {cpu:.1f} s",
+        f"{reference} (x{wall / numpy_wall:.0f})", "-", f"{wall / 2.5:.2f} of the goal",
+        "<= 2.5 s", wall <= 2.5)
 
 
 def main() -> None:
@@ -237,10 +272,11 @@ def main() -> None:
     print(HEADER)
     print("| --- | --- | ---: | ---: | ---: | ---: | --- | --- |", flush=True)
     try:
-        kinematics_rows()
-        compile_rows()
-        uncertainty_rows()
-        analysis_rows(folder)
+        if sys.argv[1:] != ["--start"]:   # --start: only the everyday commands
+            kinematics_rows()
+            compile_rows()
+            uncertainty_rows()
+            analysis_rows(folder)
         start_rows(folder)
     finally:
         shutil.rmtree(folder, ignore_errors=True)

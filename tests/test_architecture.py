@@ -142,8 +142,48 @@ def test_the_command_line_starts_without_the_heavy_libraries():
     assert out.strip().splitlines()[-1] == "[]"
 
 
-@pytest.mark.parametrize("package", ["kinverify.calibration", "kinverify.verification",
-                                     "kinverify.report"])
+@pytest.mark.parametrize("argv", [["--help"], ["verify", "--help"], ["fk", "--help"],
+                                  ["campaign", "--help"], ["fk", "--no-such-option"]])
+def test_the_command_line_starts_without_numpy(argv):
+    """`kinverify --help`, a command's help and a parsing error load no numpy (nor anything
+    that needs it): the library is imported when a command runs (issue 22, item 14)."""
+    import subprocess
+    import sys
+
+    code = (f"import sys\nfrom kinverify.cli import main\ncode = main({argv!r})\n"
+            "print(code, sorted(m for m in ('numpy', 'scipy', 'rich.progress') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip().splitlines()[-1] == f"{2 if '--no-such-option' in argv else 0} []"
+
+
+def test_import_kinverify_loads_no_numpy_until_a_name_needs_it():
+    """The top level names its parts without importing them; each is imported when first
+    asked for, ``from kinverify import X`` too, and is then the module's own attribute."""
+    import subprocess
+    import sys
+
+    code = ("import sys, kinverify as kv\nprint('numpy' in sys.modules)\n"
+            "from kinverify import JointCutter\nprint('numpy' in sys.modules, "
+            "JointCutter is kv.JointCutter is kv.joint_cutter.JointCutter, "
+            "'JointCutter' in vars(kv))\n"
+            "print(all(getattr(kv, n) is not None for n in kv.__all__))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False", "True", "True", "True", "True"]
+
+
+def test_an_unknown_top_level_name_is_an_attribute_error():
+    import kinverify as kv
+
+    with pytest.raises(AttributeError, match="no_such_name"):
+        kv.no_such_name  # noqa: B018
+
+
+@pytest.mark.parametrize("package", ["kinverify", "kinverify.calibration",
+                                     "kinverify.verification", "kinverify.report",
+                                     "kinverify.report.figures"])
 def test_a_lazy_package_lists_what_it_offers(package):
     """dir() and a notebook's tab completion show the package's parts (imported when first
     asked for), not its own plumbing (issue 22, item 8)."""

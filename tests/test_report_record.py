@@ -237,8 +237,9 @@ def test_one_frame_for_every_figure_of_a_report(capsys, tmp_path):
     assert m.frame == "home" and np.abs(mech.frame_origin("home")).max() > 10
     a = analyze(m)
     ws = mech.workspace()
-    drawn = _figures(a, mech, ws) | _uncertainty_figures(
-        campaign_uncertainty(m, mech), mech, ws, m)
+    drawn = {name: (caption, draw()) for name, (caption, draw) in (
+        _figures(a, mech, ws) | _uncertainty_figures(campaign_uncertainty(m, mech), mech, ws,
+                                                      m)).items()}
     want = mech.project(m.nominal[first_observations(m)])           # home frame, (5, 2)
 
     def squares(fig):

@@ -6,19 +6,23 @@ stdout. Bad input ends in one line on stderr (:func:`fail`) and exit code 2.
 
 from __future__ import annotations
 
+import gc
+import importlib
 import json
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 from rich.console import Console
 from rich.text import Text
 
-from ..csvfile import MAX_COORDINATE
+from ..csvfile import MAX_COORDINATE, collector_paused
 from ..formatting import typeset
-from ..mechanism import PlanarMechanism
+
+if TYPE_CHECKING:
+    from ..mechanism import PlanarMechanism
 
 __all__ = [
     "INSTRUMENT_SIGMA",
@@ -33,6 +37,7 @@ __all__ = [
     "emit_json",
     "fail",
     "force_option",
+    "import_libraries",
     "json_option",
     "names_option",
     "nonempty_path",
@@ -87,6 +92,22 @@ class FloatRange(click.FloatRange):
 
 #: The instrument's standard uncertainty per coordinate, mm, as every command takes it.
 INSTRUMENT_SIGMA = FloatRange(0, 1e3, min_open=True)
+
+
+def import_libraries(*modules: str) -> None:
+    """Import the library modules a command is about to use (by absolute name) with Python's
+    cyclic garbage collector paused, then freeze every object alive (:func:`gc.freeze`).
+
+    Importing scipy.stats, statsmodels, pandas and matplotlib makes about a million objects
+    that live as long as the process; each 700 new ones start a collection, and the oldest
+    generation's walks over all of them took 0.4 to 0.6 s of a verify's CPU. Frozen, they are
+    never walked again (nor copied by a forked figure encoder's collections); what the command
+    makes afterwards is collected as usual.
+    """
+    with collector_paused():
+        for name in modules:
+            importlib.import_module(name)
+    gc.freeze()
 
 
 def shown_path(label: str) -> str:

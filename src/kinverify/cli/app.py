@@ -7,14 +7,15 @@ and exit code 3.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import re
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import click
-import numpy as np
 
 from .. import backend
 from .._version import __version__
@@ -66,19 +67,41 @@ def _tidy_help(command: click.Command) -> None:
             _tidy_help(sub)
 
 
-for _command in cli.commands.values():
-    _tidy_help(_command)
-
-
 #: Warnings (numpy's RuntimeWarnings, a library's deprecation notes) never reach a user: the
 #: command line silences them. The test suite sets this False, so that any warning a command
 #: raises fails its test instead (pytest turns warnings into errors).
 SILENCE_WARNINGS = True
 
 
+def _numpy_errors_quiet(callback: Callable[..., Any]) -> Callable[..., Any]:
+    """A command's body under numpy's error state of the command line (floating-point errors
+    ignored, or warned of under the test suite), numpy imported only when a command runs: the
+    start (``kinverify --help``, a command's ``--help``, a parsing error) loads no numpy."""
+    @functools.wraps(callback)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        import numpy as np
+
+        with np.errstate(all="ignore" if SILENCE_WARNINGS else "warn"):
+            return callback(*args, **kwargs)
+    return run
+
+
+def _quiet(command: click.Command) -> None:
+    if isinstance(command, click.Group):
+        for sub in command.commands.values():
+            _quiet(sub)
+    elif command.callback is not None:
+        command.callback = _numpy_errors_quiet(command.callback)
+
+
+for _command in cli.commands.values():
+    _tidy_help(_command)
+    _quiet(_command)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; map every bad input to one line on stderr and exit code 2."""
-    with warnings.catch_warnings(), np.errstate(all="ignore" if SILENCE_WARNINGS else "warn"):
+    with warnings.catch_warnings():
         if SILENCE_WARNINGS:
             warnings.simplefilter("ignore")
         return _run(list(sys.argv[1:] if argv is None else argv))

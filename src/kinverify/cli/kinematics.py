@@ -9,18 +9,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
-import numpy as np
 from rich.table import Table
 
-from ..device_file import load_mechanism
 from ..errors import UnreachableError
-from ..joint_cutter.kinematics import Posture, forward, inverse
-from ..joint_cutter.mechanism import JointCutter
-from ..mechanism import PlanarMechanism
 from ._common import console, device_note, device_option, emit_json, json_option
+
+if TYPE_CHECKING:   # the library is imported by each command, not by the command line's start
+    import numpy as np
+
+    from ..joint_cutter.kinematics import Posture
+    from ..joint_cutter.mechanism import JointCutter
+    from ..mechanism import PlanarMechanism
 
 __all__ = ["device", "fk", "ik", "workspace_cmd"]
 
@@ -85,6 +87,8 @@ def _posture_table(p: Posture, title: str) -> Table:
 
 
 def _joint_cutter_doc(jc: JointCutter, p: Posture) -> dict[str, Any]:
+    import numpy as np
+
     q = np.array([float(p.e1), float(p.e2)])
     return {"device": jc.name} | _posture_doc(p) | _seam_doc(jc, q, np.array(
         [float(p.cx), float(p.cz)]))
@@ -122,6 +126,8 @@ def device(device_file: Path | None, as_json: bool) -> None:
 
     Example: kinverify device --device examples/five_bar.toml
     """
+    from ..device_file import load_mechanism
+
     mech = load_mechanism(device_file)
     doc = mech.describe()
     try:
@@ -183,6 +189,12 @@ def fk(device_file: Path | None, as_json: bool, **given: float | None) -> None:
 
     Example: kinverify fk --e1 8620 --e2 5413
     """
+    import numpy as np
+
+    from ..device_file import load_mechanism
+    from ..joint_cutter.kinematics import forward
+    from ..joint_cutter.mechanism import JointCutter
+
     mech = load_mechanism(device_file)
     named = {k: v for k, v in given.items() if v is not None}
     sets = _JOINT_CUTTER_SETS if isinstance(mech, JointCutter) else {"inputs": mech.input_names}
@@ -237,6 +249,12 @@ def ik(x: float | None, y: float | None, z: float | None, point: str, frame: str
 
     Example: kinverify ik --x 24.987 --z 25.354 --frame home
     """
+    import numpy as np
+
+    from ..device_file import load_mechanism
+    from ..joint_cutter.kinematics import inverse
+    from ..joint_cutter.mechanism import JointCutter
+
     mech = load_mechanism(device_file)
     coords = {"x": x, "y": y, "z": z}
     wanted = mech.output_names
@@ -285,6 +303,8 @@ def workspace_cmd(out: Path, device_file: Path | None, as_json: bool) -> None:
 
     Example: kinverify workspace --out workspace.png --device examples/five_bar.toml
     """
+    from ..device_file import load_mechanism
+    from ..joint_cutter.mechanism import JointCutter
     from ..report.figures import save_figure, workspace_figure
 
     if out.suffix.lower() not in (".png", ".svg"):

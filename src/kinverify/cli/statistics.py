@@ -17,6 +17,7 @@ from ._common import (
     device_note,
     device_option,
     emit_json,
+    import_libraries,
     json_option,
     shown_path,
     split_locks,
@@ -81,6 +82,7 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
 
     Example: kinverify analyze --lock rx,ry --fit-scale --json
     """
+    import_libraries("kinverify.verification.analysis", "kinverify.report.document")
     from ..calibration.export import sha256_of
     from ..campaign.files import load_measurements
     from ..campaign.prediction import predicted_campaign

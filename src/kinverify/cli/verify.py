@@ -8,7 +8,6 @@ from typing import Any
 import click
 from rich.console import Console
 
-from ..device_file import load_mechanism
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
     INSTRUMENT_SIGMA,
@@ -17,6 +16,7 @@ from ._common import (
     console,
     device_option,
     emit_json,
+    import_libraries,
     json_option,
     names_option,
     nonempty_path,
@@ -95,7 +95,10 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
 
     from rich.progress import Progress, SpinnerColumn, TextColumn
 
+    import_libraries("kinverify.report.build", *(f"kinverify.report.figures.{name}" for name in (
+        "_save", "statistics", "uncertainty", "verification", "workspace")))
     from ..campaign.files import load_gauge_study, load_measurements
+    from ..device_file import load_mechanism
     from ..report import build_report
 
     if (db is None) != (campaign_id is None):

@@ -20,6 +20,7 @@ import base64
 import dataclasses
 import json
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -42,7 +43,7 @@ from ..verification.instrument import assess_instrument
 from ..verification.stats.gauge import gauge_study
 from .document import first_observations, observations_table, results_document
 from .folder import report_folder
-from .html import render_html
+from .html import page_template, render_html
 from .pdf import print_pdf, require_chromium
 
 if TYPE_CHECKING:
@@ -91,8 +92,10 @@ def figure_frame(m: MeasurementSet, mech: PlanarMechanism) -> str:
 def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
              judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None
              ) -> dict[str, tuple[str, Any]]:
-    """name -> (caption, Figure) for every figure that applies (``judged``: the tolerance,
-    each observation's U or None, and its decision, for the error-by-order figure)."""
+    """name -> (caption, function drawing the Figure) for every figure that applies
+    (``judged``: the tolerance, each observation's U or None, and its decision, for the
+    error-by-order figure). Each figure is drawn by the process that encodes it
+    (:func:`.figures._save.encode_figures`)."""
     from . import figures as fg
 
     outline = _outline_in_frame(ws, mech, a)
@@ -104,43 +107,47 @@ def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
     out: dict[str, tuple[str, Any]] = {
         "workspace": ("The device (at its reference posture), its workspace, and the condition "
                       "number of d(point)/d(inputs) over it. Squares: the campaign's points.",
-                      fg.workspace_figure(ws, mech, points=pts, points_label="campaign points",
-                                          frame=frame)),
+                      partial(fg.workspace_figure, ws, mech, points=pts,
+                              points_label="campaign points", frame=frame)),
         "error_order": ("Position error against observation order (the paper's Fig. 12)"
                         + ("" if judged is None else
                            ", with the tolerance and each error's U (bars), coloured by its "
                            "decision (ISO 14253-1)") + ".",
-                        fg.error_order_figure(a) if judged is None else
-                        fg.error_order_figure(a, tolerance=judged[0], U=judged[1],
-                                              decisions=judged[2])),
+                        partial(fg.error_order_figure, a) if judged is None else
+                        partial(fg.error_order_figure, a, tolerance=judged[0], U=judged[1],
+                                decisions=judged[2])),
     }
     if a.normality is not None:
         out["normal_probability"] = ("Normal probability plot of the regression residuals with "
                                      "the Anderson-Darling test (the paper's Fig. 13).",
-                                     fg.normal_probability_figure(a.normality))
+                                     partial(fg.normal_probability_figure, a.normality))
     if a.regression is not None:
         out["residual_plots"] = ("The regression's residuals four ways (Minitab's four-in-one): "
                                  "normal probability, versus fits, histogram, versus order.",
-                                 fg.residual_plots_figure(a.regression, m.order))
+                                 partial(fg.residual_plots_figure, a.regression, m.order))
     out["error_vectors"] = ("Error vector of every observation, nominal to measured, in the "
                             "mechanism's plane (scaled as shown), with the mean out-of-plane "
-                            "error per point.", fg.error_vectors_figure(a, outline))
-    out["point_spread"] = ("Spread of the error at each point.", fg.point_spread_figure(a))
+                            "error per point.", partial(fg.error_vectors_figure, a, outline))
+    out["point_spread"] = ("Spread of the error at each point.",
+                           partial(fg.point_spread_figure, a))
     if a.factorial is not None:
         out["effects"] = ("Main effects (with the centre point) and the interaction plot.",
-                          fg.effects_figure(a.factorial))
+                          partial(fg.effects_figure, a.factorial))
         labels = {k: a.term_label(k) for k in ("A", "B", "AB")}
         out["effects_pareto"] = ("Pareto chart of the standardized effects: an effect whose "
                                  "bar crosses the dashed line is significant at alpha.",
-                                 fg.effects_pareto_figure(a.factorial, a.alpha, labels))
+                                 partial(fg.effects_pareto_figure, a.factorial, a.alpha,
+                                         labels))
         out["effects_normal"] = ("Normal plot of the standardized effects: effects that are "
                                  "noise lie near the line; significant ones (red) stand off.",
-                                 fg.effects_normal_figure(a.factorial, a.alpha, labels))
+                                 partial(fg.effects_normal_figure, a.factorial, a.alpha,
+                                         labels))
     if (a.regression is not None and len(a.predictors) >= 2
             and fg.measured_hull(a) is not None):
         out["error_map"] = ("The regression's predicted error over the measured region only "
                             "(the convex hull of the campaign's points: beyond it the model "
-                            "extrapolates), floored at 0.", fg.error_map_figure(a, outline))
+                            "extrapolates), floored at 0.",
+                            partial(fg.error_map_figure, a, outline))
     return out
 
 
@@ -151,18 +158,19 @@ def _calibration_figures(cal: Calibration) -> dict[str, tuple[str, Any]]:
         "calibration_correlation": ("Correlations of the estimates, the measuring frame's six "
                                     "DOFs first (bold: beyond 0.9, estimates the campaign "
                                     "barely tells apart).",
-                                    fc.correlation_figure(cal)),
+                                    partial(fc.correlation_figure, cal)),
         "calibration_singular_values": ("Singular values of the campaign's parameter Jacobian, "
                                         "each unknown scaled by its uncertainty: below the "
                                         "threshold, combinations it cannot identify at all; "
                                         "near the instrument's sigma, ones the noise hides.",
-                                        fc.singular_values_figure(cal)),
+                                        partial(fc.singular_values_figure, cal)),
         "calibration_points": (("Each point's rms error with the nominal parameters and a "
                                 "best-fit frame, calibrated, and calibrated on the other points "
                                 "only (held out)." if cal.estimated else
                                 "Each point's rms error with the nominal parameters and a "
                                 "best-fit frame: nothing was estimated, so there is no "
-                                "calibrated model to compare."), fc.point_errors_figure(cal)),
+                                "calibrated model to compare."),
+                               partial(fc.point_errors_figure, cal)),
     }
 
 
@@ -182,19 +190,19 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
         "uncertainty_map": ("The device's expanded uncertainty (k = 2) in its least certain "
                             "direction over the workspace, from its position budget "
                             "(tolerances, quantisation). Squares: the campaign's points.",
-                            fu.uncertainty_map_figure(mech, ws, grid, result, pts,
-                                                      frame=frame))}
+                            partial(fu.uncertainty_map_figure, mech, ws, grid, result, pts,
+                                    frame=frame))}
     if names and pts is not None:
         results = [unc.position[p] for p in names]
         worst = int(np.argmax([float(r.U_max) for r in results]))
         out["uncertainty_budget"] = (f"The position budget at point {names[worst]}, where the "
                                      "device is least certain of the campaign's points: each "
                                      "input's share of the variance.",
-                                     fu.budget_figure(results[worst], names[worst]))
+                                     partial(fu.budget_figure, results[worst], names[worst]))
         out["uncertainty_ellipses"] = ("The 95 % coverage ellipse of the device's point at "
                                        "each of the campaign's points, magnified.",
-                                       fu.ellipses_figure(mech, ws, pts, results, names,
-                                                          frame=frame))
+                                       partial(fu.ellipses_figure, mech, ws, pts, results,
+                                               names, frame=frame))
     return out
 
 
@@ -328,7 +336,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         + ("" if frame == pc.frame else f" (the campaign's frame {pc.frame!r} is not one of "
            "the device's: the device's figures are drawn in its own frame, without the "
            "campaign's points)"))}
-    encoded = encode_figures({name: fig for name, (_, fig) in drawn.items()})
+    encoded = encode_figures({name: fig for name, (_, fig) in drawn.items()},
+                             meanwhile=page_template)
     with report_folder(out) as work:
         images = {}
         for name, (caption, _) in drawn.items():

@@ -8,16 +8,17 @@ same decimals throughout, a result with its U rounded by it (GUM 7.2.6), every t
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
-from jinja2 import Environment, PackageLoader, StrictUndefined
+from jinja2 import Environment, PackageLoader, StrictUndefined, Template
 from markupsafe import Markup
 
 from .. import formatting
 from ..verification.analysis import OBSERVATIONS_LISTED
 
-__all__ = ["OBSERVATIONS_IN_PAGE", "PAPER_SIZES", "render_html"]
+__all__ = ["OBSERVATIONS_IN_PAGE", "PAPER_SIZES", "page_template", "render_html"]
 
 
 def _finalize(value: Any) -> Any:
@@ -51,6 +52,14 @@ def _environment() -> Environment:
     return env
 
 
+@functools.cache
+def page_template() -> Template:
+    """The page's template, compiled once per process (compiling its 42 kB takes 0.1 to
+    0.2 s: :func:`kinverify.report.build.build_report` has it compiled while the figures are
+    encoded on the other core)."""
+    return _environment().get_template("report.html.j2")
+
+
 #: Paper sizes of the printed report (CSS ``@page`` sizes).
 PAPER_SIZES = ("A4", "letter")
 #: The page lists each observation for campaigns up to this size, else each point's summary.
@@ -65,7 +74,6 @@ def render_html(doc: dict[str, Any], images: dict[str, dict[str, str]], *,
     both)."""
     if paper not in PAPER_SIZES:
         raise ValueError(f"paper must be one of {', '.join(PAPER_SIZES)}, got {paper!r}")
-    template = _environment().get_template("report.html.j2")
-    return template.render(doc=doc, a=doc["analysis"], images=images, paper=paper,
+    return page_template().render(doc=doc, a=doc["analysis"], images=images, paper=paper,
                            observations_in_page=OBSERVATIONS_IN_PAGE,
                            observations_listed_limit=OBSERVATIONS_LISTED)
