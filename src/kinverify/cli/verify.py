@@ -95,8 +95,9 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
 
     from rich.progress import Progress, SpinnerColumn, TextColumn
 
-    import_libraries("kinverify.report.build", *(f"kinverify.report.figures.{name}" for name in (
-        "_save", "statistics", "uncertainty", "verification", "workspace")))
+    import_libraries("kinverify.device_file", "kinverify.campaign.files", "kinverify.report.build",
+                     *(f"kinverify.report.figures.{name}" for name in (
+                         "_save", "statistics", "uncertainty", "verification", "workspace")))
     from ..campaign.files import load_gauge_study, load_measurements
     from ..device_file import load_mechanism
     from ..report import build_report
