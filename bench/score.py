@@ -224,13 +224,19 @@ def analysis_rows(folder: Path) -> None:
         "<= 5 s", t <= 5.0)
 
 
+#: The environment of a user's shell: Python writes the bytecode it compiles (a machine that
+#: sets PYTHONDONTWRITEBYTECODE, as this one's does, compiles kinverify's source at every run:
+#: 0.5 s of CPU more per verify, of which the warm-up run below would cache nothing).
+_EVERYDAY = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def _timed(cmd: list[str]) -> tuple[float, float]:
     """Wall time and CPU time (user + system, of the process and every process it waited
     for: the figure encoder too), s, of a command in a fresh process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                          check=False)
+                          check=False, env=_EVERYDAY)
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
@@ -245,18 +251,20 @@ def _median_of_5(cmd: list[str]) -> tuple[float, float]:
 
 
 def start_rows(folder: Path) -> None:
-    """The everyday commands as a user runs them (the installed ``kinverify`` script), beside
-    ``python -c 'import numpy'`` in the same run: median of 5 each (issue 22, item 14)."""
+    """The everyday commands as a user runs them (the installed ``kinverify`` script, the
+    bytecode cached), beside ``python -c 'import numpy'`` in the same run: median of 5 each
+    (issue 22, item 14)."""
     script = Path(sys.executable).with_name("kinverify")
     kinverify = [str(script)] if script.exists() else [sys.executable, "-m", "kinverify"]
     numpy_wall, numpy_cpu = _median_of_5([sys.executable, "-c", "import numpy"])
     reference = f"`import numpy` {numpy_wall:.2f} s, CPU {numpy_cpu:.2f} s"
+    _timed([*kinverify, "--help"])   # warm: the bytecode
     wall, cpu = _median_of_5([*kinverify, "--help"])
     row("`kinverify --help`, median of 5", "-", f"{wall:.2f} s, CPU {cpu:.2f} s",
         f"{reference} (x{wall / numpy_wall:.1f})", "-", f"{wall / 0.3:.2f} of the goal",
         "<= 0.3 s", wall <= 0.3)
     out = folder / "warm"
-    _timed([*kinverify, "verify", "--out-dir", str(out)])   # warm: files, bytecode, caches
+    _timed([*kinverify, "verify", "--out-dir", str(out)])   # warm: files, bytecode, font cache
     wall, cpu = _median_of_5([*kinverify, "verify", "--out-dir", str(out)])
     row("`kinverify verify` on the embedded example, warm, median of 5",
         "25 observations, 13 figures", f"{wall:.1f} s, CPU {cpu:.1f} s",
