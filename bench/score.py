@@ -226,7 +226,7 @@ def analysis_rows(folder: Path) -> None:
 
 #: The environment of a user's shell: Python writes the bytecode it compiles (a machine that
 #: sets PYTHONDONTWRITEBYTECODE, as this one's does, compiles kinverify's source at every run:
-#: 0.5 s of CPU more per verify, of which the warm-up run below would cache nothing).
+#: 0.15 to 0.2 s of CPU more per verify, of which the warm-up run below would cache nothing).
 _EVERYDAY = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 

@@ -1,7 +1,9 @@
 """kinverify: kinematics and kinematics verification of a joint-cutting device, and of any
 mechanism whose forward model can be written down.
 
-The public API is re-exported here; conventions are in ``docs/conventions.md``.
+The public API is re-exported here, each name imported from its module when first asked for
+(``import kinverify`` alone loads no numpy: the command line starts without it); conventions
+are in ``docs/conventions.md``.
 
 - the mechanism seam: :class:`Mechanism` (the protocol), :class:`ParameterSet`,
   :class:`JointCutter`, :class:`FiveBar`, :func:`load_mechanism` (a device file of any kind);
