@@ -21,6 +21,7 @@ from sqlalchemy import text
 from sqlalchemy.exc import DBAPIError
 
 import kinverify as kv
+import kinverify.campaign.store as kv_store
 from clitools import run, run_json
 from kinverify.campaign.design import design_campaign
 from kinverify.campaign.files import load_measurements
@@ -158,8 +159,9 @@ def test_a_newer_schema_is_refused_and_left_alone(db):
 
 def test_one_session_per_campaign(db):
     _, _, cid = _new(db)
-    with connect(db) as a, connect(db) as b, campaign_lock(a, cid):
-        with pytest.raises(CampaignBusyError, match="another session"), campaign_lock(b, cid):
+    with connect(db) as a, connect(db) as b, campaign_lock(a, cid, operator="ann\nlee"):
+        holder = rf"another session now \(operator ann lee, pid {os.getpid()} on .+, since "
+        with pytest.raises(CampaignBusyError, match=holder), campaign_lock(b, cid):
             pass
         with campaign_lock(b, cid + 1):   # another campaign is free
             pass
@@ -558,6 +560,22 @@ def test_a_plan_inconsistent_with_its_device_is_refused(tmp_path, capsys, change
     assert not (tmp_path / "s.db").exists()
 
 
+def test_a_lock_file_left_by_a_killed_session_is_taken(tmp_path):
+    """A lock file nobody holds (its session was killed) is removed and a fresh one placed,
+    whose holder is the new session's: the next refusal names it, not the dead one."""
+    db = tmp_path / "s.db"
+    _, _, cid = _new(db)
+    stale = tmp_path / f"s.db.campaign-{cid}.lock"
+    stale.write_text("operator ghost, pid 1 on nowhere, since 2000-01-01 00:00:00 UTC")
+    with connect(db) as a, connect(db) as b, campaign_lock(a, cid, operator="ann"):
+        assert "operator ann" in stale.read_text()
+        with pytest.raises(CampaignBusyError, match="operator ann") as refused, \
+                campaign_lock(b, cid):
+            pass
+        assert "ghost" not in str(refused.value)
+    assert not stale.exists()
+
+
 def test_a_session_leaves_no_lock_file(tmp_path, capsys):
     db = tmp_path / "s.db"
     cid = run_json(capsys, "campaign", "new", "--db", db, "--design", "factorial",
@@ -573,3 +591,228 @@ def test_identical_baselines_draw_no_limits(tmp_path):
 
     h = DeviceHistory("d", (), 0.2, 3.0, 3, 0.3, None, (), (), ())
     assert "no spread" in h.conclusion
+
+
+# ------------------------------------------------------------------ at once, and others' files
+AT_ONCE = str(Path(__file__).with_name("at_once.py"))
+FIVE_BAR = Path(__file__).resolve().parents[1] / "examples" / "five_bar.toml"
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def fresh_db(request, tmp_path, postgres):
+    """A maker of fresh stores' --db: a new SQLite path, or a new database on the server."""
+    if request.param == "postgresql" and postgres.url is None:
+        pytest.skip(postgres.reason)
+    made = iter(range(1000))
+
+    def make() -> str:
+        if request.param == "sqlite":
+            return str(tmp_path / f"store{next(made)}.db")
+        return postgres.new_database()
+    return make
+
+
+def _at_once(commands, stdin=None) -> list[subprocess.Popen]:
+    """One ``kinverify`` process per command, released at the same moment once every one has
+    loaded what it needs and said so (a state: a byte from each, read before the release)."""
+    ready_r, ready_w = os.pipe()
+    go_r, go_w = os.pipe()
+    procs = []
+    try:
+        for args in commands:
+            procs.append(subprocess.Popen(
+                [sys.executable, AT_ONCE, str(ready_w), str(go_r), *map(str, args)],
+                pass_fds=(ready_w, go_r), stdin=stdin, stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE, text=True))
+    finally:
+        os.close(ready_w)
+        os.close(go_r)
+    with os.fdopen(ready_r, "rb", buffering=0) as ready:
+        got = 0
+        while got < len(procs):
+            chunk = ready.read(len(procs) - got)
+            if not chunk:       # one died before the start: its stderr will say why
+                break
+            got += len(chunk)
+    os.close(go_w)              # every process's read ends now: go
+    return procs
+
+
+def test_campaign_new_at_once_on_a_fresh_store_loses_no_campaign(fresh_db):
+    """Three `campaign new` released at the same moment where no store is yet, in rounds (two
+    of them with one device, one with another): each exits 0 and every campaign reported
+    created is in the store as reported (issue 22, item 15: one failed on "table ... already
+    exists" and removed the store, taking the other's reported campaign with it)."""
+    for _ in range(3):
+        db = fresh_db()
+        procs = _at_once([["campaign", "new", "--db", db, "--design", "factorial",
+                           "--replicates", "2", "--seed", i, "--json",
+                           *(["--device", FIVE_BAR] if i == 1 else [])] for i in range(3)])
+        docs = []
+        for p in procs:
+            out, err = p.communicate(timeout=300)
+            assert p.returncode == 0 and err == "", err
+            docs.append(json.loads(out))
+        with connect(db) as engine:
+            stored = {c.id: c for c in kv_store.list_campaigns(engine)}
+        assert sorted(stored) == sorted(d["id"] for d in docs) == [1, 2, 3]
+        for d in docs:
+            c = stored[d["id"]]
+            assert (c.seed, c.device_name, c.planned) == (d["seed"], d["device_name"],
+                                                          d["planned"])
+        if not db.startswith("postgresql"):   # the store alone: no lock, no temporary file
+            name = Path(db).name
+            assert [p.name for p in Path(db).parent.iterdir() if p.name.startswith(name)
+                    or p.name.startswith("." + name)] == [name]
+
+
+def _first_to_end(procs) -> tuple[int, list[str | None], list[threading.Thread]]:
+    """Which process ends first (its stderr closes), however long the other runs; every
+    process's stderr as it ends (read by a thread each)."""
+    ended = threading.Event()
+    errs: list[str | None] = [None] * len(procs)
+
+    def drain(i: int) -> None:
+        errs[i] = procs[i].stderr.read()
+        ended.set()
+
+    threads = [threading.Thread(target=drain, args=(i,), daemon=True)
+               for i in range(len(procs))]
+    for t in threads:
+        t.start()
+    assert ended.wait(timeout=120), "neither session was refused: both measure at once"
+    return next(i for i, e in enumerate(errs) if e is not None), errs, threads
+
+
+def test_two_sessions_started_at_once_one_measures_the_other_is_refused(fresh_db):
+    """Pairs of `campaign measure` released at the same moment on one campaign: one session
+    runs (it waits for its readings, holding the campaign), the other is refused at once with
+    one line naming the campaign and the holder (its operator and process), exit 2, having
+    written nothing, not even its instrument (issue 22, item 16)."""
+    db = fresh_db()
+    for rnd in range(4):
+        _, _, cid = _new(db)
+        readings = _readings_for(db, cid)
+        who = [f"op{rnd}{i}" for i in range(2)]
+        procs = _at_once([["campaign", "measure", "--db", db, "--campaign", cid, "--from",
+                           "-", "--operator", who[i], "--instrument", f"probe {rnd}{i}"]
+                          for i in range(2)], stdin=subprocess.PIPE)
+        first, errs, threads = _first_to_end(procs)
+        refused, runs = procs[first], procs[1 - first]
+        refused.wait(timeout=60)
+        message = errs[first] or ""
+        assert refused.returncode == 2 and message.count("\n") == 1, message
+        assert f"campaign {cid} is being measured by another session now" in message
+        assert f"operator {who[1 - first]}, pid {runs.pid}" in message, message
+        assert runs.stdin is not None and runs.stdout is not None and refused.stdin is not None
+        refused.stdin.close()
+        runs.stdin.write("".join(" ".join(map(repr, readings[k])) + "\n"
+                                 for k in sorted(readings)))
+        runs.stdin.close()
+        out = runs.stdout.read()
+        runs.wait(timeout=300)
+        for t in threads:
+            t.join(timeout=60)
+        for p in procs:
+            p.stdout.close()
+            p.stderr.close()
+        assert runs.returncode == 0 and "complete (10 observations)" in out, errs[1 - first]
+        with connect(db) as engine:
+            assert len(current_observations(engine, cid)) == 10
+            with engine.connect() as conn:
+                operators = set(conn.execute(text(
+                    "SELECT o.name FROM observations b JOIN operators o ON o.id = b.operator_id "
+                    "JOIN planned_observations p ON p.id = b.planned_id "
+                    "WHERE p.campaign_id = :c"), {"c": cid}).scalars())
+                probes = set(conn.execute(text("SELECT name FROM instruments")).scalars())
+        assert operators == {who[1 - first]}
+        assert f"probe {rnd}{1 - first}" in probes and f"probe {rnd}{first}" not in probes
+    if not db.startswith("postgresql"):
+        assert not list(Path(db).parent.glob("*.lock"))
+
+
+def _others_file(path: Path, kind: str) -> None:
+    """A file that is not a kinverify store (or is a newer kinverify's)."""
+    import sqlite3
+
+    if kind == "empty":
+        path.write_bytes(b"")
+        return
+    if kind == "newer":
+        _new(str(path))
+        with connect(path) as engine, engine.begin() as conn:
+            conn.execute(text("UPDATE alembic_version SET version_num = '0042'"))
+        return
+    con = sqlite3.connect(path)
+    try:
+        if kind in ("rollback journal", "WAL"):
+            con.execute(f"PRAGMA journal_mode = {'WAL' if kind == 'WAL' else 'DELETE'}")
+            con.execute("CREATE TABLE readings (taken TEXT, value REAL)")
+            con.executemany("INSERT INTO readings VALUES (?, ?)",
+                            [(f"2026-01-{d:02d}", d * 0.5) for d in range(1, 29)])
+        elif kind == "no tables":
+            con.execute("PRAGMA user_version = 7")
+        else:   # another application's Alembic-managed database
+            con.execute("CREATE TABLE alembic_version (version_num VARCHAR(32) NOT NULL)")
+            con.execute("INSERT INTO alembic_version VALUES ('ae1027a6acf')")
+            con.execute("CREATE TABLE users (id INTEGER PRIMARY KEY, name TEXT)")
+        con.commit()
+    finally:
+        con.close()
+
+
+@pytest.mark.parametrize(("kind", "message"), [
+    ("empty", "is an empty file, not a campaign store: kinverify makes a store only where no "
+              "file is"),
+    ("rollback journal", "not a kinverify campaign store (its tables: readings)"),
+    ("WAL", "not a kinverify campaign store (its tables: readings)"),
+    ("no tables", "not a kinverify campaign store (it has no tables)"),
+    ("another Alembic", "not a kinverify campaign store (its tables: alembic_version, users)"),
+    ("newer", "written by a newer kinverify (schema revision 0042"),
+])
+def test_another_applications_file_is_refused_byte_for_byte(tmp_path, capsys, kind, message):
+    """Every command refuses a file that is not a store of this kinverify, in one line, and
+    leaves it byte for byte, with nothing beside it: no -wal, -shm or -journal, no lock
+    (issue 22, item 17: the refusal had switched the file to WAL; an empty file was made a
+    store)."""
+    path = tmp_path / "other.db"
+    _others_file(path, kind)
+    before = path.read_bytes()
+    listing = sorted(p.name for p in tmp_path.iterdir())
+    for args in (["campaign", "new", "--design", "factorial", "--replicates", "2"],
+                 ["campaign", "list"], ["campaign", "status", "--campaign", "1"],
+                 ["campaign", "measure", "--campaign", "1", "--from", "-"],
+                 ["campaign", "export", "--campaign", "1", "--out", tmp_path / "out.csv"],
+                 ["history", "--device-name", "x", "--out-dir", tmp_path / "h"],
+                 ["verify", "--campaign", "1", "--out-dir", tmp_path / "r"]):
+        code, _, err = run(capsys, *args, "--db", path)
+        assert code == 2 and message in err and err.count("\n") == 1, (args, err)
+        assert path.read_bytes() == before, args
+        assert sorted(p.name for p in tmp_path.iterdir()) == listing, args
+
+
+def test_a_store_appears_whole_or_not_at_all(tmp_path):
+    """A new SQLite store is made aside and put in place when its first block ends: a block
+    that fails leaves no file; a killed maker's temporary file is cleared by the next; a
+    failure on an existing store leaves it and its campaigns; a file that appears where the
+    store was being made is left as it is."""
+    db = tmp_path / "s.db"
+    mech, plan = _plan()
+    with pytest.raises(RuntimeError, match="stop"), connect(db, create=True) as engine:
+        new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
+                     device_text=device_source_text(None), plan_source="test")
+        assert not db.exists()      # not yet where anyone could see it half-made
+        raise RuntimeError("stop")
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "s.db.campaign-new-4194304").write_bytes(b"a killed maker's half")
+    _, _, cid = _new(db)
+    assert [p.name for p in tmp_path.iterdir()] == ["s.db"]
+    with pytest.raises(RuntimeError, match="stop"), connect(db, create=True):
+        raise RuntimeError("stop")
+    with connect(db) as engine:
+        assert [c.id for c in kv_store.list_campaigns(engine)] == [cid]
+    other = tmp_path / "t.db"
+    with pytest.raises(StoreError, match="a file appeared"), connect(other, create=True):
+        other.write_bytes(b"someone else's")
+    assert other.read_bytes() == b"someone else's"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.db", "t.db"]

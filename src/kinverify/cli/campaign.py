@@ -137,18 +137,12 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
         plan = dataclasses.replace(design_calibration(
             mech, postures, rng=np.random.default_rng(seed)).plan, seed=seed)
         source = f"kinverify campaign new --design optimal --postures {postures}"
-    fresh = store.new_sqlite_file(db)
-    try:
-        with store.connect(db, create=True) as engine:
-            cid = store.new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
-                                     device_text=text, plan_source=source,
-                                     temperature_c=temperature, notes=notes)
-            info = store.campaign_info(engine, cid)
-    except BaseException:
-        if fresh is not None:   # a store this command created and could not fill: gone again
-            for suffix in ("", "-wal", "-shm", "-journal"):
-                Path(f"{fresh}{suffix}").unlink(missing_ok=True)
-        raise
+    # a new SQLite store appears whole, with this campaign, or not at all (store.connect)
+    with store.connect(db, create=True) as engine:
+        cid = store.new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
+                                 device_text=text, plan_source=source,
+                                 temperature_c=temperature, notes=notes)
+        info = store.campaign_info(engine, cid)
     if as_json:
         emit_json({"db": str(db)} | info.as_dict())
         return
@@ -200,7 +194,10 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
     from ..errors import StoreError
     from .campaign_io import readings
 
-    with store.connect(db) as engine:
+    # the campaign's lock first, before the session reads or writes anything: of two
+    # sessions started at once, one runs and the other is refused having changed nothing
+    with store.connect(db) as engine, store.campaign_lock(engine, campaign_id,
+                                                          operator=who["operator"]):
         info = store.campaign_info(engine, campaign_id)
         if device_file is not None:
             given = store.ledger.device_sha256(device_source_text(device_file))
@@ -213,60 +210,59 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
         with engine.begin() as conn:   # the instrument's record, once, before the first reading
             store.ledger.instrument_id(conn, who["instrument"], serial=who["serial"],
                                        certificate=who["certificate"], u=who["instrument_u"])
-        with store.campaign_lock(engine, campaign_id):
-            session = store.MeasuringSession(engine, campaign_id, operator=who["operator"],
-                                             instrument=who["instrument"], gross_mm=gross,
-                                             repeat_mm=repeat, serial=who["serial"] or "")
-            if session.current is None:
-                console.print(f"campaign {campaign_id}: all {info.planned} planned "
-                              "observations are measured; nothing to do")
-                return
-            done = info.measured
-            if resuming or done:
-                console.print(f"campaign {campaign_id}: resuming at observation "
-                              f"{session.current.run_order} ({done} of {info.planned} "
-                              "measured)")
-            committed = 0
-            try:
-                for text in readings(stream, interactive,
-                                     lambda: _prompt(session, mech, info.planned, info.frame)):
-                    out = session.offer(text)
-                    if out.kind == "committed":
-                        committed += 1
-                        done += 1
-                        grid = Table.grid(padding=(0, 1))
-                        grid.add_row(f"  {out.message}", ProgressBar(
-                            total=info.planned, completed=done, width=20),
-                            f"{done}/{info.planned}")
-                        console.print(grid)
-                        if session.current is None:
-                            break
-                    elif out.kind == "gross":
-                        console.print(styled("  ", ("not committed", "yellow"),
-                                             f": {out.message}"))
-                    else:
-                        if not interactive:
-                            raise StoreError(f"{out.message}; the session stops here "
-                                             f"({committed} committed)")
-                        console.print(styled("  ", ("not a reading", "red"),
-                                             f": {out.message}"))
-            except KeyboardInterrupt:
-                # the store, not the loop's counter, says what is committed: Ctrl-C may land
-                # between a commit and the counter's increment
-                now = store.campaign_info(engine, campaign_id).measured
-                committed = now - info.measured
-                done = now
-                console.print(f"\nsession ended: {committed} observation(s) committed this "
-                              "session, nothing half-written")
-            if session.current is None:
-                console.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
-                              f" Verify it: kinverify verify --db {db} --campaign "
-                              f"{campaign_id}", markup=False)
-            else:
-                left = info.planned - done
-                console.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
-                              f"kinverify campaign resume --db {db} --campaign {campaign_id}",
-                              markup=False)
+        session = store.MeasuringSession(engine, campaign_id, operator=who["operator"],
+                                         instrument=who["instrument"], gross_mm=gross,
+                                         repeat_mm=repeat, serial=who["serial"] or "")
+        if session.current is None:
+            console.print(f"campaign {campaign_id}: all {info.planned} planned "
+                          "observations are measured; nothing to do")
+            return
+        done = info.measured
+        if resuming or done:
+            console.print(f"campaign {campaign_id}: resuming at observation "
+                          f"{session.current.run_order} ({done} of {info.planned} "
+                          "measured)")
+        committed = 0
+        try:
+            for text in readings(stream, interactive,
+                                 lambda: _prompt(session, mech, info.planned, info.frame)):
+                out = session.offer(text)
+                if out.kind == "committed":
+                    committed += 1
+                    done += 1
+                    grid = Table.grid(padding=(0, 1))
+                    grid.add_row(f"  {out.message}", ProgressBar(
+                        total=info.planned, completed=done, width=20),
+                        f"{done}/{info.planned}")
+                    console.print(grid)
+                    if session.current is None:
+                        break
+                elif out.kind == "gross":
+                    console.print(styled("  ", ("not committed", "yellow"),
+                                         f": {out.message}"))
+                else:
+                    if not interactive:
+                        raise StoreError(f"{out.message}; the session stops here "
+                                         f"({committed} committed)")
+                    console.print(styled("  ", ("not a reading", "red"),
+                                         f": {out.message}"))
+        except KeyboardInterrupt:
+            # the store, not the loop's counter, says what is committed: Ctrl-C may land
+            # between a commit and the counter's increment
+            now = store.campaign_info(engine, campaign_id).measured
+            committed = now - info.measured
+            done = now
+            console.print(f"\nsession ended: {committed} observation(s) committed this "
+                          "session, nothing half-written")
+        if session.current is None:
+            console.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
+                          f" Verify it: kinverify verify --db {db} --campaign "
+                          f"{campaign_id}", markup=False)
+        else:
+            left = info.planned - done
+            console.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
+                          f"kinverify campaign resume --db {db} --campaign {campaign_id}",
+                          markup=False)
 
 
 def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:

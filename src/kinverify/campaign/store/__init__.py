@@ -4,6 +4,7 @@ traceable).
 
 - :mod:`.schema`: the tables (SQLAlchemy Core); :mod:`.migrations`: Alembic builds them;
 - :mod:`.database`: opening a store, SQLite (a file) or PostgreSQL (a URL), its schema checked;
+- :mod:`.sqlite_file`: a SQLite file recognised without a write, a new one made whole;
 - :mod:`.ledger`: campaigns, planned observations, observations and corrections, append-only;
 - :mod:`.plans`: a plan file checked against the device;
 - :mod:`.session`: the guided session's checks (number, range, gross error, repeat);
@@ -15,7 +16,7 @@ traceable).
 
 from __future__ import annotations
 
-from .database import connect, engine_url, head_revision, is_store_file, new_sqlite_file
+from .database import connect, engine_url, head_revision, is_store_file
 from .export import export_csv
 from .ledger import (
     CampaignInfo,
@@ -40,5 +41,5 @@ __all__ = ["CampaignInfo", "CampaignRecord", "MeasuringSession", "Observation", 
            "PlannedObservation", "campaign_info", "campaign_lock", "campaign_record", "connect",
            "correct", "current_observations", "engine_url", "export_csv", "head_revision",
            "is_store_file", "list_campaigns", "load_plan", "measurement_set", "new_campaign",
-           "new_sqlite_file", "next_unmeasured", "parse_reading", "planned_observations",
+           "next_unmeasured", "parse_reading", "planned_observations",
            "record"]

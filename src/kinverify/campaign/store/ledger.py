@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from sqlalchemy import Engine, and_, exists, func, insert, select
+from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import aliased
 
@@ -107,12 +108,17 @@ def _inserted(result: Any) -> int:
 
 # ------------------------------------------------------------------ people and things
 def _get_or_add(conn: Any, table: Any, where: dict[str, Any], values: dict[str, Any]) -> int:
+    """The id of the row ``where`` (its unique key), added if missing. Two sessions adding the
+    same row at once both get the one row: the insert does nothing on a conflict (it waits
+    for the other's transaction), and the row is read again."""
     cond = and_(*(table.c[k] == v for k, v in where.items()))
     got = conn.execute(select(table.c.id).where(cond)).scalar()
     if got is not None:
         return int(got)
-    return _inserted(conn.execute(insert(table).values(**where, **values,
-                                                 created_at=utc_now())))
+    dialect = sqlite if conn.dialect.name == "sqlite" else postgresql
+    conn.execute(dialect.insert(table).values(**where, **values, created_at=utc_now())
+                 .on_conflict_do_nothing(index_elements=list(where)))
+    return int(conn.execute(select(table.c.id).where(cond)).scalar_one())
 
 
 def operator_id(conn: Any, name: str | None) -> int | None:
