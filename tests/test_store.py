@@ -731,6 +731,30 @@ def test_two_sessions_started_at_once_one_measures_the_other_is_refused(fresh_db
         assert not list(Path(db).parent.glob("*.lock"))
 
 
+def test_sessions_on_three_campaigns_at_once_record_their_new_instrument_once(fresh_db):
+    """Three sessions on three campaigns, released at the same moment, with an instrument and
+    an operator the store does not know yet: each commits its reading, and the store holds the
+    instrument once and the operator once (added by one, found by the others; never a
+    duplicate refused)."""
+    db = fresh_db()
+    cids = [_new(db)[2] for _ in range(3)]
+    firsts = [" ".join(map(repr, _readings_for(db, c)[1])) + "\n" for c in cids]
+    procs = _at_once([["campaign", "measure", "--db", db, "--campaign", c, "--from", "-",
+                       "--operator", "sam", "--instrument", "probe", "--serial", "4711"]
+                      for c in cids], stdin=subprocess.PIPE)
+    for p, first in zip(procs, firsts, strict=True):
+        out, err = p.communicate(first, timeout=300)
+        assert p.returncode == 0 and err == "" and "observation 1 committed" in out, err
+    with connect(db) as engine:
+        with engine.connect() as conn:
+            probes = conn.execute(text("SELECT name, serial FROM instruments")).all()
+            people = conn.execute(text("SELECT name FROM operators")).scalars().all()
+        assert [campaign_info(engine, c).measured for c in cids] == [1, 1, 1]
+        by = {o.operator for c in cids for o in current_observations(engine, c).values()}
+    assert [tuple(r) for r in probes] == [("probe", "4711")] and people == ["sam"]
+    assert by == {"sam"}
+
+
 def _others_file(path: Path, kind: str) -> None:
     """A file that is not a kinverify store (or is a newer kinverify's)."""
     import sqlite3
