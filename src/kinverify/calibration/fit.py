@@ -52,6 +52,7 @@ import numpy as np
 import scipy.stats
 from numpy.typing import NDArray
 
+from .._display import Table, Tabular, result_repr
 from .._threads import one_blas_thread
 from .._version import __version__
 from ..campaign.records import GaugeStudy, MeasurementSet
@@ -154,8 +155,12 @@ class ParameterEstimate:
 
 
 @dataclasses.dataclass(frozen=True)
-class Calibration:
+class Calibration(Tabular):
     """A calibration's result: every parameter, the frame, the evidence, the validation.
+
+    In a notebook: a short ``repr``, an HTML table and ``to_frame()``, every parameter's
+    nominal value, estimate and uncertainty in its unit inside the library (mm, rad, counts;
+    the table says which), indexed by name.
 
     Attributes
     ----------
@@ -449,6 +454,44 @@ class Calibration:
                 "sigma)" + (f"; {', '.join(bound)} on a bound of {BOUND_FACTOR:g} tolerances: "
                             "the device file or the model may be wrong there" if bound else "")
                 + caveat)
+
+    def __repr__(self) -> str:
+        lines = [f"{self.observations} observations of {self.points} points; "
+                 f"{self.status} ({self.loss} loss); device {self.mechanism.kind}: "
+                 f"{self.mechanism.name}",
+                 f"estimated: {', '.join(self.estimated) or 'none'}; held: "
+                 f"{len(self.parameters) - len(self.estimated)} of {len(self.parameters)}; "
+                 f"instrument sigma {self.instrument_sigma:.4g} mm"]
+        v = self.validation
+        if v is not None and v.holdout is not None:
+            h = v.holdout
+            lines.append(f"held-out rms {h.nominal_rms:.4g} -> {h.calibrated_rms:.4g} mm "
+                         f"({h.method}); gain: {'yes' if self.gain else 'no'}")
+        return result_repr("Calibration", lines)
+
+    def _table(self) -> Table:
+        ps = list(self.parameters.values())
+        summary = [("observations", f"{self.observations} of {self.points} points"),
+                   ("instrument", f"{self.instrument_sigma:.4g} mm per coordinate, "
+                                  f"{self.sigma_from}"),
+                   ("identifiable", self.identified),
+                   ("fit", f"{self.status} ({self.loss} loss): {self.model_fit}"),
+                   ("in-sample rms", f"{np.sqrt(np.mean(self.before**2)):.4f} -> "
+                                     f"{np.sqrt(np.mean(self.after**2)):.4f} mm (nominal "
+                                     "parameters with a best-fit frame -> calibrated)"),
+                   ("verdict", self.verdict)]
+        return Table(
+            "Calibration: each parameter, in its unit inside the library (angles in rad)",
+            {"parameter": [p.name for p in ps], "unit": [p.unit for p in ps],
+             "nominal": [p.nominal for p in ps], "estimate": [p.estimate for p in ps],
+             "change": [p.change for p in ps], "std_error": [p.std_error for p in ps],
+             "std_error_noise": [p.std_error_noise for p in ps],
+             "change_over_sigma": [p.change_over_sigma for p in ps],
+             "held": [p.held for p in ps], "tolerance": [p.tolerance for p in ps],
+             "at_bound": [p.at_bound for p in ps],
+             "beyond_tolerance": [p.beyond_tolerance for p in ps],
+             "reason": [p.reason for p in ps]},
+            summary, index="parameter")
 
     def as_dict(self) -> dict[str, Any]:
         """Every number, JSON-ready (the document of ``kinverify calibrate --json``)."""

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._display import Table, Tabular, result_repr
 from ..errors import DatasetError
 from ..mechanism import Coordinate
 
@@ -84,8 +85,9 @@ class Grouping:
 
 
 @dataclasses.dataclass(frozen=True)
-class MeasurementSet:
-    """A campaign of observations: nominal and measured points, mm, in one frame.
+class MeasurementSet(Tabular):
+    """A campaign of observations: nominal and measured points, mm, in one frame (in a
+    notebook: a short ``repr``, an HTML table and ``to_frame()``, one row per observation).
 
     Attributes
     ----------
@@ -129,6 +131,26 @@ class MeasurementSet:
 
     def __len__(self) -> int:
         return len(self.point)
+
+    def __repr__(self) -> str:
+        inputs = (f"commanded inputs {', '.join(self.input_names)}" if self.input_names else
+                  "no commanded inputs")
+        return result_repr("MeasurementSet", [
+            f"{len(self)} observations of {len(self.points)} points, {self.frame} frame, mm; "
+            f"{inputs}", f"from {self.source}"])
+
+    def _table(self) -> Table:
+        cols: dict[str, Any] = {"point": self.point, "role": self.role,
+                                "replicate": self.replicate, "order": self.order}
+        for name, values in (("nominal", self.nominal), ("measured", self.measured)):
+            cols |= {f"{name}_{a}": values[:, k] for k, a in enumerate(AXES)}
+        if self.inputs is not None:
+            cols |= {c: self.inputs[:, k] for k, c in enumerate(self.input_names)}
+        return Table(f"Campaign: every observation, mm, {self.frame} frame"
+                     + (" (commanded inputs in the library's units: counts, rad)"
+                        if self.inputs is not None else ""), cols,
+                     [("observations", f"{len(self)} of {len(self.points)} points"),
+                      ("source", self.source)], notes=self.notes)
 
     @functools.cached_property
     def grouping(self) -> Grouping:
@@ -209,8 +231,9 @@ class MeasurementSet:
 
 
 @dataclasses.dataclass(frozen=True)
-class GaugeStudy:
-    """Repeated measurements of known distances (the paper's Table 1).
+class GaugeStudy(Tabular):
+    """Repeated measurements of known distances (the paper's Table 1; in a notebook: a short
+    ``repr``, an HTML table and ``to_frame()``, one row per replicate).
 
     Attributes
     ----------
@@ -232,6 +255,20 @@ class GaugeStudy:
     def deviations(self) -> NDArray[np.float64]:
         """measured - actual, shape (n, k), mm (computed once)."""
         return self.measured - self.actual
+
+    def __repr__(self) -> str:
+        return result_repr("GaugeStudy", [
+            f"{len(self.measured)} replicates of {len(self.names)} distances ("
+            + ", ".join(f"{n} {a:g} mm" for n, a in zip(self.names, self.actual, strict=True))
+            + f"); from {self.source}"])
+
+    def _table(self) -> Table:
+        return Table("Gauge study: each replicate's measured distances, mm",
+                     {"replicate": np.arange(1, len(self.measured) + 1)}
+                     | {n: self.measured[:, k] for k, n in enumerate(self.names)},
+                     [("actual", ", ".join(f"{n} {a:g} mm" for n, a in
+                                           zip(self.names, self.actual, strict=True))),
+                      ("source", self.source)], index="replicate")
 
 
 @dataclasses.dataclass(frozen=True)

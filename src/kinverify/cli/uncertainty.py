@@ -86,14 +86,10 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
 
     Example: kinverify uncertainty --at 24.987,25.354 --frame home --monte-carlo
     """
-    import numpy as np
-
     from ..device_file import load_mechanism
     from ..errors import UnreachableError
-    from ..uncertainty import gum, instrument_budget, monte_carlo, validate
     from ..uncertainty.montecarlo import BLOCK, MAX_TRIALS
-    from ..uncertainty.streamed import monte_carlo_streamed
-    from ..uncertainty.table import cli_table, device_budget
+    from ..uncertainty.study import uncertainty as study_of
 
     given = {name for name in ("frame", "ndig", "seed")
              if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE}
@@ -113,7 +109,6 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
         raise click.UsageError("--frame-fit needs --campaign-csv")
     mech = load_mechanism(device_file)
     mech.frame_origin(frame)  # refuses a frame the device does not know
-    budget = device_budget(mech, cli_table(inputs))
     m = None
     if campaign is not None:
         from ..campaign.files import load_measurements
@@ -127,54 +122,34 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
             raise click.UsageError(f"the campaign's points are in its {m.frame!r} frame; "
                                    "--frame is for --at")
         frame = m.frame
-    if gauge_file is not None or instrument_sigma is not None:
+    gauge = None
+    if gauge_file is not None:
         from ..campaign.files import load_gauge_study
 
-        gauge = load_gauge_study(gauge_file) if gauge_file is not None else None
-        budget = budget.plus(instrument_budget(
-            mech, gauge=gauge, instrument_sigma=instrument_sigma,
-            measurement_frame=m.frame if m is not None else None))
-    if m is not None:
-        if frame_fit:
-            from ..uncertainty.budget import frame_covariance_of, measurement_inputs
-            from ..verification.registration import register
-
-            reg = register(m.nominal, m.measured)
-            budget = budget.plus(measurement_inputs(
-                mech, frame_covariance=frame_covariance_of(reg),
-                frame_source=f"registration of {campaign.name if campaign else ''}: the "
-                             "measuring frame's covariance"))
-        names = m.points
-        first = [int(m.indices(p)[0]) for p in names]
-        targets = mech.project(m.nominal[first])
-    else:
-        names = ["point"]
-        targets = (np.array([at]) if at is not None else
-                   mech.from_device(mech.forward(mech.home_inputs)[0], frame)[None, :])
+        gauge = load_gauge_study(gauge_file)
     try:
-        q = mech.checked_inverse(targets, frame)
+        study = study_of(mech, at, campaign=m, frame=frame, gauge=gauge,
+                         instrument_sigma=instrument_sigma, inputs=inputs,
+                         frame_fit=frame_fit, monte_carlo=with_mc, trials=trials, ndig=ndig,
+                         seed=seed, dask=on_dask)
     except UnreachableError as e:
         if m is None:
             raise
         raise click.ClickException(f"the campaign's points are not all within this device's "
                                    f"reach (is --device the campaign's device?): {e}") from None
-    results = [gum(mech, budget, q[k], frame=frame) for k in range(len(q))]
+    budget, results, names = study.budget, list(study.gum), list(study.names)
     docs = []
     for k, (name, r) in enumerate(zip(names, results, strict=True)):
         doc: dict[str, Any] = {"point_id": name} | r.as_dict() | {
-            "nominal_point": [float(v) for v in targets[k]],
-            "inputs": {c.name: float(c.to_display(q[k, i])) for i, c in enumerate(mech.inputs)}}
-        if with_mc:
-            mc = (monte_carlo_streamed(mech, budget, q[k], frame=frame, seed=seed,
-                                       trials=trials, ndig=ndig, dask=on_dask)
-                  if streamed and trials is not None else
-                  monte_carlo(mech, budget, q[k], frame=frame, seed=seed, trials=trials,
-                              ndig=ndig))
-            v = validate(r, mc)
-            doc |= {"monte_carlo": mc.as_dict(), "gum_valid": v.valid,
+            "nominal_point": [float(v) for v in study.nominal[k]],
+            "inputs": {c.name: float(c.to_display(study.inputs[k, i]))
+                       for i, c in enumerate(mech.inputs)}}
+        if study.monte_carlo is not None and study.validation is not None:
+            v = study.validation[k]
+            doc |= {"monte_carlo": study.monte_carlo[k].as_dict(), "gum_valid": v.valid,
                     "validation": v.as_dict()}
         docs.append(doc)
-    written = (_figures(mech, budget, frame, targets, results, names, figures)
+    written = (_figures(mech, budget, frame, study.nominal, results, names, figures)
                if figures is not None else {})
     if as_json:
         out = docs[0] if m is None else {"points": docs}

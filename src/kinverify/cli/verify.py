@@ -97,6 +97,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
 
     from ..campaign.files import load_gauge_study, load_measurements
     from ..report import build_report
+    from ..report.traceability import traceability
 
     if (db is None) != (campaign_id is None):
         raise click.UsageError("--db and --campaign go together")
@@ -137,9 +138,9 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     if fail_on_reject and acceptance is None:
         raise click.UsageError("--fail-on-reject needs a tolerance (--tolerance MM or the "
                                "device file's [acceptance] table)")
-    trace = _traceability(data, gauge_path, device_file, date,
-                          None if db is None or device_file is not None else info.device_sha256,
-                          record)
+    trace = traceability(data, gauge_path, device_file, date,
+                         None if db is None or device_file is not None else info.device_sha256,
+                         record)
     m = dataclasses.replace(m, source=shown_path(m.source))
     labels: dict[str, Any] = {
         "data_label": shown_path(data_label),
@@ -250,47 +251,9 @@ def _print_calibrated_frame(cf: dict[str, Any] | None, indent: str = "  ") -> No
                       "instrument and the work object stay where they were)")
 
 
-def _traceability(data: Path | None, gauge: Path | None, device_file: Path | None,
-                  date: str | None, device_sha256: str | None,
-                  record: Any = None) -> dict[str, Any]:
-    """SHA-256 of every input (full; a store's data: its export's, ``record``) and of the
-    device file, the kinverify version and the date with whence it came: ``--date``, else
-    SOURCE_DATE_EPOCH's day, else the day of the store's last measurement, else none."""
-    import os
-
-    from .._version import __version__
-    from ..calibration.export import calibration_date, sha256_of
-    from ..device_file import device_sha256 as store_sha256
-    from ..device_file import device_source_text
-    from ..examples import COORDINATES_FILE, example_path
-
-    day: str | None = None
-    day_from: str | None = None
-    if date is not None or "SOURCE_DATE_EPOCH" in os.environ:
-        day = calibration_date(date)
-        day_from = "--date" if date is not None else "SOURCE_DATE_EPOCH"
-    elif record is not None and record.last_day is not None:
-        day, day_from = record.last_day, "the last measurement's day (UTC)"
-    if device_sha256 is None:
-        device_sha256 = store_sha256(device_source_text(device_file))
-    files: dict[str, str | None] = {
-        "data": record.data_sha256 if record is not None else sha256_of(
-            data if data is not None else example_path(COORDINATES_FILE))}
-    files["gauge"] = sha256_of(gauge) if gauge is not None else None
-    files["device"] = device_sha256
-    return {"kinverify": __version__, "date": day, "date_from": day_from,
-            "data_sha256_of": ("the campaign's export (kinverify campaign export)"
-                               if record is not None else "the data file"),
-            "sha256": files}
-
-
 def _acceptance(mech: Any, tolerance: float | None, device_file: Path | None) -> Any:
     """The limits to judge by: --tolerance, else the device file's [acceptance] (None)."""
-    from ..verification.acceptance import Acceptance
+    from ..verification.acceptance import acceptance_for
 
-    table = mech.acceptance_table
-    if tolerance is not None:
-        return Acceptance(tolerance, table.get("ap_mm"), table.get("rp_mm"), "--tolerance")
-    if table:
-        return Acceptance.from_table(table, f"{device_file or 'the device file'} [acceptance]")
-    return None
+    return acceptance_for(mech.acceptance_table, tolerance,
+                          f"{device_file or 'the device file'} [acceptance]")

@@ -24,10 +24,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from .._display import Table, Tabular, result_repr
 from .._io import atomic_write_bytes, atomic_write_text
 from ..campaign.prediction import predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
+from ..formatting import plus_minus
 from ..mechanism import PlanarMechanism, PlanarWorkspace
 from ..uncertainty.campaign import (
     CampaignUncertainty,
@@ -58,8 +61,14 @@ Progress = Callable[[str], None]
 
 
 @dataclasses.dataclass(frozen=True)
-class Report:
-    """What :func:`build_report` wrote and computed."""
+class Report(Tabular):
+    """What :func:`build_report` wrote and computed.
+
+    ``verdict`` is None without a tolerance; ``U`` (n,) each observation's expanded
+    measurement uncertainty of its error, mm, None when unknown. In a notebook: a short
+    ``repr``, an HTML table and ``to_frame()``, each observation's error, its U and its
+    decision.
+    """
 
     out: Path
     html: Path
@@ -68,6 +77,53 @@ class Report:
     document: dict[str, Any]
     analysis: Analysis
     pdf: Path | None = None
+    verdict: Verdict | None = None
+    U: NDArray[np.float64] | None = None
+
+    def _headline(self) -> list[str]:
+        s = self.document["summary"]
+        le, mu = s["largest_error"], s["mean_error_U"]
+        return [f"largest error {plus_minus(le['error'], le['U'])} mm at point {le['point']} "
+                f"(replicate {le['replicate']}); mean "
+                f"{plus_minus(s['mean_error'], mu['U'] if mu else None)} mm"
+                + (" (± U, 95.45 %)" if le["U"] is not None else " (U unknown)")]
+
+    def __repr__(self) -> str:
+        m = self.analysis.measurements
+        lines = [f"{self.html}: {len(m)} observations of {len(m.points)} points"]
+        if self.verdict is not None:
+            lines.append(f"verdict: {self.verdict.outcome} (tolerance "
+                         f"{self.verdict.acceptance.max_position_error:g} mm)")
+        lines += self._headline()
+        lines.append(f"wrote {self.results.name}, {len(self.figures)} figures"
+                     + (f", {self.pdf.name}" if self.pdf else ""))
+        return result_repr("Report", lines)
+
+    def _table(self) -> Table:
+        a = self.analysis
+        m = a.measurements
+        doc = self.document
+        summary = [("report", str(self.html)), ("data", str(doc["inputs"]["data"])),
+                   ("device", str(doc["inputs"]["device"]))]
+        if self.verdict is not None:
+            summary.append(("verdict", self.verdict.sentence))
+        summary.append(("errors", self._headline()[0]))
+        sig = doc["summary"]["significant"]
+        summary.append((f"significant at alpha = {a.alpha:g}", ", ".join(sig) if sig else "none"))
+        if doc["uncertainty"] is not None:
+            summary.append(("uncertainty", doc["uncertainty"]["conclusion"]))
+        if doc["instrument"] is not None:
+            summary.append(("instrument", "; ".join(doc["instrument"]["sentences"])))
+        n = len(m)
+        cols: dict[str, Any] = {"point": m.point, "replicate": m.replicate, "order": m.order,
+                                "error": a.error,
+                                "U": self.U if self.U is not None else np.full(n, np.nan)}
+        if self.verdict is not None:
+            cols["decision"] = list(self.verdict.decisions)
+            cols["share_of_tolerance"] = a.error / self.verdict.acceptance.max_position_error
+        return Table(f"Verification: each observation's error and its U (95.45 %), mm, "
+                     f"{m.frame} frame", cols, summary,
+                     notes=doc["data_notes"] + doc["device_notes"])
 
 
 def _outline_in_frame(ws: PlanarWorkspace, mech: PlanarMechanism, a: Analysis
@@ -350,4 +406,5 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
             print_pdf(work / "report.html", work / "report.pdf")
     figs = {k: out / "figures" / f"{k}.png" for k in drawn}
     return Report(out, out / "report.html", out / "results.json", figs, doc, a,
-                  out / "report.pdf" if pdf else None)
+                  out / "report.pdf" if pdf else None,
+                  verdict if acceptance is not None else None, U_obs)

@@ -36,6 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from .._display import Table, Tabular, result_repr
 from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism, display_unit
 
@@ -203,8 +204,9 @@ class Input:
 
 
 @dataclasses.dataclass(frozen=True)
-class Budget:
-    """The inputs of a budget and their correlations.
+class Budget(Tabular):
+    """The inputs of a budget and their correlations (in a notebook: one row per input, in
+    its unit inside the library, ``to_frame()`` indexed by name).
 
     Attributes
     ----------
@@ -298,6 +300,26 @@ class Budget:
         inputs = tuple(dataclasses.replace(i, **changes) if i.name == name else i
                        for i in self.inputs)
         return Budget(inputs, self.correlation)
+
+    def __repr__(self) -> str:
+        kinds = {k: sum(i.kind == k for i in self.inputs) for k in KINDS}
+        return result_repr("Budget", [
+            f"{len(self)} inputs ("
+            + ", ".join(f"{n} {k}" for k, n in kinds.items() if n)
+            + f"); {'correlated' if self.correlated else 'independent'}"])
+
+    def _table(self) -> Table:
+        i = self.inputs
+        return Table(
+            "Uncertainty budget: each input, in its unit inside the library (angles in rad)",
+            {"input": list(self.names), "kind": [x.kind for x in i],
+             "target": [x.target for x in i], "value": [x.value for x in i],
+             "u": self.u, "unit": [x.unit for x in i],
+             "distribution": [x.distribution for x in i], "type": [x.type for x in i],
+             "dof": [x.dof for x in i], "source": [x.source for x in i]},
+            [("inputs", str(len(self))),
+             ("correlated", "yes" if self.correlated else "no (independent inputs)")],
+            index="input")
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready."""

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from .._display import Table, Tabular, result_repr
 from .._linalg import condition_number
 from ..errors import InvalidInputError, UnreachableError
 from ..mechanism import PlanarMechanism, display_unit
@@ -44,8 +45,12 @@ ELLIPSE_PROBABILITY = 0.95
 
 
 @dataclasses.dataclass(frozen=True)
-class GumResult:
+class GumResult(Tabular):
     """The GUM at one or many postures (leading shape ``...``).
+
+    In a notebook: a short ``repr``, an HTML table and ``to_frame()``: at one posture its
+    budget (each input's sensitivity, contribution and share, indexed by name); at many, one
+    row per posture (its point, u, U and U in the least certain direction).
 
     Attributes
     ----------
@@ -105,6 +110,56 @@ class GumResult:
         uncertainty of the point in its least certain direction; k the larger coordinate's)."""
         return np.asarray(np.max(self.k, axis=-1) * self.ellipse_axes[..., 0]
                           / math.sqrt(_CHI2_95))
+
+    def __repr__(self) -> str:
+        a, b = self.axes
+        head = f"{len(self.budget)} inputs, {self.frame} frame, coverage {COVERAGE:.2%}"
+        if self.point.ndim == 1:
+            return result_repr("GumResult", [
+                f"({a}, {b}) = ({self.point[0]:.4f}, {self.point[1]:.4f}) mm; {head}",
+                ", ".join(f"u({c}) = {self.u[i]:.4g} mm, U({c}) = {self.U[i]:.4g} mm"
+                          for i, c in enumerate(self.axes))
+                + f"; U in the least certain direction {float(self.U_max):.4g} mm"])
+        valid = int(np.count_nonzero(self.valid))
+        U_max = self.U_max[self.valid]
+        span = (f"U in the least certain direction {U_max.min():.4g} to {U_max.max():.4g} mm"
+                if valid else "no posture valid")
+        return result_repr("GumResult", [
+            f"{self.valid.size:,} postures (shape {self.valid.shape}), {valid:,} valid; "
+            f"{head}", span])
+
+    def _table(self) -> Table:
+        a, b = self.axes
+        title = f"GUM propagation (JCGM 100), mm, {self.frame} frame"
+        if self.point.ndim == 1:
+            inputs = self.budget.inputs
+            return Table(
+                f"{title}: each input's sensitivity c (mm per its unit inside the library), "
+                "contribution |c| u and share of the variance",
+                {"input": list(self.budget.names), "u": self.budget.u,
+                 "unit": [i.unit for i in inputs],
+                 f"c_{a}": self.sensitivity[0], f"c_{b}": self.sensitivity[1],
+                 f"contribution_{a}": self.contribution[:, 0],
+                 f"contribution_{b}": self.contribution[:, 1],
+                 f"share_{a}": self.share[:, 0], f"share_{b}": self.share[:, 1]},
+                [("point", f"({a}, {b}) = ({self.point[0]:.6g}, {self.point[1]:.6g}) mm"),
+                 *((f"u({c}), k, U({c})", f"{self.u[i]:.6g} mm, {self.k[i]:.4g}, "
+                    f"{self.U[i]:.6g} mm") for i, c in enumerate(self.axes)),
+                 ("U in the least certain direction", f"{float(self.U_max):.6g} mm"),
+                 ("95 % coverage ellipse", f"semi-axes {self.ellipse_axes[0]:.6g} and "
+                  f"{self.ellipse_axes[1]:.6g} mm, major axis at "
+                  f"{math.degrees(float(self.ellipse_angle)):.2f} deg from {a}")],
+                index="input")
+        p = self.point.reshape(-1, 2)
+        u = self.u.reshape(-1, 2)
+        big_u = self.U.reshape(-1, 2)
+        return Table(f"{title}: one row per posture (u: standard, U: expanded)",
+                     {a: p[:, 0], b: p[:, 1], f"u_{a}": u[:, 0], f"u_{b}": u[:, 1],
+                      f"U_{a}": big_u[:, 0], f"U_{b}": big_u[:, 1],
+                      "U_max": np.asarray(self.U_max).reshape(-1),
+                      "valid": self.valid.reshape(-1)},
+                     [("postures", f"{self.valid.size:,} (shape {self.valid.shape})"),
+                      ("inputs", str(len(self.budget)))])
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready, for a single posture (the ``uncertainty --json`` document)."""

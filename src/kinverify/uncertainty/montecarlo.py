@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._display import Table, Tabular, result_repr
 from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism
 from ..streaming import Moments
@@ -119,7 +120,7 @@ def draw(budget: Budget, rng: np.random.Generator, m: int) -> Array:
 
 
 @dataclasses.dataclass(frozen=True)
-class MonteCarloResult:
+class MonteCarloResult(Tabular):
     """A Monte Carlo propagation at one posture.
 
     Attributes
@@ -143,6 +144,12 @@ class MonteCarloResult:
         :data:`MAX_TRIALS`; True for a fixed number of trials).
     values : ndarray, shape (M, 2), optional
         The trials' points (kept when asked for).
+    axes : tuple of str
+        The point's coordinates (``x, z`` or ``x, y``).
+    frame : str
+        Of the point.
+
+    In a notebook: a short ``repr``, an HTML table and ``to_frame()``, one row per coordinate.
     """
 
     trials: int
@@ -157,6 +164,29 @@ class MonteCarloResult:
     seed: int | None
     converged: bool = True
     values: Array | None = None
+    axes: tuple[str, ...] = ("y1", "y2")
+    frame: str = "device"
+
+    def __repr__(self) -> str:
+        how = "adaptive" if self.adaptive else "fixed"
+        return result_repr("MonteCarloResult", [
+            f"{self.trials:,} trials ({how}, seed {self.seed}"
+            + (f", {self.invalid:,} out of reach" if self.invalid else "")
+            + (", not converged" if not self.converged else "") + f"), {self.frame} frame",
+            "; ".join(f"u({c}) = {self.std[i]:.4f} mm, interval [{self.interval[i, 0]:.4f}, "
+                      f"{self.interval[i, 1]:.4f}] mm" for i, c in enumerate(self.axes))])
+
+    def _table(self) -> Table:
+        how = "adaptive" if self.adaptive else "fixed"
+        return Table(f"Monte Carlo (JCGM 101), mm, {self.frame} frame: each coordinate's "
+                     f"mean, standard uncertainty and {COVERAGE:.2%} coverage interval",
+                     {"coordinate": list(self.axes), "mean": self.mean, "std": self.std,
+                      "low": self.interval[:, 0], "high": self.interval[:, 1]},
+                     [("trials", f"{self.trials:,} ({how}, seed {self.seed})"),
+                      ("out of reach", f"{self.invalid:,}"),
+                      ("numerical tolerance", f"{self.tolerance:.2g} mm ({self.ndig} "
+                                              "significant digits)"),
+                      ("converged", "yes" if self.converged else "no")], index="coordinate")
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (``monte_carlo`` of ``uncertainty --json``)."""
@@ -313,7 +343,8 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
                             adaptive=trials is None, ndig=ndig, tolerance=float(tolerance),
                             mean=mean, std=std, covariance=cov, interval=interval,
                             seed=seed, converged=trials is not None or stopped,
-                            values=values if keep else None)
+                            values=values if keep else None, axes=mech.output_names,
+                            frame=frame)
 
 
 def _converged(stats: Array, ndig: int) -> tuple[float, bool]:

@@ -114,4 +114,5 @@ def monte_carlo_streamed(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *,
     delta = max(numerical_tolerance(float(s), ndig) for s in std)
     return MonteCarloResult(trials=trials, invalid=invalid, adaptive=False, ndig=ndig,
                             tolerance=float(delta), mean=moments.mean, std=std, covariance=cov,
-                            interval=ends, seed=seed, converged=True)
+                            interval=ends, seed=seed, converged=True,
+                            axes=mech.output_names, frame=frame)

@@ -31,9 +31,11 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from .._display import Table, Tabular, result_repr
 from ..errors import InvalidInputError
 
-__all__ = ["ACCEPTANCE_KEYS", "Acceptance", "PointVerdict", "Verdict", "decide"]
+__all__ = ["ACCEPTANCE_KEYS", "Acceptance", "PointVerdict", "Verdict", "acceptance_for",
+           "decide"]
 
 Decision = Literal["conforms", "does not conform", "not decided"]
 #: The keys of a device file's [acceptance] table, mm.
@@ -92,6 +94,23 @@ class Acceptance:
                 "rp_mm": self.rp, "source": self.source}
 
 
+def acceptance_for(table: Mapping[str, Any], tolerance: float | None, table_source: str,
+                   tolerance_source: str = "--tolerance") -> Acceptance | None:
+    """The limits to judge a device by: ``tolerance`` (mm; with the table's AP and RP limits),
+    else its device file's ``[acceptance]`` ``table``, else None (no verdict).
+
+    Raises
+    ------
+    InvalidInputError
+        A tolerance or a table's limit that is not a positive length, an unknown key.
+    """
+    if tolerance is not None:
+        return Acceptance(tolerance, table.get("ap_mm"), table.get("rp_mm"), tolerance_source)
+    if table:
+        return Acceptance.from_table(table, table_source)
+    return None
+
+
 def _decide(value: float, u: float | None, limit: float, *, as_measured: bool = False
             ) -> Decision:
     """ISO 14253-1's rule; an unknown ``u`` proves nothing (not decided), unless the quantity
@@ -134,8 +153,9 @@ class PointVerdict:
 
 
 @dataclasses.dataclass(frozen=True)
-class Verdict:
-    """PASS, FAIL or NOT DECIDED, with the counts and the per-point table."""
+class Verdict(Tabular):
+    """PASS, FAIL or NOT DECIDED, with the counts and the per-point table (in a notebook: a
+    short ``repr``, an HTML table and ``to_frame()``, one row per point, indexed by it)."""
 
     acceptance: Acceptance
     points: tuple[PointVerdict, ...]
@@ -166,6 +186,25 @@ class Verdict:
         return (f"{self.outcome}: of {n} observations, {self.conforming} within the tolerance "
                 f"of {tol:g} mm, {self.nonconforming} beyond it, {self.undecided} not decided "
                 f"({how}){extra}; tolerance from {self.acceptance.source}")
+
+    def __repr__(self) -> str:
+        return result_repr("Verdict", [
+            f"{self.outcome}: tolerance {self.acceptance.max_position_error:g} mm "
+            f"({self.acceptance.source}); of {len(self.decisions)} observations "
+            f"{self.conforming} within, {self.nonconforming} beyond, {self.undecided} not "
+            "decided" + ("" if self.with_uncertainty else " (U unknown)")])
+
+    def _table(self) -> Table:
+        p = self.points
+        return Table(
+            "Verdict (ISO 14253-1), per point: its largest error and AP with their U, RP, mm",
+            {"point": [x.point for x in p], "observations": [x.observations for x in p],
+             "max_error": [x.max_error for x in p], "U": [x.U for x in p],
+             "decision": [x.decision for x in p], "ap": [x.ap for x in p],
+             "ap_U": [x.ap_U for x in p], "ap_decision": [x.ap_decision for x in p],
+             "rp": [x.rp for x in p], "rp_decision": [x.rp_decision for x in p],
+             "worst": [x.worst for x in p]},
+            [("outcome", self.outcome), ("sentence", self.sentence)], index="point")
 
     def as_dict(self) -> dict[str, Any]:
         return {"outcome": self.outcome, "sentence": self.sentence,

@@ -22,6 +22,7 @@ import dataclasses
 import numpy as np
 from numpy.typing import NDArray
 
+from .._display import Table, Tabular, result_repr
 from ..campaign.records import AXES, MeasurementSet
 from ..errors import InvalidInputError, KinverifyError
 from ..formatting import p_clause
@@ -43,8 +44,13 @@ OBSERVATIONS_LISTED = 10_000
 
 
 @dataclasses.dataclass(frozen=True)
-class Analysis:
-    """Everything :func:`analyze` computed; ``None`` sections are explained in ``notes``."""
+class Analysis(Tabular):
+    """Everything :func:`analyze` computed; ``None`` sections are explained in ``notes``.
+
+    In a notebook: a short ``repr``, an HTML table (``_repr_html_``) and ``to_frame()``, every
+    observation's nominal and measured point, error vector and error (mm, in the campaign's
+    frame).
+    """
 
     measurements: MeasurementSet
     alpha: float
@@ -90,6 +96,53 @@ class Analysis:
         i = int(np.argmax(self.error))
         return self.measurements.point[i], int(self.measurements.replicate[i]), float(
             self.error[i])
+
+    def __repr__(self) -> str:
+        m, s = self.measurements, self.error_stats
+        wp, wr, we = self.worst
+        sd = "" if s.standard_deviation is None else f", sd {s.standard_deviation:.3f}"
+        lines = [f"{s.count} observations of {len(m.points)} points, {m.frame} frame, mm",
+                 f"error: mean {s.mean:.3f}{sd}, max {we:.3f} at point {wp} (replicate {wr})"]
+        if self.regression is not None or self.factorial is not None:
+            sig = self.significant_terms()
+            lines.append(f"significant at alpha = {self.alpha:g}: "
+                         f"{', '.join(sig) if sig else 'none'}")
+        tb = self.tolerance
+        if tb is not None:
+            lines.append(f"tolerance bound: {tb.coverage:.0%} of errors below {tb.bound:.3f} "
+                         f"({tb.confidence:.0%} confidence)")
+        return result_repr("Analysis", lines)
+
+    def _table(self) -> Table:
+        m, s = self.measurements, self.error_stats
+        wp, wr, we = self.worst
+        summary = [("observations", f"{s.count} of {len(m.points)} points"),
+                   ("mean error", f"{s.mean:.4f} mm"),
+                   ("standard deviation", "-" if s.standard_deviation is None
+                    else f"{s.standard_deviation:.4f} mm"),
+                   ("largest error", f"{we:.4f} mm at point {wp} (replicate {wr})")]
+        if self.regression is not None:
+            summary.append(("regression R-sq", f"{self.regression.r_squared:.1%}"))
+        if self.regression is not None or self.factorial is not None:
+            sig = self.significant_terms()
+            summary.append((f"significant at alpha = {self.alpha:g}",
+                            ", ".join(sig) if sig else "none"))
+        if self.registration is not None:
+            summary.append(("frame misalignment's share", f"{self.registration.explained_share:.1%}"
+                            " of the mean-square error"))
+        if self.tolerance is not None:
+            tb = self.tolerance
+            summary.append((f"tolerance bound ({tb.coverage:.0%}, {tb.confidence:.0%} "
+                            "confidence)", f"{tb.bound:.4f} mm"))
+        cols: dict[str, object] = {"point": m.point, "role": m.role, "replicate": m.replicate,
+                                   "order": m.order}
+        for name, values in (("nominal", m.nominal), ("measured", m.measured),
+                             ("delta", m.errors)):
+            cols |= {f"{name}_{a}": values[:, k] for k, a in enumerate(AXES)}
+        cols["error"] = self.error
+        return Table(f"Verification analysis: every observation, mm, {m.frame} frame "
+                     "(delta = measured - nominal, error = |delta|)", cols, summary,
+                     notes=[f"{k}: {v}" for k, v in self.notes.items()])
 
     def _observation_rows(self) -> list[dict]:
         """Each observation as a row of the document (the arrays converted once)."""

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from .._display import Table, Tabular, result_repr
 from ..errors import DegenerateRegistrationError, InvalidInputError
 
 __all__ = ["DOF", "DegenerateRegistrationError", "Registration", "register"]
@@ -52,8 +53,9 @@ def _stats(norms: NDArray[np.float64]) -> dict[str, float]:
 
 
 @dataclasses.dataclass(frozen=True)
-class Registration:
-    """A fitted nominal-to-measured similarity transform and what it leaves.
+class Registration(Tabular):
+    """A fitted nominal-to-measured similarity transform and what it leaves (in a notebook:
+    its seven degrees of freedom, ``to_frame()`` indexed by them).
 
     Attributes
     ----------
@@ -153,6 +155,29 @@ class Registration:
                          "dz": float(mean[2]), "deviation": float(np.linalg.norm(mean)),
                          "max": float(self.after[idx].max())})
         return rows
+
+    def __repr__(self) -> str:
+        angle, axis = self.angle_axis
+        t = self.translation
+        return result_repr("Registration", [
+            f"rotation {angle:.4f} deg about [{axis[0]:.3f}, {axis[1]:.3f}, {axis[2]:.3f}], "
+            f"translation [{t[0]:.4f}, {t[1]:.4f}, {t[2]:.4f}] mm, scale {self.scale:.6f}",
+            f"rms error {np.sqrt(np.mean(self.before**2)):.4f} -> "
+            f"{np.sqrt(np.mean(self.after**2)):.4f} mm ({self.explained_share:.1%} of the "
+            "mean-square error removed)"])
+
+    def _table(self) -> Table:
+        units = {"rx": "deg", "ry": "deg", "rz": "deg", "tx": "mm", "ty": "mm", "tz": "mm",
+                 "scale": "1"}
+        return Table(
+            "Registration nominal -> measured: fixed-axis X-Y-Z rotation, translation, scale",
+            {"dof": list(DOF), "value": [self.parameters[k] for k in DOF],
+             "std_error": [self.standard_errors.get(k) for k in DOF],
+             "unit": [units[k] for k in DOF], "locked": [k in self.locked for k in DOF]},
+            [("rms error before", f"{np.sqrt(np.mean(self.before**2)):.4f} mm"),
+             ("rms error after", f"{np.sqrt(np.mean(self.after**2)):.4f} mm"),
+             ("share removed", f"{self.explained_share:.1%} of the mean-square error"),
+             ("degrees of freedom", str(self.dof))], index="dof")
 
     def as_dict(self) -> dict:
         """The registration as a JSON-ready dict (degrees, mm)."""

@@ -22,8 +22,10 @@ from numpy.typing import NDArray
 from statsmodels.regression.linear_model import OLS
 from statsmodels.tools.tools import add_constant
 
+from ..._display import Table, Tabular, result_repr
 from ...campaign.records import MeasurementSet
 from ...errors import NotFactorialError
+from ...formatting import p_clause
 from .anova import AnovaRow, anova_row, lack_of_fit
 
 __all__ = ["AnovaRow", "Factorial", "FactorialDesign", "NotFactorialError", "analyze_factorial",
@@ -115,8 +117,9 @@ class CodedCoefficient:
 
 
 @dataclasses.dataclass(frozen=True)
-class Factorial:
-    """The factorial analysis: coded coefficients, ANOVA, fit summary.
+class Factorial(Tabular):
+    """The factorial analysis: coded coefficients, ANOVA, fit summary (in a notebook: the
+    ANOVA table, ``to_frame()`` indexed by its rows' keys).
 
     ``rows`` keys: ``model``, ``linear``, ``A``, ``B``, ``interaction``, ``AB``, ``curvature``
     (with centre points), ``error``, ``lack_of_fit`` and ``pure_error`` (when they have degrees
@@ -133,6 +136,26 @@ class Factorial:
     fitted: NDArray[np.float64]
     cell_means: dict[tuple[int, int], float]
     center_mean: float | None
+
+    def __repr__(self) -> str:
+        fa, fb = self.design.factors
+        tested = [f"{k} {p_clause(r.p)}" for k, r in self.rows.items()
+                  if k in ("A", "B", "AB", "curvature") and r.p is not None]
+        return result_repr("Factorial", [
+            f"2^2 in A = {fa}, B = {fb}, {int(self.design.center.sum())} centre observations; "
+            f"S = {self.s:.4g}, R-sq {self.r_squared:.1%}", "; ".join(tested)])
+
+    def _table(self) -> Table:
+        rows = list(self.rows.values())
+        fa, fb = self.design.factors
+        return Table(
+            "Factorial ANOVA (adjusted sums of squares)",
+            {"source": list(self.rows), "df": [r.df for r in rows], "ss": [r.ss for r in rows],
+             "ms": [r.ms for r in rows], "f": [r.f for r in rows], "p": [r.p for r in rows]},
+            [("factors", f"A = {fa}, B = {fb}"), ("S", f"{self.s:.6g}"),
+             ("R-sq", f"{self.r_squared:.1%}"), ("R-sq(adj)", f"{self.r_squared_adj:.1%}"),
+             ("centre mean", "-" if self.center_mean is None else f"{self.center_mean:.6g}")],
+            index="source")
 
     def as_dict(self) -> dict:
         """The analysis as a JSON-ready dict."""

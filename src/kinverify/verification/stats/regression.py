@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from statsmodels.regression.linear_model import OLS
 from statsmodels.tools.tools import add_constant
 
+from ..._display import Table, Tabular, result_repr
 from ...errors import InvalidInputError
 from .anova import AnovaRow, anova_row, lack_of_fit
 
@@ -62,8 +63,9 @@ class Unusual:
 
 
 @dataclasses.dataclass(frozen=True)
-class Regression:
-    """An ordinary least-squares fit.
+class Regression(Tabular):
+    """An ordinary least-squares fit (in a notebook: its coefficients' table, as Minitab's
+    and statsmodels' summaries; ``to_frame()`` indexed by term).
 
     Attributes
     ----------
@@ -128,6 +130,27 @@ class Regression:
             if name != "const":
                 out = out + t.coef * np.asarray(predictors[name], dtype=np.float64)
         return np.asarray(out, dtype=np.float64)
+
+    def __repr__(self) -> str:
+        return result_repr("Regression", [
+            f"{self.equation('y')}",
+            f"S = {self.s:.4g}, R-sq {self.r_squared:.1%}, R-sq(adj) {self.r_squared_adj:.1%}, "
+            f"R-sq(pred) {self.r_squared_pred:.1%}; {len(self.residuals)} observations"])
+
+    def _table(self) -> Table:
+        terms = list(self.terms.values())
+        return Table(
+            f"Regression: coefficients (confidence intervals at {self.confidence:.0%})",
+            {"term": list(self.terms), "coef": [t.coef for t in terms],
+             "se": [t.se for t in terms], "t": [t.t for t in terms],
+             "p": [t.p for t in terms], "ci_low": [t.ci[0] for t in terms],
+             "ci_high": [t.ci[1] for t in terms], "vif": [t.vif for t in terms]},
+            [("equation", self.equation("y")), ("S", f"{self.s:.6g}"),
+             ("R-sq", f"{self.r_squared:.1%}"), ("R-sq(adj)", f"{self.r_squared_adj:.1%}"),
+             ("R-sq(pred)", f"{self.r_squared_pred:.1%}"),
+             ("F", f"{self.f:.4g} on {len(self.predictors)} and {self.df_resid} degrees of "
+                   f"freedom, p = {self.f_p:.3g}"),
+             ("unusual observations", str(len(self.unusual)))], index="term")
 
     def as_dict(self) -> dict:
         """The fit as a JSON-ready dict (at most :attr:`UNUSUAL_SHOWN` unusual observations,

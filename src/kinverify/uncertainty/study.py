@@ -1,0 +1,297 @@
+"""The uncertainty of a device's point where it is asked for: at a point, or at each point of
+a campaign, the GUM budget and, on request, a JCGM 101 Monte Carlo that validates it.
+
+:func:`uncertainty` is the job of ``kinverify uncertainty`` (the command parses, calls it and
+prints) and of ``kv.uncertainty(...)`` in a notebook: the budget (the device file's
+tolerances and ``[uncertainty]`` table, the inputs' quantisation, the caller's inputs, the
+instrument's with a gauge study or a stated sigma, the measuring frame's with a campaign's
+registration), the commanded inputs of each point, the GUM at each, and the Monte Carlo.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from os import PathLike
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._display import Table, Tabular, result_repr
+from ..errors import InvalidInputError
+from ..formatting import with_uncertainty
+from ..loaders import DeviceLike, campaign_of, gauge_of, mechanism_of
+from ..mechanism import PlanarMechanism
+from .budget import Budget, instrument_budget
+from .gum import COVERAGE, GumResult, gum
+from .montecarlo import MAX_TRIALS, MonteCarloResult, Validation, monte_carlo, validate
+from .table import cli_table, device_budget
+
+if TYPE_CHECKING:
+    from ..campaign.records import GaugeStudy, MeasurementSet
+
+__all__ = ["UncertaintyStudy", "uncertainty"]
+
+Array = NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class UncertaintyStudy(Tabular):
+    """The uncertainty of the device's point at one or more points.
+
+    Attributes
+    ----------
+    mechanism : PlanarMechanism
+    budget : Budget
+        The inputs propagated (the same at every point).
+    frame : str
+        Of the points and of every result.
+    names : tuple of str
+        The points' names (``point`` for a single point; a campaign's point ids).
+    nominal : ndarray, shape (n, 2)
+        The points asked for, mm, in ``frame``.
+    inputs : ndarray, shape (n, k)
+        Their commanded inputs (counts, rad: the library's units).
+    gum : tuple of GumResult
+        The GUM at each point.
+    monte_carlo : tuple of MonteCarloResult, or None
+        The Monte Carlo at each point, when asked for.
+    validation : tuple of Validation, or None
+        The GUM against each Monte Carlo (JCGM 101 section 8).
+
+    In a notebook: a short ``repr``, an HTML table and ``to_frame()``, one row per point
+    (its u and U per coordinate, U in the least certain direction, and the Monte Carlo's).
+    The budget's own table at a point: ``study.gum[k].to_frame()``.
+    """
+
+    mechanism: PlanarMechanism
+    budget: Budget
+    frame: str
+    names: tuple[str, ...]
+    nominal: Array
+    inputs: Array
+    gum: tuple[GumResult, ...]
+    monte_carlo: tuple[MonteCarloResult, ...] | None = None
+    validation: tuple[Validation, ...] | None = None
+
+    @property
+    def axes(self) -> tuple[str, str]:
+        """The point's coordinates (``x, z`` or ``x, y``)."""
+        return self.gum[0].axes
+
+    @property
+    def u(self) -> Array:
+        """Combined standard uncertainty per point and coordinate, (n, 2), mm."""
+        return np.array([r.u for r in self.gum])
+
+    @property
+    def U(self) -> Array:
+        """Expanded uncertainty (95.45 %) per point and coordinate, (n, 2), mm."""
+        return np.array([r.U for r in self.gum])
+
+    @property
+    def U_max(self) -> Array:
+        """Expanded uncertainty in each point's least certain direction, (n,), mm."""
+        return np.array([float(r.U_max) for r in self.gum])
+
+    def __repr__(self) -> str:
+        a, b = self.axes
+        n = len(self.names)
+        lines = [f"{n} point{'s' if n != 1 else ''}, {self.frame} frame; {len(self.budget)} "
+                 f"inputs; coverage {COVERAGE:.2%} (k = 2 for infinite degrees of freedom)"]
+        if n == 1:
+            r = self.gum[0]
+            lines.append(f"({a}, {b}) = ({r.point[0]:.4f}, {r.point[1]:.4f}) mm: "
+                         + ", ".join(f"U({c}) = {_two(float(r.U[i]))}"
+                                     for i, c in enumerate(self.axes))
+                         + f" mm; U in the least certain direction {_two(float(r.U_max))} mm")
+        else:
+            k = int(np.argmax(self.U_max))
+            lines.append(f"U in the least certain direction {_two(float(self.U_max.min()))} to "
+                         f"{_two(float(self.U_max.max()))} mm (largest at {self.names[k]})")
+        if self.validation is not None:
+            judged = [v.valid for v in self.validation]
+            lines.append(f"Monte Carlo: GUM valid at {sum(v is True for v in judged)} of {n}, "
+                         f"not valid at {sum(v is False for v in judged)}, not judged at "
+                         f"{sum(v is None for v in judged)}")
+        return result_repr("UncertaintyStudy", lines)
+
+    def _table(self) -> Table:
+        a, b = self.axes
+        point = np.array([r.point for r in self.gum])
+        u, big_u = self.u, self.U
+        cols: dict[str, Any] = {"point": list(self.names), a: point[:, 0], b: point[:, 1],
+                                f"u_{a}": u[:, 0], f"u_{b}": u[:, 1], f"U_{a}": big_u[:, 0],
+                                f"U_{b}": big_u[:, 1], "U_max": self.U_max}
+        if self.monte_carlo is not None and self.validation is not None:
+            std = np.array([mc.std for mc in self.monte_carlo])
+            ends = np.array([mc.interval for mc in self.monte_carlo])
+            cols |= {f"mc_u_{a}": std[:, 0], f"mc_u_{b}": std[:, 1],
+                     f"mc_low_{a}": ends[:, 0, 0], f"mc_high_{a}": ends[:, 0, 1],
+                     f"mc_low_{b}": ends[:, 1, 0], f"mc_high_{b}": ends[:, 1, 1],
+                     "mc_trials": [mc.trials for mc in self.monte_carlo],
+                     "gum_valid": [v.valid for v in self.validation]}
+        return Table(f"Uncertainty of the device's point, mm, {self.frame} frame (u: standard, "
+                     f"U: expanded, {COVERAGE:.2%})", cols,
+                     [("device", f"{self.mechanism.kind}: {self.mechanism.name}"),
+                      ("inputs", f"{len(self.budget)}: {', '.join(self.budget.names)}"),
+                      ("correlated inputs", "yes" if self.budget.correlated else "no")],
+                     index="point")
+
+
+def _two(u: float) -> str:
+    """An uncertainty to two significant digits, rounded up (GUM 7.2.6)."""
+    return with_uncertainty(0.0, u)[1] or f"{u:.4f}"
+
+
+def _budget(mech: PlanarMechanism, inputs: Sequence[str] | Mapping[str, Mapping[str, Any]],
+            gauge: GaugeStudy | None, instrument_sigma: float | None,
+            m: MeasurementSet | None, frame_fit: bool) -> Budget:
+    """The device's budget, the caller's inputs, the instrument's and the frame's."""
+    if isinstance(inputs, str):
+        raise InvalidInputError("inputs must be a sequence of NAME=U[:DIST] texts or a table, "
+                                f"not one text ({inputs!r}): put it in a list", name="inputs")
+    table = dict(inputs) if isinstance(inputs, Mapping) else cli_table(list(inputs))
+    budget = device_budget(mech, table)
+    if gauge is not None or instrument_sigma is not None:
+        budget = budget.plus(instrument_budget(
+            mech, gauge=gauge, instrument_sigma=instrument_sigma,
+            measurement_frame=m.frame if m is not None else None))
+    if frame_fit:
+        if m is None:
+            raise InvalidInputError("frame_fit needs a campaign (its registration gives the "
+                                    "measuring frame's covariance)", name="frame_fit")
+        from ..verification.registration import register
+        from .budget import frame_covariance_of, measurement_inputs
+
+        reg = register(m.nominal, m.measured)
+        budget = budget.plus(measurement_inputs(
+            mech, frame_covariance=frame_covariance_of(reg),
+            frame_source=f"registration of {Path(m.source).name}: the measuring frame's "
+                         "covariance"))
+    return budget
+
+
+def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
+                campaign: str | PathLike[str] | MeasurementSet | None = None,
+                frame: str | None = None,
+                gauge: str | PathLike[str] | GaugeStudy | None = None,
+                instrument_sigma: float | None = None,
+                inputs: Sequence[str] | Mapping[str, Mapping[str, Any]] = (),
+                frame_fit: bool = False, monte_carlo: bool = False,
+                trials: int | None = None, ndig: int = 2, seed: int = 0,
+                dask: bool = False) -> UncertaintyStudy:
+    """The uncertainty of the device's point: the GUM budget (JCGM 100) at each point and,
+    with ``monte_carlo``, a JCGM 101 Monte Carlo that validates it.
+
+    Parameters
+    ----------
+    device : path or PlanarMechanism, optional
+        A device file or a mechanism (default: the built-in joint cutter). Its budget: the
+        tolerances (or a calibration's standard errors), the commanded inputs' quantisation,
+        its ``[uncertainty]`` table.
+    at : array-like, shape (2,) or (n, 2), optional
+        The point(s), mm, in ``frame`` (the plane's coordinates: x, z for the joint cutter,
+        x, y for the five-bar). Default: the reference posture's point.
+    campaign : path or MeasurementSet, optional
+        Instead of ``at``: each of the campaign's points (its first observation's nominal),
+        in the campaign's frame.
+    frame : str, optional
+        The frame of ``at`` and of the results (default ``device``; with a campaign, its
+        frame).
+    gauge : path or GaugeStudy, optional
+        Adds the instrument's repeatability and scale error (the measurement budget).
+    instrument_sigma : float, optional
+        The instrument's repeatability per coordinate, mm (adds it, or replaces the gauge's).
+    inputs : sequence of str, or mapping
+        Inputs declared or replaced, as ``kinverify uncertainty --input`` takes them
+        (``["R=0.05", "e1=+-1:rectangular"]``, units at the user's edge), or as a device
+        file's ``[uncertainty]`` table (``{"R": {"u": 0.05}}``).
+    frame_fit : bool
+        With a campaign: add the measuring frame's covariance from the registration of its
+        measured points on its nominal ones (six correlated inputs).
+    monte_carlo : bool
+        Also propagate by Monte Carlo at each point and validate the GUM against it.
+    trials : int, optional
+        A fixed number of trials (default: the adaptive procedure); beyond
+        :data:`~kinverify.uncertainty.montecarlo.MAX_TRIALS` they are streamed in blocks
+        (:func:`~kinverify.uncertainty.streamed.monte_carlo_streamed`).
+    ndig : int
+        Significant digits the adaptive procedure aims at (1 to 4).
+    seed : int
+        Of the Monte Carlo's draws (its ``SeedSequence``; the same seed, the same trials).
+    dask : bool
+        Stream the blocks on Dask's configured scheduler (trials beyond ``MAX_TRIALS``).
+
+    Returns
+    -------
+    UncertaintyStudy
+
+    Raises
+    ------
+    InvalidInputError
+        ``at`` and ``campaign`` both given, a frame the device does not know (or not the
+        campaign's), ``frame_fit`` without a campaign, a bad input, trials or seed.
+    UnreachableError
+        A point out of the device's reach.
+    DatasetError, DeviceFileError
+        A file that cannot be read.
+    """
+    mech = mechanism_of(device)
+    if at is not None and campaign is not None:
+        raise InvalidInputError("give at or campaign, not both", name="at")
+    m = campaign_of(campaign, mech) if campaign is not None else None
+    if m is not None:
+        if m.frame not in mech.frames:
+            raise InvalidInputError(f"the campaign's frame {m.frame!r} is not one of the "
+                                    f"device's ({', '.join(mech.frames)}): is the device the "
+                                    "campaign's?", name="campaign")
+        if frame is not None and frame != m.frame:
+            raise InvalidInputError(f"the campaign's points are in its {m.frame!r} frame, not "
+                                    f"{frame!r}", name="frame")
+        frame = m.frame
+    frame = "device" if frame is None else frame
+    mech.frame_origin(frame)  # refuses a frame the device does not know
+    budget = _budget(mech, inputs, gauge_of(gauge), instrument_sigma, m, frame_fit)
+    if m is not None:
+        names = tuple(m.points)
+        first = [int(m.indices(p)[0]) for p in names]
+        targets = mech.project(m.nominal[first])
+    elif at is not None:
+        targets = np.atleast_2d(np.asarray(at, dtype=np.float64))
+        if targets.ndim != 2 or targets.shape[-1] != 2:
+            raise InvalidInputError(f"at must be a point (a, b) or points (n, 2), mm, got shape "
+                                    f"{np.shape(at)}", name="at")
+        names = ("point",) if len(targets) == 1 else tuple(f"point {k + 1}"
+                                                           for k in range(len(targets)))
+    else:
+        names = ("point",)
+        targets = mech.from_device(mech.forward(mech.home_inputs)[0], frame)[None, :]
+    q = mech.checked_inverse(targets, frame)
+    results = tuple(gum(mech, budget, q[k], frame=frame) for k in range(len(q)))
+    mcs = checks = None
+    if monte_carlo:
+        mcs = tuple(_monte_carlo(mech, budget, q[k], frame, trials, ndig, seed, dask)
+                    for k in range(len(q)))
+        checks = tuple(validate(r, mc) for r, mc in zip(results, mcs, strict=True))
+    elif trials is not None or dask:
+        raise InvalidInputError("trials and dask are the Monte Carlo's: give monte_carlo=True",
+                                name="trials" if trials is not None else "dask")
+    return UncertaintyStudy(mech, budget, frame, names, np.asarray(targets, dtype=np.float64),
+                            np.asarray(q, dtype=np.float64), results, mcs, checks)
+
+
+def _monte_carlo(mech: PlanarMechanism, budget: Budget, q: Array, frame: str,
+                 trials: int | None, ndig: int, seed: int, dask: bool) -> MonteCarloResult:
+    if trials is not None and not isinstance(trials, bool) and isinstance(trials, int) \
+            and trials > MAX_TRIALS:
+        from .streamed import monte_carlo_streamed
+
+        return monte_carlo_streamed(mech, budget, q, frame=frame, seed=seed, trials=trials,
+                                    ndig=ndig, dask=dask)
+    if dask:
+        raise InvalidInputError(f"dask streams the trials beyond {MAX_TRIALS:,} only: give "
+                                "more trials, or no dask", name="dask")
+    return monte_carlo(mech, budget, q, frame=frame, seed=seed, trials=trials, ndig=ndig)
