@@ -29,6 +29,8 @@ class Browser:
         def wire() -> None:  # runs in the child: its fd 3 reads commands, fd 4 writes replies
             os.dup2(to_chrome_r, 3)
             os.dup2(from_chrome_w, 4)
+            for fd in (3, 4):   # a dup2 onto itself (a fresh process's first pipe) kept CLOEXEC
+                os.set_inheritable(fd, True)
 
         self.proc = subprocess.Popen([exe, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
                                      preexec_fn=wire, close_fds=False,

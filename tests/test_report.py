@@ -15,6 +15,7 @@ from markupsafe import escape
 from clitools import run
 from kinverify.campaign.records import MeasurementSet
 from kinverify.cli import main
+from pdfpages import page_problems
 
 EXPECTED_FIGURES = {"workspace", "error_order", "normal_probability", "residual_plots",
                     "error_vectors", "point_spread", "effects", "effects_pareto",
@@ -129,6 +130,11 @@ def test_verify_pdf(tmp_path, capsys):
             assert (float(page.mediabox.width), float(page.mediabox.height)) == pytest.approx(
                 (w, h), abs=1.0)
             assert f"Page {k} of {len(pages)}" in page.extract_text()
+        # no page holding a lone sentence, no caption apart from its figure, the summary
+        # cards on one page (tests/pdfpages.py says how each is read)
+        labels = re.findall(r'<div class="l">(.*?)</div>', (out / "report.html").read_text())
+        cards = tuple(" ".join(re.sub(r"<[^>]+>", "", c).split()[:4]) for c in labels)
+        assert len(cards) >= 5 and page_problems(out / "report.pdf", cards) == [], paper
     # the same numbers whatever the paper: only the page differs
     assert ((tmp_path / "A4" / "results.json").read_bytes()
             == (tmp_path / "letter" / "results.json").read_bytes())
@@ -169,7 +175,7 @@ def test_report_in_a_browser(report, tmp_path):
         browser.send("Page.navigate", {"url": (report / "report.html").resolve().as_uri()})
         browser.wait_for("Page.loadEventFired")
         figures = browser.evaluate("""JSON.stringify(Array.from(document.querySelectorAll(
-            'figure img')).map(i => ({id: i.parentElement.id, complete: i.complete,
+            'figure img')).map(i => ({id: i.closest('figure').id, complete: i.complete,
             w: i.naturalWidth, h: i.naturalHeight, shown: i.getBoundingClientRect().width})))""")
         title = browser.evaluate("document.title")
         browser.screenshot(report / "report-screenshot.png")

@@ -99,7 +99,9 @@ def test_a_stored_campaigns_whole_record_is_in_the_report(stored, monkeypatch):
     # the stated standard uncertainty is the verdict's: no gauge, no --instrument-sigma
     assert doc["uncertainty"]["instrument_sigma"] == 0.02 and doc["verdict"]["with_uncertainty"]
     assert "store's instrument record" in doc["uncertainty"]["instrument_from"]
-    page = _html.unescape(re.sub(r"<[^>]+>", " ", (stored["out"] / "report.html").read_text()))
+    page = (stored["out"] / "report.html").read_text()
+    page = re.sub(r'<span class="nb">([^<]*)</span>', r"\1", page)   # a number kept whole
+    page = _html.unescape(re.sub(r"<[^>]+>", " ", page))
     (old,) = rec["superseded"]
     superseded = "(" + ", ".join(f"{v:.4f}" for v in old["measured"]) + ") mm measured at"
     for text in ("ann (5 observations)", "bo (5 observations)", "Leica AT960", "LT-4711",

@@ -320,3 +320,58 @@ def test_the_effects_figures_draw_the_factorial_t_values():
     squares = [ln for ln in nfig.axes[0].lines if ln.get_marker() == "s"]
     assert sorted(float(ln.get_xdata()[0]) for ln in squares) == pytest.approx(
         sorted(f.coefficients[k].t for k in ("A", "B")))
+
+
+def test_the_normal_plot_band_by_hand():
+    """The band about the fitted normal's percentile mean + z s: +/- z(0.975) s sqrt(1/n +
+    z^2 / (2 (n - 1))), by hand for ten values; a confidence outside (0, 1) is refused."""
+    x = np.array([1.0, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 6.0, 8.0])
+    nm = anderson_darling(x)
+    mean, s = x.mean(), x.std(ddof=1)
+    lo, hi = nm.percentile_band([0.0, 1.5])
+    half = 1.959963985 * s * np.sqrt([1 / 10, 1 / 10 + 2.25 / 18])
+    assert lo == pytest.approx(mean + s * np.array([0.0, 1.5]) - half, rel=1e-9)
+    assert hi == pytest.approx(mean + s * np.array([0.0, 1.5]) + half, rel=1e-9)
+    narrow = nm.percentile_band([1.5], 0.5)
+    assert narrow[1][0] - narrow[0][0] == pytest.approx(2 * 0.6744897502 * half[1] / 1.959963985)
+    with pytest.raises(InvalidInputError, match="confidence must lie in"):
+        nm.percentile_band([0.0], 1.0)
+
+
+@pytest.mark.parametrize(("n", "low", "high"), [(25, 0.915, 0.95), (400, 0.94, 0.96)])
+def test_the_normal_plot_band_covers_about_what_it_says(n, low, high):
+    """Simulated normal samples: at each percentile (the median, 95 %, 99 %, 1 %) the 95 %
+    band holds the population's percentile in about 95 % of samples (the normal approximation
+    for s: 93 % at n = 25, 95 % for large n)."""
+    import dataclasses
+
+    rng = np.random.default_rng(n)
+    nm = anderson_darling(rng.normal(0.0, 1.0, n))
+    z = np.array([0.0, 1.645, 2.326, -2.326])
+    hits = np.zeros(z.size)
+    for _ in range(4000):
+        x = rng.normal(5.0, 2.0, n)
+        lo, hi = dataclasses.replace(nm, mean=x.mean(), sd=x.std(ddof=1)).percentile_band(z)
+        hits += (lo <= 5.0 + 2.0 * z) & (5.0 + 2.0 * z <= hi)
+    assert np.all((low < hits / 4000) & (hits / 4000 < high)), hits / 4000
+
+
+def test_the_report_draws_the_normal_probability_plot_once(paper):
+    """The probability plot draws the band about its fitted line; the residual plots no longer
+    hold a second normal probability plot."""
+    from kinverify.report.figures import normal_probability_figure, residual_plots_figure
+
+    m, e = paper
+    r = regress(e, {"x": m.nominal[:, 0], "z": m.nominal[:, 2]})
+    nm = anderson_darling(r.residuals)
+    ax = normal_probability_figure(nm).axes[0]
+    band = [ln for ln in ax.lines if ln.get_label().startswith("95 % confidence band")]
+    assert len(band) == 1
+    lo = band[0].get_xdata()
+    z = band[0].get_ydata()
+    assert lo == pytest.approx(nm.percentile_band(z)[0])
+    hi = next(ln for ln in ax.lines if ln.get_label().startswith("_") and
+              len(ln.get_xdata()) == len(z))
+    assert hi.get_xdata() == pytest.approx(nm.percentile_band(z)[1])
+    titles = [a.get_title() for a in residual_plots_figure(r, m.order).axes]
+    assert titles == ["Versus fits", "Histogram", "Versus order"]

@@ -116,11 +116,16 @@ def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
     }
     if a.normality is not None:
         out["normal_probability"] = ("Normal probability plot of the regression residuals with "
-                                     "the Anderson-Darling test (the paper's Fig. 13).",
+                                     "the Anderson-Darling test (the paper's Fig. 13), the "
+                                     "fitted normal and its 95 % confidence band, pointwise, as "
+                                     "Minitab's probability plot draws it: each percentile "
+                                     "mean + z s within ± 1.96 s √(1/n + z²/(2(n - 1))).",
                                      fg.normal_probability_figure(a.normality))
     if a.regression is not None:
-        out["residual_plots"] = ("The regression's residuals four ways (Minitab's four-in-one): "
-                                 "normal probability, versus fits, histogram, versus order.",
+        out["residual_plots"] = ("The regression's residuals versus fits, as a histogram and "
+                                 "versus order (Minitab's four-in-one; its normal probability "
+                                 + ("plot is the next figure)." if a.normality is not None else
+                                    "plot is not drawn: too few residuals)."),
                                  fg.residual_plots_figure(a.regression, m.order))
     out["error_vectors"] = ("Error vector of every observation, nominal to measured, in the "
                             "mechanism's plane (scaled as shown), with the mean out-of-plane "

@@ -3,28 +3,49 @@
 One self-contained page: figures inlined as PNG data URIs, no script, nothing fetched. Numbers
 are formatted by :mod:`kinverify.formatting`, as on the terminal: a table's column with the
 same decimals throughout, a result with its U rounded by it (GUM 7.2.6), every text typeset
-(→, ±, α, A², "99 %").
+(→, ±, α, A², "99 %"), and no number broken across two lines: one a browser could break inside
+(an exponent after its hyphen, a date, a time) is kept whole in a
+``<span class="nb">`` (``white-space: nowrap``).
 """
 
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 from jinja2 import Environment, PackageLoader, StrictUndefined
-from markupsafe import Markup
+from markupsafe import Markup, escape
 
 from .. import formatting
 from ..verification.analysis import OBSERVATIONS_LISTED
 
-__all__ = ["OBSERVATIONS_IN_PAGE", "PAPER_SIZES", "render_html"]
+__all__ = ["OBSERVATIONS_IN_PAGE", "PAPER_SIZES", "UNBREAKABLE_NUMBER", "render_html",
+           "unbreakable_numbers"]
+
+
+#: A number with a place a browser may break a line at: an exponent (``7.22e-07``, after its
+#: hyphen), a date, a time or both (``2026-12-20T10:15:00+00:00``). Not a name's digits
+#: (``SHA-256``, ``e1``, ``D-K-15070``), nor a character reference (``&#39;``).
+UNBREAKABLE_NUMBER = re.compile(
+    "(?<![\\w.&#-])(?:"
+    "\\d{4}-\\d{2}-\\d{2}(?:[T ]\\d{2}:\\d{2}(?::\\d{2}(?:\\.\\d+)?)?(?:Z|[-+]\\d{2}:\\d{2})?)?"
+    "|[-+\N{MINUS SIGN}]?\\d+(?:\\.\\d+)?[eE][-+\N{MINUS SIGN}]?\\d+"
+    "|\\d{1,2}:\\d{2}(?::\\d{2}(?:\\.\\d+)?)?)(?!\\w|\\.\\d)")
+
+
+def unbreakable_numbers(text: str) -> Markup:
+    """``text`` escaped, each :data:`UNBREAKABLE_NUMBER` in it inside ``<span class="nb">``."""
+    return Markup(UNBREAKABLE_NUMBER.sub(lambda m: f'<span class="nb">{m.group(0)}</span>',
+                                         str(escape(text))))
 
 
 def _finalize(value: Any) -> Any:
-    """Every text the page shows, typeset (:func:`kinverify.formatting.typeset`)."""
+    """Every text the page shows, typeset (:func:`kinverify.formatting.typeset`), its numbers
+    kept whole (:func:`unbreakable_numbers`)."""
     if isinstance(value, Markup):       # a macro's output: typeset where it was rendered
         return value
-    return formatting.typeset(value) if isinstance(value, str) else value
+    return unbreakable_numbers(formatting.typeset(value)) if isinstance(value, str) else value
 
 
 def _fixed(v: Any, digits: int = 3) -> str:
@@ -66,6 +87,9 @@ def render_html(doc: dict[str, Any], images: dict[str, dict[str, str]], *,
     if paper not in PAPER_SIZES:
         raise ValueError(f"paper must be one of {', '.join(PAPER_SIZES)}, got {paper!r}")
     template = _environment().get_template("report.html.j2")
-    return template.render(doc=doc, a=doc["analysis"], images=images, paper=paper,
+    # a data: URI is an attribute, never text: not typeset, no number kept whole in it
+    shown = {name: {**image, "src": Markup(escape(image["src"]))}
+             for name, image in images.items()}
+    return template.render(doc=doc, a=doc["analysis"], images=shown, paper=paper,
                            observations_in_page=OBSERVATIONS_IN_PAGE,
                            observations_listed_limit=OBSERVATIONS_LISTED)

@@ -1,5 +1,6 @@
-"""Minitab's statistical graphs: the four-in-one residual plots of the regression, and the
-Pareto chart and normal plot of the factorial's standardized effects.
+"""Minitab's statistical graphs: the residual plots of the regression (its four-in-one but the
+normal probability plot, drawn once, on its own), and the Pareto chart and normal plot of the
+factorial's standardized effects.
 
 Scatter plots of large campaigns are rasterised inside their vector frame (SVG stays small;
 the PNG is unchanged).
@@ -11,7 +12,6 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy import stats
 
-from ..._sampling import evenly_spaced
 from ...verification.stats.factorial import Factorial
 from ...verification.stats.regression import Regression
 
@@ -23,23 +23,16 @@ _EFFECTS = ("A", "B", "AB")
 
 
 def residual_plots_figure(r: Regression, order: np.ndarray) -> Figure:
-    """The four-in-one residual plots: normal probability, versus fits, histogram, versus
-    observation order (``order``: each residual's run order, (n,))."""
+    """Minitab's four-in-one residual plots but the normal probability plot, which the report
+    draws once, on its own with its confidence band (:func:`.verification.
+    normal_probability_figure`): versus fits, histogram, versus observation order (``order``:
+    each residual's run order, (n,))."""
     res = r.residuals
     raster = res.size > RASTER_ABOVE
     fig = Figure(figsize=(9, 6.5), layout="constrained")
-    (ax_n, ax_f), (ax_h, ax_o) = fig.subplots(2, 2)
+    axes = fig.subplot_mosaic([["fits", "histogram"], ["order", "order"]])
+    ax_f, ax_h, ax_o = axes["fits"], axes["histogram"], axes["order"]
     n = res.size
-    drawn = evenly_spaced(n, RASTER_ABOVE)      # the ranks drawn: all, or evenly spaced ones
-    ranks = (drawn + 0.7) / (n + 0.4)
-    q = stats.norm.ppf(ranks)
-    ax_n.plot(np.sort(res)[drawn], q, ".", ms=3 if raster else 6)
-    sd = float(res.std(ddof=1)) if n > 1 else 0.0
-    zz = np.array([q.min(), q.max()])
-    ax_n.plot(res.mean() + sd * zz, zz, color="tab:red", lw=1)
-    ticks = np.array([1, 10, 50, 90, 99])
-    ax_n.set_yticks(stats.norm.ppf(ticks / 100.0), [f"{t:g}" for t in ticks])
-    ax_n.set(title="Normal probability plot", xlabel="residual (mm)", ylabel="percent")
     ax_f.plot(r.fitted, res, ".", ms=3 if raster else 6, rasterized=raster)
     ax_f.axhline(0.0, color="k", lw=0.8)
     ax_f.set(title="Versus fits", xlabel="fitted error (mm)", ylabel="residual (mm)")
@@ -52,7 +45,7 @@ def residual_plots_figure(r: Regression, order: np.ndarray) -> Figure:
         ax_o.plot(np.asarray(order)[by_order], res[by_order], "o-", ms=4, lw=0.8)
     ax_o.axhline(0.0, color="k", lw=0.8)
     ax_o.set(title="Versus order", xlabel="observation order", ylabel="residual (mm)")
-    for ax in (ax_n, ax_f, ax_h, ax_o):
+    for ax in (ax_f, ax_h, ax_o):
         ax.grid(alpha=0.3)
     fig.suptitle(f"Residual plots for the error (S = {r.s:.4f} mm)")
     return fig

@@ -109,8 +109,24 @@ def _judged_order_figure(a: Analysis, tolerance: float, U: NDArray[np.float64] |
     return fig
 
 
+#: The confidence of the normal probability plot's band (Minitab's default).
+BAND_CONFIDENCE = 0.95
+
+
+def _percentile_band(ax: Axes, nm: Normality, z_lo: float, z_hi: float) -> None:
+    """The fitted normal's pointwise confidence band (:meth:`Normality.percentile_band`), as
+    Minitab's probability plot draws it: two curves about the line."""
+    z = np.linspace(z_lo, z_hi, 121)
+    lo, hi = nm.percentile_band(z, BAND_CONFIDENCE)
+    label = f"{BAND_CONFIDENCE:.0%} confidence band (pointwise)".replace("%", " %")
+    ax.plot(lo, z, "-", color="tab:red", lw=0.8, alpha=0.7, label=label)
+    ax.plot(hi, z, "-", color="tab:red", lw=0.8, alpha=0.7)
+
+
 def normal_probability_figure(nm: Normality) -> Figure:
-    """Normal probability plot of residuals, with the Anderson-Darling result (paper Fig. 13)."""
+    """Normal probability plot of residuals, with the fitted normal, its pointwise 95 %
+    confidence band and the Anderson-Darling result (paper Fig. 13, Minitab's probability
+    plot)."""
     fig = Figure(figsize=(6, 4.5), layout="constrained")
     ax = fig.subplots()
     k = nm.plotted()
@@ -119,6 +135,7 @@ def normal_probability_figure(nm: Normality) -> Figure:
             label="residuals" if k.size == nm.n else f"residuals ({k.size} of {nm.n} ranks)")
     z = np.array([nm.theoretical.min() - 0.3, nm.theoretical.max() + 0.3])
     ax.plot(nm.mean + nm.sd * z, z, "-", color="tab:red", label="fitted normal")
+    _percentile_band(ax, nm, float(z[0]), float(z[1]))
     ticks = np.array([1, 5, 10, 20, 30, 50, 70, 80, 90, 95, 99])
     from scipy import stats
 
