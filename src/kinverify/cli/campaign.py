@@ -477,18 +477,23 @@ def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
 @click.option("--out-dir", "out", type=click.Path(file_okay=False),
               default="kinverify-history", show_default=True,
               callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
-              help="Folder for the control chart (history_ewma.png).")
+              help="Folder for the page and its charts (history.html, history_imr.png, "
+                   "history_ewma.png).")
+@click.option("--tolerance", type=FloatRange(0, 1e4, min_open=True), default=None,
+              metavar="MM", help="The tolerance on the position error to draw (default: the "
+                                 "newest device file's [acceptance]).")
 @click.option("--lambda", "lam", type=FloatRange(0, 1, min_open=True), default=0.2,
               show_default=True, help="The EWMA's weight of the newest campaign.")
 @click.option("--limit", "width", type=FloatRange(0, 10, min_open=True), default=3.0,
               show_default=True, metavar="L", help="The control limits' width, in sigmas.")
 @click.option("--baseline", type=click.IntRange(min=2), default=3, show_default=True,
-              help="Campaigns that set the centre line and sigma (the first ones).")
+              help="Campaigns that set the EWMA's centre line and sigma (the first ones).")
 @json_option
-def history(db: str, device_name: str, out: Path, lam: float, width: float, baseline: int,
-            as_json: bool) -> None:
-    """A device's campaigns over time: mean and largest error, AP/RP, calibrated parameters,
-    and an EWMA control chart that says when it drifted.
+def history(db: str, device_name: str, out: Path, tolerance: float | None, lam: float,
+            width: float, baseline: int, as_json: bool) -> None:
+    """A device's campaigns over time: mean and largest error, AP/RP, calibrated parameters;
+    an I-MR chart with the run rules and an EWMA chart that says when it drifted, on a page
+    (history.html).
 
     Example: kinverify history --db line3.db --device-name "line 3 cutter"
     """
@@ -496,33 +501,40 @@ def history(db: str, device_name: str, out: Path, lam: float, width: float, base
 
     from ..campaign import store
     from ..campaign.store.history import device_history
-    from ..report.figures import save_figure
-    from ..report.figures.history import ewma_figure
+    from ..report.history_page import write_history
 
     with store.connect(db) as engine:
-        h = device_history(engine, device_name, lam=lam, width=width, baseline=baseline)
-    out.mkdir(parents=True, exist_ok=True)
-    chart = save_figure(ewma_figure(h), out / "history_ewma.png")
+        h = device_history(engine, device_name, lam=lam, width=width, baseline=baseline,
+                           tolerance=tolerance, tolerance_from="--tolerance")
+    files = write_history(h, out, store=db)
+    written = [files.page, *files.figures.values()]
     if as_json:
-        emit_json(h.as_dict() | {"figure": str(chart)})
+        emit_json(h.as_dict() | {"page": str(files.page),
+                                 "figures": {k: str(v) for k, v in files.figures.items()}})
         return
     t = Table(title=f"{device_name}: campaigns", title_justify="left")
-    for col in ("campaign", "started", "version", "measured", "mean mm", "max mm", "AP mm",
-                "RP mm", "EWMA mm", "limits mm", "calibrated"):
-        t.add_column(col, justify="left" if col in ("started", "version", "calibrated")
+    for col in ("id", "date", "version", "obs.", "mean mm", "max mm", "AP mm", "RP mm",
+                "EWMA mm", "limits mm", "rules", "calibrated"):
+        t.add_column(col, justify="left" if col in ("date", "version", "rules", "calibrated")
                      else "right")
     z = dict(zip([c.campaign for c in h.charted], zip(h.ewma, h.lower, h.upper, strict=True),
                  strict=False))
+    rules = {c.campaign: ", ".join(sorted({part.split(":")[0].removeprefix("rule ")
+                                           if part.startswith("rule") else "MR"
+                                           for part in text.split("; ")}))
+             for c, text in h.flagged}
 
     def f(v: float | None) -> str:
         return "-" if v is None else f"{v:.3f}"
 
     for c in h.campaigns:
         e = z.get(c.campaign)
-        t.add_row(str(c.campaign), c.started[:10], c.device_sha256[:8],
+        t.add_row(str(c.campaign), c.date, c.device_sha256[:8],
                   f"{c.observations}/{c.planned}", f(c.mean_error), f(c.max_error), f(c.ap),
                   f(c.rp), f(e[0]) if e else "-", f"{e[1]:.3f}-{e[2]:.3f}" if e else "-",
+                  rules.get(c.campaign, ""),
                   ", ".join(f"{k} {v:.6g}" for k, v in c.calibrated.items()))
     console.print(t)
     console.print(f"  {h.conclusion}", highlight=False, markup=False)
-    console.print(f"  wrote {chart}", markup=False, highlight=False)
+    console.print(f"  {h.imr_conclusion}", highlight=False, markup=False)
+    console.print(f"  wrote {', '.join(map(str, written))}", markup=False, highlight=False)

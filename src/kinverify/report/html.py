@@ -20,8 +20,8 @@ from markupsafe import Markup, escape
 from .. import formatting
 from ..verification.analysis import OBSERVATIONS_LISTED
 
-__all__ = ["OBSERVATIONS_IN_PAGE", "PAPER_SIZES", "UNBREAKABLE_NUMBER", "render_html",
-           "unbreakable_numbers"]
+__all__ = ["OBSERVATIONS_IN_PAGE", "PAPER_SIZES", "UNBREAKABLE_NUMBER", "environment",
+           "render_html", "unbreakable_numbers"]
 
 
 #: A number with a place a browser may break a line at: an exponent (``7.22e-07``, after its
@@ -54,7 +54,10 @@ def _fixed(v: Any, digits: int = 3) -> str:
     return formatting.number(v, digits)
 
 
-def _environment() -> Environment:
+def environment() -> Environment:
+    """The pages' Jinja2 environment: kinverify's templates, every text typeset and its
+    numbers kept whole (:func:`_finalize`), the number filters (``f``, ``g``, ``p``, ``pm``,
+    ``pct``, ...)."""
     env = Environment(loader=PackageLoader("kinverify.report", "templates"), autoescape=True,
                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
                       finalize=_finalize)
@@ -86,7 +89,7 @@ def render_html(doc: dict[str, Any], images: dict[str, dict[str, str]], *,
     both)."""
     if paper not in PAPER_SIZES:
         raise ValueError(f"paper must be one of {', '.join(PAPER_SIZES)}, got {paper!r}")
-    template = _environment().get_template("report.html.j2")
+    template = environment().get_template("report.html.j2")
     # a data: URI is an attribute, never text: not typeset, no number kept whole in it
     shown = {name: {**image, "src": Markup(escape(image["src"]))}
              for name, image in images.items()}
