@@ -206,3 +206,31 @@ def test_the_page_at_420_px(report, tmp_path):
         return [(f["id"], f["shown"], f["fixed"]) for f in sizes]
 
     assert page_sizes(after) == page_sizes(before)      # closed again: the page as it was
+
+
+@needs_chromium
+def test_nothing_printed_is_wider_than_the_page(tmp_path):
+    """Printed on A4 (186 mm between the margins, 703 px), no table is wider than the page:
+    Chromium would otherwise shrink every page to fit the widest one (the observations table
+    with a verdict, 954 px wide, printed the whole report at 72 %)."""
+    from cdp import Browser
+
+    out = tmp_path / "report"
+    assert main(["verify", "--tolerance", "2.5", "--out-dir", str(out)]) == 0
+    browser = Browser(CHROMIUM, tmp_path / "profile")
+    try:
+        browser.open_page()
+        browser.send("Page.enable")
+        browser.send("Emulation.setDeviceMetricsOverride",
+                     {"width": 703, "height": 1000, "deviceScaleFactor": 1, "mobile": False})
+        browser.send("Emulation.setEmulatedMedia", {"media": "print"})
+        browser.send("Page.navigate", {"url": (out / "report.html").resolve().as_uri()})
+        browser.wait_for("Page.loadEventFired")
+        sizes = json.loads(browser.evaluate("""JSON.stringify({
+            main: document.querySelector('main').getBoundingClientRect().width,
+            tables: Array.from(document.querySelectorAll('table')).map(
+                t => Math.ceil(t.getBoundingClientRect().width))})"""))
+    finally:
+        browser.close()
+    assert sizes["main"] > 650 and len(sizes["tables"]) > 10
+    assert max(sizes["tables"]) <= sizes["main"], sizes

@@ -182,7 +182,7 @@ def test_the_numbers_that_matter_carry_their_u_and_the_decision(capsys, tmp_path
     page = (tmp_path / "r" / "report.html").read_text()
     table = page[page.index("Nominal and measured points, their difference"):]
     table = table[:table.index("</table>")]
-    for h in ("<th>U</th>", "<th>tolerance</th>", "<th>% of tolerance</th>",
+    for h in ("<th>U</th>", "<th class=\"tol\">tolerance</th>", "<th>% of tolerance</th>",
               "<th>decision</th>"):
         assert h in table, h
     rows = re.findall(r"<tr><td>.*?</tr>", table)
