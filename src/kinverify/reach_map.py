@@ -22,6 +22,7 @@ from ._linalg import condition_number
 from .csvfile import MAX_COORDINATE
 from .errors import InvalidInputError
 from .mechanism import PlanarMechanism
+from .progress import Progress, part
 from .streaming import MAX_WORKERS, fold_blocks, whole_number
 
 __all__ = ["MAX_SAMPLES", "ReachMap", "reach_map"]
@@ -74,7 +75,8 @@ class ReachMap:
 
 def reach_map(mech: PlanarMechanism, *, samples: int, bins: int = 200, seed: int = 0,
               box: tuple[tuple[float, float], tuple[float, float]] | None = None,
-              block: int = 1_000_000, workers: int = 2, dask: bool = False) -> ReachMap:
+              block: int = 1_000_000, workers: int = 2, dask: bool = False,
+              progress: Progress | None = None) -> ReachMap:
     """Sample the plane and map where the mechanism reaches, streamed in blocks.
 
     Parameters
@@ -90,6 +92,9 @@ def reach_map(mech: PlanarMechanism, *, samples: int, bins: int = 200, seed: int
         Samples per block (the memory of a block: about 100 bytes per sample).
     workers, dask
         As :func:`kinverify.streaming.fold_blocks`.
+    progress : callable, optional
+        Told ``(samples mapped, samples)`` as each block is folded in
+        (:mod:`kinverify.progress`).
 
     Raises
     ------
@@ -137,7 +142,8 @@ def reach_map(mech: PlanarMechanism, *, samples: int, bins: int = 200, seed: int
                                np.bincount(cell[ok], minlength=cells).astype(np.float64),
                                low, high])
 
-    folded = fold_blocks(fold, n_blocks, 4 * cells, 2 * cells, workers=workers, dask=dask)
+    folded = fold_blocks(fold, n_blocks, 4 * cells, 2 * cells, workers=workers, dask=dask,
+                         progress=part(progress, 0, block, samples, cap=samples))
     shape = (bins, bins)
     reached = folded[cells:2 * cells]
     low, high = -folded[2 * cells:3 * cells], folded[3 * cells:]

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import InvalidInputError
+from .progress import Progress, part
 
 __all__ = ["MAX_BLOCKS", "MAX_WORKERS", "QUANTILE_BINS", "Moments", "bin_of",
            "exact_quantiles", "fold_blocks", "histogram_partial", "run_blocks", "whole_number"]
@@ -106,7 +107,7 @@ def _checked(n_blocks: int, width: int, workers: int, dask: bool) -> tuple[int, 
 
 
 def run_blocks(block: Block, n_blocks: int, width: int, *, workers: int = 1,
-               dask: bool = False) -> Array:
+               dask: bool = False, progress: Progress | None = None) -> Array:
     """Every block's partial, in block order, shape (n_blocks, width).
 
     Parameters
@@ -121,6 +122,9 @@ def run_blocks(block: Block, n_blocks: int, width: int, *, workers: int = 1,
     dask : bool
         Offer the blocks to Dask: one chunk of a ``dask.array`` per block (``map_blocks``),
         computed by Dask's configured scheduler.
+    progress : callable, optional
+        Told ``(blocks done, n_blocks)`` as each block's partial comes in, in block order
+        (:mod:`kinverify.progress`; on Dask once, when all are in).
 
     Raises
     ------
@@ -129,20 +133,25 @@ def run_blocks(block: Block, n_blocks: int, width: int, *, workers: int = 1,
     """
     n_blocks, width, workers, dask = _checked(n_blocks, width, workers, dask)
     if dask:
-        return np.asarray(_dask_parts(block, n_blocks, width).compute())
+        parts = np.asarray(_dask_parts(block, n_blocks, width).compute())
+        if progress is not None:
+            progress(n_blocks, n_blocks)
+        return parts
     out = np.empty((n_blocks, width))
-    for b, part in enumerate(_in_order(block, n_blocks, width, workers)):
-        out[b] = part
+    for b, partial in enumerate(_in_order(block, n_blocks, width, workers)):
+        out[b] = partial
+        if progress is not None:
+            progress(b + 1, n_blocks)
     return out
 
 
 def fold_blocks(block: Block, n_blocks: int, width: int, sums: int, *, workers: int = 1,
-                dask: bool = False) -> Array:
+                dask: bool = False, progress: Progress | None = None) -> Array:
     """The blocks' partials folded into one (width,): the first ``sums`` entries summed (exact,
     in any order, while they are whole numbers below 2^53: counts), the rest the largest of
     each (a minimum is folded as the largest of its negatives). Nothing order-dependent is
     folded, so a Dask reduction gives the in-process bits; in process only a few partials
-    are held at a time.
+    are held at a time. ``progress``: as for :func:`run_blocks`.
 
     Raises
     ------
@@ -156,11 +165,15 @@ def fold_blocks(block: Block, n_blocks: int, width: int, sums: int, *, workers: 
         da = _dask_array()
         parts = _dask_parts(block, n_blocks, width)
         total, top = da.compute(parts[:, :sums].sum(axis=0), parts[:, sums:].max(axis=0))
+        if progress is not None:
+            progress(n_blocks, n_blocks)
         return np.concatenate([total, top])
     out = np.concatenate([np.zeros(sums), np.full(width - sums, -np.inf)])
-    for part in _in_order(block, n_blocks, width, workers):
-        out[:sums] += part[:sums]
-        np.maximum(out[sums:], part[sums:], out=out[sums:])
+    for b, partial in enumerate(_in_order(block, n_blocks, width, workers)):
+        out[:sums] += partial[:sums]
+        np.maximum(out[sums:], partial[sums:], out=out[sums:])
+        if progress is not None:
+            progress(b + 1, n_blocks)
     return out
 
 
@@ -253,7 +266,8 @@ def _ranks(n: int, p: float) -> tuple[int, int, float]:
 
 def exact_quantiles(sample: Callable[[int], Array], n_blocks: int,
                     probabilities: Sequence[float], *, workers: int = 1, dask: bool = False,
-                    extremes: tuple[Array, Array] | None = None) -> Array:
+                    extremes: tuple[Array, Array] | None = None,
+                    progress: Progress | None = None) -> Array:
     """Quantiles of each coordinate of a streamed sample, exactly as ``numpy.quantile`` gives
     them (``linear``, along axis 0) on the whole sample, without holding it.
 
@@ -266,6 +280,9 @@ def exact_quantiles(sample: Callable[[int], Array], n_blocks: int,
     extremes : (ndarray, ndarray), optional
         Each coordinate's minimum and maximum (d,) when already known (else a first pass over
         the blocks finds them).
+    progress : callable, optional
+        Told ``(blocks done, total)`` over the passes: ``total`` is ``n_blocks`` times the
+        passes (3, or 2 with ``extremes``; :mod:`kinverify.progress`).
 
     Returns
     -------
@@ -286,6 +303,8 @@ def exact_quantiles(sample: Callable[[int], Array], n_blocks: int,
                                 name="probabilities")
     probabilities = p.tolist()
     whole_number("n_blocks", n_blocks, 1, MAX_BLOCKS)
+    passes = 3 if extremes is None else 2
+    told = [part(progress, k * n_blocks, 1, passes * n_blocks) for k in range(passes)]
 
     raw = sample
 
@@ -301,7 +320,7 @@ def exact_quantiles(sample: Callable[[int], Array], n_blocks: int,
     if extremes is None:
         d = values_of(0).shape[1]
         ends = run_blocks(lambda b: _extremes(values_of(b)), n_blocks, 2 * d,
-                          workers=workers, dask=dask)
+                          workers=workers, dask=dask, progress=told.pop(0))
         lo, hi = ends[:, :d].min(axis=0), ends[:, d:].max(axis=0)
     else:
         lo, hi = (np.asarray(e, dtype=np.float64).reshape(-1) for e in extremes)
@@ -318,8 +337,8 @@ def exact_quantiles(sample: Callable[[int], Array], n_blocks: int,
         return np.concatenate([histogram_partial(v[:, j], lo[j], hi[j], bins)
                                for j in range(d)])
 
-    counts = run_blocks(histograms, n_blocks, d * bins, workers=workers,
-                        dask=dask).reshape(n_blocks, d, bins)
+    counts = run_blocks(histograms, n_blocks, d * bins, workers=workers, dask=dask,
+                        progress=told.pop(0)).reshape(n_blocks, d, bins)
     total = counts.sum(axis=0)                                  # (d, bins)
     n = int(total[0].sum())
     if n == 0:
@@ -342,7 +361,8 @@ def exact_quantiles(sample: Callable[[int], Array], n_blocks: int,
             parts.append(part)
         return np.concatenate(parts)
 
-    found = run_blocks(gather, n_blocks, sum(widths), workers=workers, dask=dask)
+    found = run_blocks(gather, n_blocks, sum(widths), workers=workers, dask=dask,
+                       progress=told.pop(0))
     out = np.empty((d, len(wanted)))
     start = 0
     for j in range(d):

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from ..campaign.records import Plan
 from ..errors import InvalidInputError
 from ..mechanism import Parameter, PlanarMechanism, display_unit
+from ..progress import Progress, Tally
 from .identifiability import analyse
 from .problem import (
     FRAME_DOF,
@@ -247,7 +248,10 @@ def _better(a: float, b: float, criterion: Criterion) -> bool:
     return a < b - tol if criterion == "A" else a > b + tol
 
 
-def _choose(blocks: Array, n: int, criterion: Criterion, *, exchange: bool = True) -> list[int]:
+def _choose(blocks: Array, n: int, criterion: Criterion, *, exchange: bool = True,
+            tally: Tally | None = None) -> list[int]:
+    """n postures, greedily, then (``exchange``) up to 3 Fedorov exchange passes; ``tally``
+    counts each scan of the candidates (n, then n per pass)."""
     m, _, p = blocks.shape
     mean = _information(blocks) / m
     ridge = _RIDGE * float(np.trace(mean)) / p * np.eye(p)
@@ -259,6 +263,8 @@ def _choose(blocks: Array, n: int, criterion: Criterion, *, exchange: bool = Tru
         chosen.append(k)
         available[k] = False
         minfo = minfo + blocks[k].T @ blocks[k]
+        if tally is not None:
+            tally.add()
     if not exchange:
         return chosen
     # Fedorov exchange: swap a chosen posture for the best candidate while it helps
@@ -276,6 +282,8 @@ def _choose(blocks: Array, n: int, criterion: Criterion, *, exchange: bool = Tru
                 available[out], available[k] = True, False
                 chosen[slot], minfo, best = k, trial, value
                 improved = True
+            if tally is not None:
+                tally.add()
         if not improved:
             break
     return chosen
@@ -285,7 +293,8 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
                        instrument_sigma: float = 0.01, candidates: int = 2000,
                        margin: float = 5.0, frame: str | None = None,
                        fix: tuple[str, ...] = (), free: tuple[str, ...] = (),
-                       rng: np.random.Generator | None = None) -> CalibrationDesign:
+                       rng: np.random.Generator | None = None,
+                       progress: Progress | None = None) -> CalibrationDesign:
     """Choose ``n`` postures that identify a mechanism's parameters best.
 
     Parameters
@@ -307,6 +316,11 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
         As for :func:`~kinverify.calibration.calibrate`.
     rng : numpy.random.Generator, optional
         Draws the run order (default: seed 0).
+    progress : callable, optional
+        Told ``(scans done, scans expected)``, a scan being one pass over the candidates for
+        one posture: n for the plan that decides the holds (n more each time a hold changes
+        the base set), n for the final plan and n per exchange pass (at most 3, fewer when one
+        improves nothing); the last call has done == total (:mod:`kinverify.progress`).
 
     Raises
     ------
@@ -356,9 +370,11 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
         raise InvalidInputError(f"{n} postures asked from {len(q)} candidates: ask for fewer, "
                                 "or more --candidates", name="optimal")
     unscaled = jac.reshape(len(q), 3, -1)
+    tally = Tally(progress, 5 * n)
     while True:  # design, then hold what even a good plan cannot determine, and again
         blocks = (jac[:, base_cols] * scales[base_cols]).reshape(len(q), 3, len(base_cols))
-        chosen = _choose(blocks, n, "D", exchange=False)  # the holds: on a D-optimal plan
+        chosen = _choose(blocks, n, "D", exchange=False,   # the holds: on a D-optimal plan
+                         tally=tally)
         jc = unscaled[chosen][:, :, base_cols]                      # (n, 3, p)
         cov = instrument_sigma**2 * np.linalg.pinv(np.einsum("kip,kiq->pq", jc, jc))
         names = [probe.names[c] for c in base_cols]
@@ -375,7 +391,8 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
                        f"uncertainty +/- {_in_unit(default_scale(p_w), p_w.unit)}: held at "
                        "its nominal value")
         base_cols.remove(probe.names.index(worst))
-    chosen = _choose(blocks, n, criterion)  # the final base set, with the exchange passes
+        tally.expect((tally.total or 0) + n)
+    chosen = _choose(blocks, n, criterion, tally=tally)  # the final base set, with exchanges
     consider_cols = [k for k, name in enumerate(probe.names)
                      if name in held and name not in gauge
                      and params[name].uncertain]
@@ -396,6 +413,7 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
     gen = rng if rng is not None else np.random.default_rng(0)
     order = gen.permutation(n)
     picked = [chosen[i] for i in order]
+    tally.finish()
     width = len(str(n))
     plan = Plan(run_order=np.arange(1, n + 1),
                 point=tuple(f"P{k + 1:0{width}d}" for k in range(n)),

@@ -58,6 +58,7 @@ from ..campaign.records import GaugeStudy, MeasurementSet
 from ..errors import DatasetError, InvalidInputError
 from ..formatting import p_clause
 from ..mechanism import PlanarMechanism, display_unit
+from ..progress import Progress
 from .identifiability import CORRELATION_LIMIT, Identifiability, analyse
 from .problem import (
     FRAME_DOF,
@@ -68,7 +69,7 @@ from .problem import (
     observations,
 )
 from .solver import BOUND_FACTOR, LOSSES, FitResult, Loss, fit, loss_weights, scales_of
-from .validation import Validation, validate_calibration
+from .validation import Validation, planned_folds, validate_calibration
 
 __all__ = ["OUTLIER_SIGMAS", "Calibration", "ParameterEstimate", "calibrate",
            "instrument_sigma_of"]
@@ -693,7 +694,7 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
               gauge: GaugeStudy | None = None, instrument_sigma: float | None = None,
               loss: Loss = "soft_l1", fix: Sequence[str] = (), free: Sequence[str] = (),
               folds: int = 5, rng: np.random.Generator | None = None,
-              validate: bool = True) -> Calibration:
+              validate: bool = True, progress: Progress | None = None) -> Calibration:
     """Calibrate a mechanism's parameters and the measuring frame from a campaign.
 
     Parameters
@@ -718,6 +719,10 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
         Shuffles the points into the k folds (default: seed 0).
     validate : bool
         Run the validation (two fits per fold).
+    progress : callable, optional
+        Told ``(fits done, fits planned)``: the calibration's own fit counts one, each
+        validation fold one more (:func:`~.validation.planned_folds`; the last call
+        has done == total: :mod:`kinverify.progress`).
 
     Raises
     ------
@@ -759,6 +764,9 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
         sigma_from = ""
     base, ident, auto_held, kept, u_held, sigma, loss_scale = _solve(
         mech, obs, candidates, frame_only.x, set(free), loss, sigma)
+    planned = 1 + (planned_folds(len(set(obs.point)), folds) if validate else 0)
+    if progress is not None:
+        progress(1, planned)
     if not sigma_from:
         sigma_from = _estimated_sigma(base)[1]
     if base.problem.size == 6:
@@ -803,9 +811,11 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
     chi_square_dof = 3 * kept_rows.size - problem.size
     validation = None
     if validate:
+        told = None if progress is None else (
+            lambda done, total: progress(1 + done, None if total is None else 1 + total))
         validation = validate_calibration(mech, obs, problem.free, base.x, frame_only.x,
                                           loss=loss, f_scale=loss_scale, folds=folds, rng=rng,
-                                          exclude=outliers)
+                                          exclude=outliers, progress=told)
     ordered = {p.name: held[p.name] for p in params if p.name in held}
     names = problem.names
     d_all = np.sqrt(np.abs(np.diag(cov)))

@@ -38,10 +38,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..mechanism import PlanarMechanism
+from ..progress import Progress, Tally
 from .problem import Observations, Problem
 from .solver import Loss, fit
 
-__all__ = ["LOPO_LIMIT", "HoldOut", "Validation", "fold_assignment", "validate_calibration"]
+__all__ = ["LOPO_LIMIT", "HoldOut", "Validation", "fold_assignment", "planned_folds",
+           "validate_calibration"]
 
 Array = NDArray[np.float64]
 
@@ -183,10 +185,23 @@ def fold_assignment(point: Sequence[str], folds: int, rng: np.random.Generator
     return np.asarray(of_point[group])
 
 
+def planned_folds(points: int, folds: int) -> int:
+    """How many folds :func:`validate_calibration` fits (one or two fits each) for a campaign
+    of ``points`` distinct points and a k-fold scheme of ``folds``: one per point left out (up
+    to :data:`LOPO_LIMIT` points), and k (none when k-fold would be leaving one point out
+    again). Fewer are fitted when a split leaves too few equations."""
+    if points < 2:
+        return 0
+    lopo = points if points <= LOPO_LIMIT else 0
+    k = int(folds)
+    return lopo + (0 if (k >= points and lopo) or k < 2 else min(k, points))
+
+
 def _scheme(mech: PlanarMechanism, obs: Observations, free: Sequence[int] | NDArray[np.intp],
             x_full: Array,
             frame0: Array, fold_of: NDArray[np.intp], folds: int, method: str, *,
-            loss: Loss, f_scale: float, exclude: Sequence[int] = ()) -> HoldOut | None:
+            loss: Loss, f_scale: float, exclude: Sequence[int] = (),
+            tally: Tally | None = None) -> HoldOut | None:
     nominal = np.full(len(obs), np.nan)
     calibrated = np.full(len(obs), np.nan)
     unconverged = 0
@@ -205,10 +220,14 @@ def _scheme(mech: PlanarMechanism, obs: Observations, free: Sequence[int] | NDAr
         if len(free) == 0:   # nothing estimated: the calibrated model is the nominal one
             calibrated[test] = nominal[test]
             unconverged += int(not frame_fit.success)
+            if tally is not None:
+                tally.add()
             continue
         cal_fit = fit(Problem(mech, tr, free), x_full, loss=loss, f_scale=f_scale)
         calibrated[test] = _errors(Problem(mech, te, free), cal_fit.x, te)
         unconverged += int(not (frame_fit.success and cal_fit.success))
+        if tally is not None:
+            tally.add()
     return HoldOut(method, folds, nominal, calibrated, unconverged,
                    tuple(int(i) for i in exclude))
 
@@ -223,7 +242,8 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
                          free: Sequence[int] | NDArray[np.intp],
                          x_full: Array, frame0: Array, *, loss: Loss, f_scale: float,
                          folds: int = 5, rng: np.random.Generator | None = None,
-                         exclude: Sequence[int] = ()) -> Validation:
+                         exclude: Sequence[int] = (),
+                         progress: Progress | None = None) -> Validation:
     """Held-out errors of a calibration: leave one point out, and k-fold.
 
     Parameters
@@ -245,8 +265,23 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
         Shuffles the points into the k folds (default: seed 0, so that a result repeats).
     exclude : sequence of int
         Observations the full fit flagged as outliers (see the module).
+    progress : callable, optional
+        Told ``(folds fitted, folds planned)`` after each fold (:func:`planned_folds`; the
+        last call has done == total: :mod:`kinverify.progress`).
     """
     names, group = _groups(obs.point)
+    m = len(names)
+    tally = Tally(progress, planned_folds(m, folds))
+    result = _validate(mech, obs, free, x_full, frame0, names, group, loss=loss,
+                       f_scale=f_scale, folds=folds, rng=rng, exclude=exclude, tally=tally)
+    tally.finish()
+    return result
+
+
+def _validate(mech: PlanarMechanism, obs: Observations, free: Sequence[int] | NDArray[np.intp],
+              x_full: Array, frame0: Array, names: list[str], group: NDArray[np.intp], *,
+              loss: Loss, f_scale: float, folds: int, rng: np.random.Generator | None,
+              exclude: Sequence[int], tally: Tally) -> Validation:
     m = len(names)
     notes = []
     holdout = None
@@ -254,7 +289,7 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
         return Validation(None, None, "a single point: nothing to hold out")
     if m <= LOPO_LIMIT:
         holdout = _scheme(mech, obs, free, x_full, frame0, group, m, "leave-one-point-out",
-                          loss=loss, f_scale=f_scale, exclude=exclude)
+                          loss=loss, f_scale=f_scale, exclude=exclude, tally=tally)
         if holdout is None:
             notes.append(f"leaving one of {m} points out leaves fewer equations than the "
                          f"{6 + len(free)} unknowns")
@@ -268,7 +303,7 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
         k = min(k, m)
         gen = rng if rng is not None else np.random.default_rng(0)
         kfold = _scheme(mech, obs, free, x_full, frame0, fold_assignment(obs.point, k, gen), k,
-                        "k-fold", loss=loss, f_scale=f_scale, exclude=exclude)
+                        "k-fold", loss=loss, f_scale=f_scale, exclude=exclude, tally=tally)
         if kfold is None:
             notes.append(f"a {k}-fold split leaves fewer equations than the "
                          f"{6 + len(free)} unknowns")

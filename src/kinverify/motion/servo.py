@@ -33,11 +33,16 @@ from ..errors import InvalidInputError, KinverifyError
 from ..joint_cutter.drive import ServoParameters
 from ..joint_cutter.kinematics import lengths_from_counts
 from ..joint_cutter.mechanism import JointCutter
+from ..progress import Progress
 from .setpoints import MAX_SAMPLES
 
-__all__ = ["ServoRun", "plant_velocity_gain", "simulate_servo", "write_servo_run"]
+__all__ = ["PROGRESS_EVERY", "ServoRun", "plant_velocity_gain", "simulate_servo",
+           "write_servo_run"]
 
 Array = NDArray[np.float64]
+
+#: The simulation tells its progress every this many samples (:func:`simulate_servo`).
+PROGRESS_EVERY = 10_000
 
 
 def plant_velocity_gain(p: ServoParameters, kappa: float) -> float:
@@ -109,7 +114,7 @@ class ServoRun:
 
 
 def simulate_servo(device: JointCutter, t: ArrayLike, desired: ArrayLike, *,
-                   hold: float = 0.2) -> ServoRun:
+                   hold: float = 0.2, progress: Progress | None = None) -> ServoRun:
     """Simulate both actuators following whole-count setpoints.
 
     Parameters
@@ -122,6 +127,9 @@ def simulate_servo(device: JointCutter, t: ArrayLike, desired: ArrayLike, *,
         Encoder setpoints.
     hold : float
         Seconds to keep holding the last setpoint after the path ends (to see the settling).
+    progress : callable, optional
+        Told ``(samples simulated, samples)`` every :data:`PROGRESS_EVERY` samples and at the
+        end (:mod:`kinverify.progress`).
 
     Raises
     ------
@@ -181,6 +189,10 @@ def simulate_servo(device: JointCutter, t: ArrayLike, desired: ArrayLike, *,
         volts[k] = v
         v_shaft = v * sign  # the motor turns the way the encoder counts
         state = np.einsum("aij,aj->ai", ad, state) + bd * v_shaft[:, None]
+        if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
+            progress(k + 1, n)
+    if progress is not None:
+        progress(n, n)
     return ServoRun(tv, des, actual, volts, n_hold * dt, 1.0 / dt, vmax)
 
 

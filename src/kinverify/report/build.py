@@ -48,13 +48,21 @@ from .pdf import print_pdf, require_chromium
 if TYPE_CHECKING:
     from ..calibration import Calibration
 
-__all__ = ["FRAMED_FIGURES", "Report", "build_report", "figure_frame"]
+__all__ = ["FRAMED_FIGURES", "Report", "build_report", "figure_frame", "report_steps"]
 
 #: The figures drawn in coordinates (their captions name the frame).
 FRAMED_FIGURES = ("workspace", "error_vectors", "error_map", "uncertainty_map",
                   "uncertainty_ellipses")
 
 Progress = Callable[[str], None]
+
+
+def report_steps(*, pdf: bool = False, observations_csv: bool = False) -> tuple[str, ...]:
+    """The steps :func:`build_report` names to its ``progress`` as each starts, in order (a
+    caller may count them: step k of len(...))."""
+    return ("gauge study", "statistics", "workspace", "uncertainty", "figures", "report",
+            *(("observations.csv",) if observations_csv else ()),
+            *(("printing to PDF",) if pdf else ()))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -238,7 +246,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         The analysis's tolerance bound and registration options
         (:func:`kinverify.verification.analysis.analyze`).
     progress : callable, optional
-        Called with the name of each step as it starts.
+        Called with the name of each step as it starts (:func:`report_steps`).
     calibration : Calibration, optional
         A calibration of the device on this campaign: the report gains its section.
     traceability : dict, optional

@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism
+from ..progress import Progress, Tally
 from ..streaming import Moments
 from .budget import Budget
 from .gum import COVERAGE, GumResult
@@ -182,7 +183,7 @@ def _interval(values: Array) -> Array:
 def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "device",
                 seed: int | None = 0, trials: int | None = None, ndig: int = 2,
                 batch_size: int = 50_000, workers: int = 2,
-                keep: bool = False) -> MonteCarloResult:
+                keep: bool = False, progress: Progress | None = None) -> MonteCarloResult:
     """The Monte Carlo of a budget at commanded inputs q (2,).
 
     Parameters
@@ -200,6 +201,10 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
         the result (each chunk's blocks come from their own generators, taken in order).
     keep : bool
         Keep every trial's point in ``values``.
+    progress : callable, optional
+        Told ``(trials taken, trials)`` as each chunk (adaptive: each block) is taken in, the
+        total None while the adaptive procedure runs; the last call is ``(M, M)``
+        (:mod:`kinverify.progress`).
 
     Raises
     ------
@@ -255,6 +260,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
 
     n_workers = max(1, min(workers, os.cpu_count() or 1))
     moments = Moments(0, np.zeros(2), np.zeros((2, 2)))
+    tally = Tally(progress, trials)
     with ThreadPoolExecutor(max_workers=n_workers) as pool:
         while planned < target and not stopped:
             jobs = []
@@ -273,6 +279,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
                     valid_blocks.append(ok)
                     for bm in block_moments:
                         moments = moments.merge(bm)
+                    tally.add(sum(sizes))
                     continue
                 start = 0
                 for size, bm in zip(sizes, block_moments, strict=True):
@@ -281,6 +288,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
                     blocks.append(yb)
                     valid_blocks.append(okb)
                     moments = moments.merge(bm)
+                    tally.add(size)
                     good = yb[okb]
                     if len(good) < 10:
                         raise InvalidInputError("the draws put the posture out of reach in "
@@ -309,6 +317,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
     delta = max(numerical_tolerance(float(s), ndig) for s in std)
     if trials is not None:
         tolerance = delta
+    tally.finish()
     return MonteCarloResult(trials=len(values), invalid=int((~ok_all).sum()),
                             adaptive=trials is None, ndig=ndig, tolerance=float(tolerance),
                             mean=mean, std=std, covariance=cov, interval=interval,

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism, as_inputs
+from ..progress import Progress
 from ..streaming import MAX_WORKERS, Moments, exact_quantiles, run_blocks, whole_number
 from .budget import Budget
 from .gum import COVERAGE
@@ -38,7 +39,8 @@ MAX_STREAMED_TRIALS = 10**12
 def monte_carlo_streamed(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, trials: int,
                          frame: str = "device", seed: int = 0, ndig: int = 2,
                          block_trials: int = 1_000_000, workers: int = 2,
-                         dask: bool = False) -> MonteCarloResult:
+                         dask: bool = False,
+                         progress: Progress | None = None) -> MonteCarloResult:
     """A fixed number of Monte Carlo trials at commanded inputs q (2,), streamed.
 
     Parameters
@@ -52,6 +54,9 @@ def monte_carlo_streamed(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *,
         Threads evaluating blocks side by side in process (ignored with ``dask``).
     dask : bool
         Offer the blocks to Dask (:func:`kinverify.streaming.run_blocks`).
+    progress : callable, optional
+        Told ``(trials evaluated, 3 * trials)`` as each block comes in: each of the three
+        passes evaluates every trial (:mod:`kinverify.progress`; on Dask once per pass).
 
     Raises
     ------
@@ -98,7 +103,18 @@ def monte_carlo_streamed(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *,
                 np.array([np.inf, np.inf, -np.inf, -np.inf]))
         return np.concatenate([Moments.of(good).partial(), [float((~ok).sum())], ends])
 
-    parts = run_blocks(first_pass, n_blocks, 1 + 2 + 4 + 1 + 4, workers=workers, dask=dask)
+    size = per_block * BLOCK                                # trials per streamed block
+
+    def told(blocks: int, _total: int | None) -> None:     # blocks done over the passes
+        if progress is not None:
+            passes, rest = divmod(blocks, n_blocks)
+            progress(passes * trials + min(rest * size, trials), 3 * trials)
+
+    def later(blocks: int, _total: int | None) -> None:    # the quantiles' two passes
+        told(n_blocks + blocks, None)
+
+    parts = run_blocks(first_pass, n_blocks, 1 + 2 + 4 + 1 + 4, workers=workers, dask=dask,
+                       progress=told)
     moments = Moments(0, np.zeros(2), np.zeros((2, 2)))
     for p in parts:                                          # in block order: the same bits
         moments = moments.merge(Moments.from_partial(p[:7], 2))
@@ -108,7 +124,8 @@ def monte_carlo_streamed(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *,
                                 "Monte Carlo result", name="budget")
     lo, hi = parts[:, 8:10].min(axis=0), parts[:, 10:12].max(axis=0)
     ends = exact_quantiles(valid, n_blocks, [(1.0 - COVERAGE) / 2.0, (1.0 + COVERAGE) / 2.0],
-                           workers=workers, dask=dask, extremes=(lo, hi))
+                           workers=workers, dask=dask, extremes=(lo, hi),
+                           progress=later)
     cov = moments.covariance
     std = np.sqrt(np.diag(cov))
     delta = max(numerical_tolerance(float(s), ndig) for s in std)
