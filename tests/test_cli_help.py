@@ -1,10 +1,14 @@
-"""The command line's manners (issue 13, item 9): bare commands print their help, every help
-has an example kept whole, descriptions are not cut, one meaning per option name, user text
-is never read as Rich markup, and piped output is not hard-wrapped."""
+"""The command line's manners (issue 13, item 9): bare commands print their help (and exit 2,
+as click does for a help-only call: issue 22, item 11), every help has an example kept whole,
+descriptions are not cut, one meaning per option name, user text is never read as Rich
+markup, and piped output is not hard-wrapped."""
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import sys
 
 import click
 import pytest
@@ -26,8 +30,13 @@ COMMANDS = dict(_commands())
 
 
 @pytest.mark.parametrize("args", [[], ["campaign"]])
-def test_a_bare_command_prints_its_help(capsys, args):
+def test_a_bare_command_prints_its_help_and_exits_2(capsys, args):
+    """click's no_args_is_help: the help, on stderr, exit 2 (a help-only call is a usage
+    error); ``--help`` asks for it: stdout, exit 0."""
     code, out, err = run(capsys, *args)
+    assert code == 2 and out == "" and err.startswith("Usage: kinverify")
+    assert "Commands:" in err
+    code, out, err = run(capsys, *args, "--help")
     assert code == 0 and err == "" and out.startswith("Usage: kinverify")
     assert "Commands:" in out
 
@@ -90,3 +99,41 @@ def test_piped_output_is_not_hard_wrapped(capsys, tmp_path):
     assert code == 0
     wrote = [ln for ln in out.splitlines() if ln.strip().startswith("wrote ")]
     assert wrote and str(deep / "report.html") in wrote[0]
+
+
+def _complete(env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "kinverify"], capture_output=True, text=True,
+                          env=os.environ | env, timeout=120, check=False)
+
+
+@pytest.mark.parametrize(("shell", "marks"), [
+    ("bash", ["_kinverify_completion()", "complete -o nosort -F _kinverify_completion kinverify"]),
+    ("zsh", ["#compdef kinverify", "_kinverify_completion"]),
+    ("fish", ["complete --no-files --command kinverify"]),
+])
+def test_shell_completion_scripts_are_produced(shell, marks):
+    """The README's shell completion: click's, _KINVERIFY_COMPLETE=SHELL_source prints the
+    script (issue 22, item 11)."""
+    proc = _complete({"_KINVERIFY_COMPLETE": f"{shell}_source"})
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    for mark in marks:
+        assert mark in proc.stdout
+
+
+def test_shell_completion_completes_commands_and_options():
+    proc = _complete({"_KINVERIFY_COMPLETE": "bash_complete", "COMP_WORDS": "kinverify camp",
+                      "COMP_CWORD": "1"})
+    assert proc.returncode == 0 and proc.stdout.split() == ["plain,campaign"]
+    proc = _complete({"_KINVERIFY_COMPLETE": "bash_complete",
+                      "COMP_WORDS": "kinverify campaign export --fo", "COMP_CWORD": "3"})
+    assert proc.stdout.split() == ["plain,--force"]
+
+
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_bash_takes_the_completion_script():
+    script = f'eval "$(_KINVERIFY_COMPLETE=bash_source {sys.executable} -m kinverify)"; ' \
+             "complete -p kinverify"
+    proc = subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=120,
+                          check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "complete -o nosort -F _kinverify_completion kinverify"

@@ -1,14 +1,20 @@
 """Shared parts of the command line: the group, common options, output and errors.
 
 Every command prints human-readable tables (Rich) or, with ``--json``, one JSON document on
-stdout. Bad input ends in one line on stderr (:func:`fail`) and exit code 2.
+stdout. Bad input ends in one line on stderr (:func:`fail`) and exit code 2; under ``--json``
+every error is one JSON object on stdout instead (:func:`fail`, :data:`RUN`). A job that runs
+for more than a second draws a progress bar on a terminal's stderr (:func:`progress_bar`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import json
 import math
 import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,11 +28,16 @@ from ..mechanism import PlanarMechanism
 
 __all__ = [
     "INSTRUMENT_SIGMA",
+    "PROGRESS_DELAY",
+    "RUN",
     "FloatRange",
     "Pair",
+    "ProgressBar",
+    "ResultFailure",
     "Triple",
     "TypesetConsole",
     "analysis_options",
+    "command_bar",
     "console",
     "device_note",
     "device_option",
@@ -36,6 +47,7 @@ __all__ = [
     "json_option",
     "names_option",
     "nonempty_path",
+    "progress_bar",
     "refuse_existing",
     "shown_path",
     "split_locks",
@@ -70,8 +82,33 @@ device_option = click.option(
     "--device", "device_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
     help="Device file (TOML) of any mechanism ([mechanism] kind = joint_cutter or five_bar). "
          "Default: the illustrative joint cutter that ships inside.")
-json_option = click.option("--json", "as_json", is_flag=True,
-                           help="Print one JSON document instead of tables.")
+@dataclasses.dataclass
+class Run:
+    """What one run of the command line has said it wants: ``json``, errors as one JSON object
+    on stdout (from ``--json`` on the command line, then from the parsed option);
+    ``deferred``, :func:`emit_json` keeps its document for the end of the run (set by the
+    entry point, which prints it, or merges it with a result's failure: :class:`ResultFailure`);
+    ``document``, the document kept, as its JSON text."""
+
+    json: bool = False
+    deferred: bool = False
+    document: str | None = None
+
+
+#: The current run's (reset by :func:`kinverify.cli.app.main` at each start).
+RUN = Run()
+
+
+def _json_seen(_ctx: click.Context, _param: click.Parameter, value: bool) -> bool:
+    RUN.json = bool(value)
+    return bool(value)
+
+
+# eager: known before any other option is converted, so that its error is JSON too
+json_option = click.option("--json", "as_json", is_flag=True, is_eager=True,
+                           callback=_json_seen,
+                           help="Print one JSON document instead of tables (an error too: "
+                                '{"error": ..., "exit_code": ...}).')
 
 
 class FloatRange(click.FloatRange):
@@ -158,7 +195,33 @@ def names_option(flag: str, text: str) -> Any:
 
 
 def emit_json(doc: dict[str, Any]) -> None:
-    click.echo(json.dumps(doc, indent=2, allow_nan=False))
+    """The command's one JSON document: printed at the end of the run (:data:`RUN`), or at
+    once when the command runs outside the entry point."""
+    text = json.dumps(doc, indent=2, allow_nan=False)   # a value JSON cannot hold: raised here
+    if RUN.deferred:
+        RUN.document = text
+    else:
+        click.echo(text)
+
+
+def print_document() -> None:
+    """Print the document :func:`emit_json` kept, if any (the end of a run)."""
+    if RUN.document is not None:
+        text, RUN.document = RUN.document, None
+        click.echo(text)
+
+
+class ResultFailure(click.ClickException):
+    """A result that fails (a FAIL verdict with --fail-on-reject, a corrected file not
+    written): not a bad input. Exit code 1; one line on stderr, ``kinverify COMMAND:
+    MESSAGE``; under --json the command's document with ``error`` and ``exit_code``."""
+
+    exit_code = 1
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+        ctx = click.get_current_context(silent=True)
+        self.command = ctx.command_path if ctx is not None else "kinverify"
 
 
 def device_note(mech: PlanarMechanism, device_file: Path | None) -> str:
@@ -205,7 +268,137 @@ class Pair(click.ParamType):
         return nums[0], nums[1]
 
 
-def fail(message: str) -> int:
-    """Print one error line on stderr (typeset as the terminal is); return exit code 2."""
-    click.echo(f"kinverify: error: {typeset(' '.join(message.split()))}", err=True)
-    return 2
+def fail(message: str, code: int = 2, prefix: str = "kinverify: error: ") -> int:
+    """Say an error in one line and return its exit code: on stderr, ``PREFIX MESSAGE``
+    (typeset as the terminal is), or under --json as one JSON object on stdout, ``{"error":
+    MESSAGE, "exit_code": CODE}``, and nothing on stderr. A result's failure (exit code 1)
+    keeps the command's document, the two keys added; any other error replaces it."""
+    line = typeset(" ".join(message.split()))
+    if RUN.json:
+        kept = json.loads(RUN.document) if code == 1 and RUN.document is not None else {}
+        RUN.document = None
+        click.echo(json.dumps(kept | {"error": line, "exit_code": code}, indent=2))
+    else:
+        click.echo(f"{prefix}{line}", err=True)
+    return code
+
+
+#: A long job's bar appears once it has run this long, s: a job that ends sooner shows none.
+PROGRESS_DELAY = 1.0
+
+
+def _stderr_is_a_terminal(err: Console) -> bool:
+    """A bar is drawn on a terminal only: never into a pipe or a file (whatever FORCE_COLOR
+    says), never on a dumb terminal."""
+    try:
+        tty = sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+    return tty and err.is_terminal and not err.is_dumb_terminal
+
+
+class ProgressBar:
+    """A long job's progress on stderr: a :data:`kinverify.progress.Progress` callable.
+
+    Rich's bar with the count, the percentage, the time taken and the time left, drawn on
+    stderr when it is a terminal and the run is not under --json, from the moment the job has
+    run :data:`PROGRESS_DELAY` seconds, and cleared when it ends (transient); otherwise it
+    draws nothing. Use it through :func:`progress_bar`.
+    """
+
+    def __init__(self, description: str, unit: str, passes: int = 1,
+                 show: bool = True) -> None:
+        from rich.progress import (
+            BarColumn,
+            Progress,
+            TaskProgressColumn,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        err = TypesetConsole(stderr=True, highlight=False, markup=False, emoji=False)
+        self.enabled = show and not RUN.json and _stderr_is_a_terminal(err)
+        self.unit = unit
+        self.passes = passes
+        self._lock = threading.Lock()
+        self._started = self._stopped = False
+        self._bar = Progress(TextColumn("{task.description}", markup=False), BarColumn(),
+                             TextColumn("{task.fields[count]}", markup=False),
+                             TaskProgressColumn(), TimeElapsedColumn(),
+                             TextColumn("ETA", markup=False), TimeRemainingColumn(),
+                             console=err, transient=True, redirect_stdout=False,
+                             redirect_stderr=False, disable=not self.enabled)
+        self._task = self._bar.add_task(typeset(description), total=None,
+                                        count=self._count(0, None))
+        self._timer: threading.Timer | None = None
+        if self.enabled:
+            self._timer = threading.Timer(PROGRESS_DELAY, self._start)
+            self._timer.daemon = True
+            self._timer.start()
+
+    def _count(self, done: int, total: int | None) -> str:
+        """``done/total unit``; over passes, the pass's count and which pass it is."""
+        if total is None:
+            return f"{done:,} {self.unit}"
+        if self.passes > 1 and total >= self.passes:
+            per = total // self.passes
+            k = min(done // per + 1, self.passes)
+            return f"{done - (k - 1) * per:,}/{per:,} {self.unit}, pass {k} of {self.passes}"
+        return f"{done:,}/{total:,} {self.unit}"
+
+    def _start(self) -> None:
+        with self._lock:
+            if not self._stopped:
+                self._bar.start()
+                self._started = True
+
+    def __call__(self, done: int, total: int | None) -> None:
+        """The job's ``progress(done, total)``."""
+        self._bar.update(self._task, completed=done, total=total,
+                         count=self._count(done, total))
+
+    def restart(self, description: str, unit: str | None = None,
+                passes: int | None = None) -> None:
+        """A new job on the same bar (its count and time from zero)."""
+        self.unit = unit or self.unit
+        self.passes = passes or self.passes
+        self._bar.reset(self._task, total=None, description=typeset(description),
+                        count=self._count(0, None))
+
+    def step(self, description: str, done: int, total: int) -> None:
+        """A job told in named steps: ``description`` is step ``done + 1`` of ``total``."""
+        self.unit, self.passes = "steps", 1
+        self._bar.update(self._task, description=typeset(description), completed=done,
+                         total=total, count=self._count(done, total))
+
+    def close(self) -> None:
+        with self._lock:
+            self._stopped = True
+            if self._timer is not None:
+                self._timer.cancel()
+            if self._started:
+                self._bar.stop()
+
+
+def command_bar(description: str, unit: str) -> ProgressBar:
+    """A :class:`ProgressBar` for the rest of the running command: closed by the command's
+    click context when the command ends, or earlier by :meth:`ProgressBar.close` (before the
+    command prints its result)."""
+    bar = ProgressBar(description, unit)
+    click.get_current_context().call_on_close(bar.close)
+    return bar
+
+
+@contextlib.contextmanager
+def progress_bar(description: str, unit: str, passes: int = 1,
+                 show: bool = True) -> Iterator[ProgressBar]:
+    """A :class:`ProgressBar` for the work inside the block, closed when it ends (its bar
+    cleared, whether the work ended or raised). ``passes``: the job's count goes over its
+    units that many times (a streamed Monte Carlo's three passes over its trials); ``show``
+    False: no bar (the block has no long job this time)."""
+    bar = ProgressBar(description, unit, passes, show)
+    try:
+        yield bar
+    finally:
+        bar.close()

@@ -1,8 +1,12 @@
 """The ``kinverify`` group: every command registered here, explicitly, and the entry point.
 
-Bad input of any kind ends in one line on stderr, ``kinverify: error: ...``, and exit code 2,
-never a traceback; a bug of kinverify's own ends in one ``kinverify: internal error: ...`` line
-and exit code 3.
+Exit codes mean one thing each: 0 the job done (and ``--help``), 1 a result that fails
+(:class:`~._common.ResultFailure`), 2 a bad input (and a bare ``kinverify`` or ``kinverify
+campaign``: its help on stderr, as click does), 3 a bug of kinverify's. Bad input of any kind
+ends in one line on stderr, ``kinverify: error: ...``, never a traceback; a bug of kinverify's
+own in one ``kinverify: internal error: ...`` line. Under ``--json`` each of them is one JSON
+object on stdout instead, ``{"error": "<the same line's message>", "exit_code": N}``, and
+stderr stays empty (:func:`~._common.fail`).
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from . import (
     uncertainty,
     verify,
 )
-from ._common import fail
+from ._common import RUN, ResultFailure, fail, print_document
 
 __all__ = ["cli", "main"]
 
@@ -77,26 +81,43 @@ SILENCE_WARNINGS = True
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; map every bad input to one line on stderr and exit code 2."""
-    with warnings.catch_warnings(), np.errstate(all="ignore" if SILENCE_WARNINGS else "warn"):
-        if SILENCE_WARNINGS:
-            warnings.simplefilter("ignore")
-        return _run(list(sys.argv[1:] if argv is None else argv))
+    """Run the CLI; map every error to one line on stderr (under --json one JSON object on
+    stdout) and its exit code."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    RUN.json = _asks_for_json(args)   # until the command's --json is parsed
+    RUN.deferred, RUN.document = True, None
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore" if SILENCE_WARNINGS
+                                                    else "warn"):
+            if SILENCE_WARNINGS:
+                warnings.simplefilter("ignore")
+            return _run(args)
+    finally:
+        RUN.json, RUN.deferred, RUN.document = False, False, None
+
+
+def _asks_for_json(args: list[str]) -> bool:
+    """``--json`` among the options (before a ``--``): an error before the command's options
+    are parsed is JSON too."""
+    return "--json" in (args[:args.index("--")] if "--" in args else args)
 
 
 def _run(args: list[str]) -> int:
     try:
-        if not args:   # bare kinverify: its help, not an error
-            args = ["--help"]
         backend.settings()   # a bad KINVERIFY_BACKEND or _THREADS: said before any work
         code = cli.main(args=args, prog_name="kinverify", standalone_mode=False)
-        if isinstance(code, int) and code:   # a command's own exit code (--fail-on-reject)
+        print_document()   # the command's JSON document, once its run has ended
+        if isinstance(code, int) and code:   # a command's own exit code
             return code
     except click.exceptions.Exit as e:
         return int(e.exit_code)
-    except click.exceptions.NoArgsIsHelpError as e:   # a bare group: kinverify campaign
-        click.echo(e.ctx.get_help() if e.ctx else e.format_message())
-        return 0
+    except click.exceptions.NoArgsIsHelpError as e:
+        # a bare kinverify, or a bare kinverify campaign: its help, on stderr, exit 2 (click's
+        # own no_args_is_help: a help-only call is a usage error; --help exits 0)
+        click.echo(e.format_message(), err=True)
+        return 2
+    except ResultFailure as e:
+        return fail(e.format_message(), e.exit_code, prefix=f"{e.command}: ")
     except click.exceptions.Abort:
         return fail("aborted")
     except click.UsageError as e:
@@ -118,7 +139,6 @@ def _run(args: list[str]) -> int:
     except RecursionError:
         return fail("the input is nested too deeply to read")
     except Exception as e:  # a bug of kinverify's, not the user's: still one line, no traceback
-        click.echo(f"kinverify: internal error: {type(e).__name__}: {' '.join(str(e).split())} "
-                   "(a bug: please report it with the command line)", err=True)
-        return 3
+        return fail(f"internal error: {type(e).__name__}: {e} (a bug: please report it with "
+                    "the command line)", 3, prefix="kinverify: ")
     return 0

@@ -12,6 +12,7 @@ from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ..formatting import with_uncertainty
 from ._common import (
     INSTRUMENT_SIGMA,
+    ResultFailure,
     console,
     device_note,
     device_option,
@@ -19,6 +20,7 @@ from ._common import (
     json_option,
     names_option,
     nonempty_path,
+    progress_bar,
     split_names,
     styled,
 )
@@ -98,9 +100,10 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
     gauge_path = gauge_file or (example_path(GAUGE_FILE) if data is None else None)
     m = load_measurements(data_path, inputs=mech.inputs)
     gauge = load_gauge_study(gauge_path) if gauge_path else None
-    cal = run(mech, m, gauge=gauge, instrument_sigma=instrument_sigma, loss=cast("Loss", loss),
-              fix=split_names(fix), free=split_names(free), folds=folds,
-              rng=np.random.default_rng(seed))
+    with progress_bar("calibrate: the fit and its validation folds", "fits") as bar:
+        cal = run(mech, m, gauge=gauge, instrument_sigma=instrument_sigma,
+                  loss=cast("Loss", loss), fix=split_names(fix), free=split_names(free),
+                  folds=folds, rng=np.random.default_rng(seed), progress=bar)
     export = None
     refused = None
     if out is not None:
@@ -120,8 +123,7 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
         # a result, not a bad input: one line (the verdict is above, or in the JSON), exit 1
         why = ("the calibration did not converge" if refused.reason == "not converged" else
                "no held-out gain (the verdict says why); --force writes it anyway")
-        click.echo(f"kinverify calibrate: {out} not written: {why}", err=True)
-        raise click.exceptions.Exit(1)
+        raise ResultFailure(f"{out} not written: {why}")
     if export is not None and out is not None:
         export.write(out)
         if not as_json:

@@ -12,6 +12,8 @@ import click
 from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
+    TypesetConsole,
+    command_bar,
     console,
     device_option,
     emit_json,
@@ -121,6 +123,8 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
     notes = _text(notes, "--notes") or ""
     text = device_source_text(device_file)
     mech = mechanism_from_text(text, str(device_file or "<built-in device>"))
+    bar = command_bar("campaign new", "steps")
+    bar.step("campaign new: " + ("reading the plan" if plan_file else "the design"), 0, 2)
     if plan_file is not None:
         plan = store.load_plan(plan_file, mech)
         source = str(plan_file)
@@ -134,9 +138,11 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
     else:
         from ..calibration.design import design_calibration
 
+        bar.restart(f"campaign new: {postures} optimal postures", "candidate scans")
         plan = dataclasses.replace(design_calibration(
-            mech, postures, rng=np.random.default_rng(seed)).plan, seed=seed)
+            mech, postures, rng=np.random.default_rng(seed), progress=bar).plan, seed=seed)
         source = f"kinverify campaign new --design optimal --postures {postures}"
+    bar.step("campaign new: writing the store", 1, 2)
     fresh = store.new_sqlite_file(db)
     try:
         with store.connect(db, create=True) as engine:
@@ -149,6 +155,7 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
             for suffix in ("", "-wal", "-shm", "-journal"):
                 Path(f"{fresh}{suffix}").unlink(missing_ok=True)
         raise
+    bar.close()
     if as_json:
         emit_json({"db": str(db)} | info.as_dict())
         return
@@ -171,7 +178,8 @@ def _lines(source: Path | None) -> tuple[TextIO | None, bool]:
 
 
 def _measure(db: str, campaign_id: int, device_file: Path | None, source: Path | None,
-             gross: float, repeat: float, who: dict[str, Any], resuming: bool) -> None:
+             gross: float, repeat: float, who: dict[str, Any], resuming: bool,
+             as_json: bool) -> None:
     """Check the session's options, open its feed, run it, close the feed."""
     for key, flag in (("operator", "--operator"), ("instrument", "--instrument"),
                       ("serial", "--serial"), ("certificate", "--certificate")):
@@ -182,16 +190,29 @@ def _measure(db: str, campaign_id: int, device_file: Path | None, source: Path |
                                "--instrument: name it")
     stream, interactive = _lines(source)
     try:
-        _session(db, campaign_id, device_file, stream, interactive, gross, repeat, who,
-                 resuming)
+        doc = _session(db, campaign_id, device_file, stream, interactive, gross, repeat, who,
+                       resuming, _session_console(as_json, interactive))
     finally:
         if stream is not None and stream is not sys.stdin:
             stream.close()
+    if as_json:
+        emit_json({"db": str(db)} | doc)
+
+
+def _session_console(as_json: bool, interactive: bool) -> Any:
+    """Where a session speaks: stdout; under --json stderr when a person types the readings
+    (the prompts), nowhere when they are fed (the document says it all)."""
+    if not as_json:
+        return console
+    return TypesetConsole(stderr=True, highlight=False, soft_wrap=True, markup=False,
+                          emoji=False, quiet=not interactive)
 
 
 def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO | None,
              interactive: bool, gross: float, repeat: float, who: dict[str, Any],
-             resuming: bool) -> None:
+             resuming: bool, say: Any) -> dict[str, Any]:
+    """Run the session, telling ``say`` (a console) what happens; return its document (the
+    JSON of ``campaign measure --json``)."""
     from rich.progress_bar import ProgressBar
     from rich.table import Table
 
@@ -200,6 +221,7 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
     from ..errors import StoreError
     from .campaign_io import readings
 
+    log: list[dict[str, Any]] = []
     with store.connect(db) as engine:
         info = store.campaign_info(engine, campaign_id)
         if device_file is not None:
@@ -217,20 +239,38 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
             session = store.MeasuringSession(engine, campaign_id, operator=who["operator"],
                                              instrument=who["instrument"], gross_mm=gross,
                                              repeat_mm=repeat, serial=who["serial"] or "")
-            if session.current is None:
-                console.print(f"campaign {campaign_id}: all {info.planned} planned "
-                              "observations are measured; nothing to do")
-                return
             done = info.measured
+            first = None if session.current is None else session.current.run_order
+
+            def document(ended: str, committed: int) -> dict[str, Any]:
+                nxt = session.current
+                return {"campaign": campaign_id, "started_at": first, "ended": ended,
+                        "committed": committed, "measured": done, "planned": info.planned,
+                        "left": info.planned - done, "complete": nxt is None,
+                        "next_run_order": None if nxt is None else nxt.run_order,
+                        "readings": log}
+
+            if session.current is None:
+                say.print(f"campaign {campaign_id}: all {info.planned} planned "
+                          "observations are measured; nothing to do")
+                return document("nothing to do", 0)
             if resuming or done:
-                console.print(f"campaign {campaign_id}: resuming at observation "
-                              f"{session.current.run_order} ({done} of {info.planned} "
-                              "measured)")
+                say.print(f"campaign {campaign_id}: resuming at observation "
+                          f"{session.current.run_order} ({done} of {info.planned} "
+                          "measured)")
             committed = 0
+            ended = "end of the readings"
             try:
                 for text in readings(stream, interactive,
-                                     lambda: _prompt(session, mech, info.planned, info.frame)):
+                                     lambda: _prompt(session, mech, info.planned, info.frame),
+                                     say):
+                    p = session.current
+                    assert p is not None   # the loop ends when the last one is committed
                     out = session.offer(text)
+                    log.append({"run_order": p.run_order, "point": p.point,
+                                "replicate": p.replicate, "outcome": out.kind,
+                                "message": out.message, "observation_id": out.observation_id,
+                                "deviation_mm": out.deviation})
                     if out.kind == "committed":
                         committed += 1
                         done += 1
@@ -238,35 +278,37 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
                         grid.add_row(f"  {out.message}", ProgressBar(
                             total=info.planned, completed=done, width=20),
                             f"{done}/{info.planned}")
-                        console.print(grid)
+                        say.print(grid)
                         if session.current is None:
                             break
                     elif out.kind == "gross":
-                        console.print(styled("  ", ("not committed", "yellow"),
-                                             f": {out.message}"))
+                        say.print(styled("  ", ("not committed", "yellow"), f": {out.message}"))
                     else:
                         if not interactive:
                             raise StoreError(f"{out.message}; the session stops here "
                                              f"({committed} committed)")
-                        console.print(styled("  ", ("not a reading", "red"),
-                                             f": {out.message}"))
+                        say.print(styled("  ", ("not a reading", "red"), f": {out.message}"))
             except KeyboardInterrupt:
                 # the store, not the loop's counter, says what is committed: Ctrl-C may land
                 # between a commit and the counter's increment
                 now = store.campaign_info(engine, campaign_id).measured
                 committed = now - info.measured
                 done = now
-                console.print(f"\nsession ended: {committed} observation(s) committed this "
-                              "session, nothing half-written")
+                ended = "interrupted"
+                session.current = store.next_unmeasured(engine, campaign_id)
+                say.print(f"\nsession ended: {committed} observation(s) committed this "
+                          "session, nothing half-written")
             if session.current is None:
-                console.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
-                              f" Verify it: kinverify verify --db {db} --campaign "
-                              f"{campaign_id}", markup=False)
+                ended = "complete"
+                say.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
+                          f" Verify it: kinverify verify --db {db} --campaign "
+                          f"{campaign_id}", markup=False)
             else:
                 left = info.planned - done
-                console.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
-                              f"kinverify campaign resume --db {db} --campaign {campaign_id}",
-                              markup=False)
+                say.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
+                          f"kinverify campaign resume --db {db} --campaign {campaign_id}",
+                          markup=False)
+            return document(ended, committed)
 
 
 def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
@@ -290,10 +332,11 @@ def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
 @_with(who_options)
 @device_option
 @_with(session_options)
+@json_option
 def measure(db: str, campaign_id: int, operator: str | None, instrument: str | None,
             serial: str, certificate: str, instrument_u: float | None,
             device_file: Path | None, source: Path | None, gross: float,
-            repeat: float) -> None:
+            repeat: float, as_json: bool) -> None:
     """The guided session: the next planned observation, its commanded inputs, the reading;
     each checked and committed at once. Ctrl-C ends it; resume goes on.
 
@@ -301,7 +344,8 @@ def measure(db: str, campaign_id: int, operator: str | None, instrument: str | N
     """
     _measure(db, campaign_id, device_file, source, gross, repeat,
              {"operator": operator, "instrument": instrument, "serial": serial,
-              "certificate": certificate, "instrument_u": instrument_u}, resuming=False)
+              "certificate": certificate, "instrument_u": instrument_u}, resuming=False,
+             as_json=as_json)
 
 
 @campaign.command("resume")
@@ -310,17 +354,19 @@ def measure(db: str, campaign_id: int, operator: str | None, instrument: str | N
 @_with(who_options)
 @device_option
 @_with(session_options)
+@json_option
 def resume(db: str, campaign_id: int, operator: str | None, instrument: str | None,
            serial: str, certificate: str, instrument_u: float | None,
            device_file: Path | None, source: Path | None, gross: float,
-           repeat: float) -> None:
+           repeat: float, as_json: bool) -> None:
     """Go on measuring at the first unmeasured planned observation.
 
     Example: kinverify campaign resume --db line3.db --campaign 1 --operator ann
     """
     _measure(db, campaign_id, device_file, source, gross, repeat,
              {"operator": operator, "instrument": instrument, "serial": serial,
-              "certificate": certificate, "instrument_u": instrument_u}, resuming=True)
+              "certificate": certificate, "instrument_u": instrument_u}, resuming=True,
+             as_json=as_json)
 
 
 @campaign.command("status")
@@ -336,11 +382,14 @@ def status(db: str, campaign_id: int, as_json: bool) -> None:
 
     from ..campaign import store
 
+    bar = command_bar("campaign status", "steps")
+    bar.step("campaign status: reading the store", 0, 1)
     with store.connect(db) as engine:
         info = store.campaign_info(engine, campaign_id)
         rows = store.planned_observations(engine, campaign_id)
         current = store.current_observations(engine, campaign_id)
         nxt = store.next_unmeasured(engine, campaign_id)
+    bar.close()
     per: dict[str, list[int]] = {}
     corrected = 0
     for r in rows:
@@ -385,9 +434,10 @@ def status(db: str, campaign_id: int, as_json: bool) -> None:
               show_default=True, metavar="MM",
               help="A corrected value farther than this from the prediction is refused (a "
                    "wrong run number?); raise it to accept a real large error.")
+@json_option
 def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason: str,
                 operator: str | None, instrument: str | None, serial: str,
-                gross: float) -> None:
+                gross: float, as_json: bool) -> None:
     """Supersede an observation's value with a new one, saying why (the old one stays).
 
     Example: kinverify campaign correct --db line3.db --campaign 1 --run 7 --measured
@@ -406,6 +456,15 @@ def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason
         oid = store.correct(engine, campaign_id, run_order, xyz, reason=reason,
                             operator=operator, instrument=instrument, gross_mm=gross,
                             serial=serial)
+        now = store.current_observations(engine, campaign_id)
+    if as_json:
+        new = next(o for o in now.values() if o.id == oid)
+        emit_json({"db": str(db), "campaign": campaign_id, "run_order": run_order,
+                   "record": oid, "supersedes": new.supersedes_id,
+                   "measured": [float(v) for v in new.measured],
+                   "measured_at": str(new.measured_at), "reason": new.reason,
+                   "operator": new.operator, "instrument": new.instrument})
+        return
     console.print(f"campaign {campaign_id}: observation {run_order} corrected (record {oid}); "
                   "the earlier value stays in the store", highlight=False)
 
@@ -422,8 +481,11 @@ def list_cmd(db: str, as_json: bool) -> None:
 
     from ..campaign import store
 
+    bar = command_bar("campaign list", "steps")
+    bar.step("campaign list: reading the store", 0, 1)
     with store.connect(db) as engine:
         infos = store.list_campaigns(engine)
+    bar.close()
     if as_json:
         emit_json({"campaigns": [i.as_dict() for i in infos]})
         return
@@ -443,29 +505,44 @@ def list_cmd(db: str, as_json: bool) -> None:
               callback=lambda _c, _p, v: nonempty_path(v, "--out"),
               help="The CSV to write (refused if it exists, unless --force); - for stdout.")
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
-def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
+@json_option
+def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> None:
     """The campaign as the measurement CSV (docs/measurements.md), corrections applied.
 
     Example: kinverify campaign export --db line3.db --campaign 1 --out campaign1.csv
     """
+    import hashlib
+
     from .._io import atomic_write_text
     from ..campaign import store
     from ..device_file import mechanism_from_text
 
     to_stdout = str(out) == "-"
+    if to_stdout and as_json:
+        raise click.UsageError("--out - writes the CSV on stdout, where --json writes its "
+                               "document: give --out FILE, or leave out --json")
     if not to_stdout and store.is_store_file(db, out):
         raise click.ClickException(f"--out {out} is the store itself (or its journal): the "
                                    "export would overwrite it")
     if not to_stdout and out.exists() and not force:
         raise click.ClickException(f"{out} exists: choose another --out, or pass --force")
+    bar = command_bar("campaign export", "steps")
+    bar.step("campaign export: reading the store", 0, 2)
     with store.connect(db) as engine:
         info = store.campaign_info(engine, campaign_id)
         mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
         text, n, left = store.export_csv(engine, campaign_id, mech)
+    bar.step("campaign export: writing the CSV", 1, 2)
     if to_stdout:
+        bar.close()
         click.echo(text, nl=False)
         return
     atomic_write_text(out, text)
+    bar.close()
+    if as_json:
+        emit_json({"db": str(db), "campaign": campaign_id, "out": str(out), "exported": n,
+                   "not_measured": left, "sha256": hashlib.sha256(text.encode()).hexdigest()})
+        return
     console.print(f"wrote {out}: {n} observation(s) of campaign {campaign_id}"
                   + (f"; {left} not measured yet" if left else ""), highlight=False)
 
@@ -499,10 +576,14 @@ def history(db: str, device_name: str, out: Path, lam: float, width: float, base
     from ..report.figures import save_figure
     from ..report.figures.history import ewma_figure
 
+    bar = command_bar("history", "steps")
+    bar.step("history: reading the store", 0, 2)
     with store.connect(db) as engine:
         h = device_history(engine, device_name, lam=lam, width=width, baseline=baseline)
+    bar.step("history: the control chart", 1, 2)
     out.mkdir(parents=True, exist_ok=True)
     chart = save_figure(ewma_figure(h), out / "history_ewma.png")
+    bar.close()
     if as_json:
         emit_json(h.as_dict() | {"figure": str(chart)})
         return

@@ -5,15 +5,15 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import TextIO
 
-from ._common import console
+from rich.console import Console
 
 __all__ = ["readings"]
 
 
-def readings(stream: TextIO | None, interactive: bool,
-             prompt: Callable[[], str]) -> Iterator[str]:
+def readings(stream: TextIO | None, interactive: bool, prompt: Callable[[], str],
+             console: Console) -> Iterator[str]:
     """Each reading as text: typed at ``prompt()`` (an empty line or ``q`` ends), or the
-    stream's non-empty, non-comment lines (its end ends)."""
+    stream's non-empty, non-comment lines (its end ends); the prompts on ``console``."""
     if interactive:
         while True:
             console.print(prompt(), highlight=False, markup=False)

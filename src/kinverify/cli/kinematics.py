@@ -20,7 +20,14 @@ from ..errors import UnreachableError
 from ..joint_cutter.kinematics import Posture, forward, inverse
 from ..joint_cutter.mechanism import JointCutter
 from ..mechanism import PlanarMechanism
-from ._common import console, device_note, device_option, emit_json, json_option
+from ._common import (
+    command_bar,
+    console,
+    device_note,
+    device_option,
+    emit_json,
+    json_option,
+)
 
 __all__ = ["device", "fk", "ik", "workspace_cmd"]
 
@@ -290,8 +297,12 @@ def workspace_cmd(out: Path, device_file: Path | None, as_json: bool) -> None:
     if out.suffix.lower() not in (".png", ".svg"):
         raise click.BadParameter(f"'{out}' must end in .png or .svg", param_hint="--out")
     mech = load_mechanism(device_file)
+    bar = command_bar("workspace", "steps")
+    bar.step("workspace: the workspace", 0, 2)
     ws = mech.workspace()
+    bar.step("workspace: the figure", 1, 2)
     save_figure(workspace_figure(ws, mech), out)
+    bar.close()
     cond = ws.as_dict()["condition_inputs"]
     doc: dict[str, Any] = {
            "device": mech.name, "kind": mech.kind, "figure": str(out), "area_mm2": ws.area,

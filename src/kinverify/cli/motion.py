@@ -12,6 +12,7 @@ from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
     Pair,
+    command_bar,
     console,
     device_note,
     device_option,
@@ -20,6 +21,7 @@ from ._common import (
     json_option,
     names_option,
     nonempty_path,
+    progress_bar,
     refuse_existing,
     split_names,
 )
@@ -88,9 +90,13 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
         cut = cut.adapted(joint if joint is not None else cut.reference, scale)
     mech.frame_origin(cut.frame)  # refuses a frame the device does not know
     check_path(mech, cut)
+    bar = command_bar("plan", "steps")
+    bar.step("plan: the setpoints", 0, 2)
     motion = chain(cut.pieces(), profile, speed, accel, jerk)
     sp = plan_setpoints(mech, cut, motion, rate=rate)
+    bar.step(f"plan: writing {out}", 1, 2)
     write_setpoints(sp, out)
+    bar.close()
     doc: dict[str, Any] = {
            "device": mech.name, "kind": mech.kind,
            "path": str(source), "out": str(out), "frame": cut.frame, "length_mm": cut.length,
@@ -138,15 +144,21 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
     from ..report.figures import save_figure, servo_counts_figure, servo_path_figure
 
     dev = load_device(device_file)
+    bar = command_bar("simulate", "steps")
+    bar.step("simulate: reading the setpoints", 0, 3)
     sp = read_setpoints(setpoints, dev)
-    run = simulate_servo(dev, sp.t, sp.counts, hold=hold)
+    bar.restart("simulate: the servos", "samples")
+    run = simulate_servo(dev, sp.t, sp.counts, hold=hold, progress=bar)
+    bar.step(f"simulate: writing {out / 'servo.csv'}", 1, 3)
     write_servo_run(run, out / "servo.csv")
+    bar.step("simulate: the figures", 2, 3)
     figures = {}
     outline = workspace(dev.geometry, edge_points=150, grid=5).boundary
     for name, fig in (("servo_counts", servo_counts_figure(run)),
                       ("servo_path", servo_path_figure(run, dev, outline))):
         figures[name] = str(save_figure(fig, out / f"{name}.png"))
         save_figure(fig, out / f"{name}.svg")
+    bar.close()
     stats = run.statistics()
     if as_json:
         emit_json({"setpoints": str(setpoints), "out": str(out), "samples": len(run.t),
@@ -273,10 +285,11 @@ def _design_optimal(mech: Any, device_file: Path | None, out: Path, n: int, crit
     from ..campaign.files import write_plan
     from ..mechanism import display_unit
 
-    d = design_calibration(mech, n, criterion=cast(Criterion, criterion),
-                           instrument_sigma=sigma, candidates=candidates, margin=margin,
-                           frame=frame, fix=split_names(fix), free=split_names(free),
-                           rng=np.random.default_rng(seed))
+    with progress_bar(f"design: {n} {criterion}-optimal postures", "candidate scans") as bar:
+        d = design_calibration(mech, n, criterion=cast(Criterion, criterion),
+                               instrument_sigma=sigma, candidates=candidates, margin=margin,
+                               frame=frame, fix=split_names(fix), free=split_names(free),
+                               rng=np.random.default_rng(seed), progress=bar)
     plan = dataclasses.replace(d.plan, seed=seed)
     write_plan(plan, out)
     doc = ({"out": str(out), "device": mech.name, "kind": mech.kind} | plan.summary()

@@ -18,6 +18,7 @@ from ._common import (
     device_option,
     emit_json,
     json_option,
+    progress_bar,
     shown_path,
     split_locks,
     styled,
@@ -94,12 +95,20 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
     mech = load_mechanism(device_file)
     import dataclasses
 
-    m = load_measurements(path, inputs=mech.inputs)
-    prediction = predicted_campaign(dataclasses.replace(m, source=shown_path(m.source)), mech)
-    a = run_analysis(prediction.campaign, alpha=alpha, coverage=coverage,
-                     confidence=confidence, lock=split_locks(lock), scale=fit_scale)
-    cf = calibrated_frame_errors(prediction.campaign, mech,
-                                 sha256_of(path) if mech.calibrated_frame else None)
+    steps = ("reading the campaign", "the prediction", "statistics", "the calibrated frame")
+    with progress_bar("analyze", "steps") as bar:
+        bar.step(f"analyze: {steps[0]}", 0, len(steps))
+        m = load_measurements(path, inputs=mech.inputs)
+        bar.step(f"analyze: {steps[1]}", 1, len(steps))
+        prediction = predicted_campaign(dataclasses.replace(m, source=shown_path(m.source)),
+                                        mech)
+        bar.step(f"analyze: {steps[2]}", 2, len(steps))
+        a = run_analysis(prediction.campaign, alpha=alpha, coverage=coverage,
+                         confidence=confidence, lock=split_locks(lock), scale=fit_scale)
+        bar.step(f"analyze: {steps[3]}", 3, len(steps))
+        cf = calibrated_frame_errors(prediction.campaign, mech,
+                                     sha256_of(path) if mech.calibrated_frame else None)
+        bar.step("analyze: done", len(steps), len(steps))
     if as_json:
         emit_json(analysis_document(a, prediction, cf))
         return

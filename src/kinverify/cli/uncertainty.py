@@ -18,6 +18,7 @@ from ._common import (
     emit_json,
     json_option,
     nonempty_path,
+    progress_bar,
     styled,
 )
 
@@ -160,20 +161,26 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
                                    f"reach (is --device the campaign's device?): {e}") from None
     results = [gum(mech, budget, q[k], frame=frame) for k in range(len(q))]
     docs = []
-    for k, (name, r) in enumerate(zip(names, results, strict=True)):
-        doc: dict[str, Any] = {"point_id": name} | r.as_dict() | {
-            "nominal_point": [float(v) for v in targets[k]],
-            "inputs": {c.name: float(c.to_display(q[k, i])) for i, c in enumerate(mech.inputs)}}
-        if with_mc:
-            mc = (monte_carlo_streamed(mech, budget, q[k], frame=frame, seed=seed,
-                                       trials=trials, ndig=ndig, dask=on_dask)
-                  if streamed and trials is not None else
-                  monte_carlo(mech, budget, q[k], frame=frame, seed=seed, trials=trials,
-                              ndig=ndig))
-            v = validate(r, mc)
-            doc |= {"monte_carlo": mc.as_dict(), "gum_valid": v.valid,
-                    "validation": v.as_dict()}
-        docs.append(doc)
+    with progress_bar("Monte Carlo", "trials", passes=3 if streamed else 1,
+                      show=with_mc) as bar:
+        for k, (name, r) in enumerate(zip(names, results, strict=True)):
+            doc: dict[str, Any] = {"point_id": name} | r.as_dict() | {
+                "nominal_point": [float(v) for v in targets[k]],
+                "inputs": {c.name: float(c.to_display(q[k, i]))
+                           for i, c in enumerate(mech.inputs)}}
+            if with_mc:
+                bar.restart("Monte Carlo" + (f", point {name} ({k + 1} of {len(names)})"
+                                             if m is not None else ""))
+                mc = (monte_carlo_streamed(mech, budget, q[k], frame=frame, seed=seed,
+                                           trials=trials, ndig=ndig, dask=on_dask,
+                                           progress=bar)
+                      if streamed and trials is not None else
+                      monte_carlo(mech, budget, q[k], frame=frame, seed=seed, trials=trials,
+                                  ndig=ndig, progress=bar))
+                v = validate(r, mc)
+                doc |= {"monte_carlo": mc.as_dict(), "gum_valid": v.valid,
+                        "validation": v.as_dict()}
+            docs.append(doc)
     written = (_figures(mech, budget, frame, targets, results, names, figures)
                if figures is not None else {})
     if as_json:

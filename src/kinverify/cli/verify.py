@@ -6,14 +6,15 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.console import Console
 
 from ..device_file import load_mechanism
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
+    ResultFailure,
     analysis_options,
+    command_bar,
     console,
     device_option,
     emit_json,
@@ -93,15 +94,22 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     """
     import dataclasses
 
-    from rich.progress import Progress, SpinnerColumn, TextColumn
-
     from ..campaign.files import load_gauge_study, load_measurements
     from ..report import build_report
+    from ..report.build import report_steps
 
     if (db is None) != (campaign_id is None):
         raise click.UsageError("--db and --campaign go together")
     if db is not None and data is not None:
         raise click.UsageError("give DATA or --db with --campaign, not both")
+    steps = ("reading the campaign", *(("calibrating",) if with_calibration else ()),
+             *report_steps(pdf=pdf, observations_csv=observations_csv))
+    bar = command_bar("verify", "steps")
+
+    def step(name: str) -> None:
+        bar.step(f"verify: {name}", steps.index(name), len(steps))
+
+    step("reading the campaign")
     record: Any = None     # a store's CampaignRecord
     sigma_from = "--instrument-sigma"
     if db is not None and campaign_id is not None:
@@ -148,30 +156,26 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
         "device_label": f"{mech.name}" + (f" ({shown_path(str(device_file))})" if device_file else
                                           " (the campaign's version)" if db else " (built-in)"),
     }
-    err = Console(stderr=True)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), console=err,
-                  transient=True, disable=as_json or not err.is_terminal) as bar:
-        task = bar.add_task("verifying", total=None)
-        cal = None
-        if with_calibration:
-            from ..calibration import calibrate
+    cal = None
+    if with_calibration:
+        from ..calibration import calibrate
 
-            bar.update(task, description="verify: calibrating")
-            cal = calibrate(mech, m, gauge=gauge, instrument_sigma=instrument_sigma,
-                            fix=split_names(fix), free=split_names(free))
-        elif fix or free:
-            raise click.UsageError("--fix and --free need --calibrate")
-        report = build_report(m, mech, out, gauge=gauge, alpha=alpha, coverage=coverage,
-                              confidence=confidence, lock=split_locks(lock), scale=fit_scale,
-                              progress=lambda s: bar.update(task, description=f"verify: {s}"),
-                              calibration=cal, acceptance=acceptance, traceability=trace,
-                              instrument_sigma=instrument_sigma,
-                              instrument_sigma_from=sigma_from,
-                              record=None if record is None else record.as_dict(),
-                              pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
-                              observations_csv=observations_csv,
-                              **labels)
-        pdf_path = report.pdf
+        step("calibrating")
+        cal = calibrate(mech, m, gauge=gauge, instrument_sigma=instrument_sigma,
+                        fix=split_names(fix), free=split_names(free))
+    elif fix or free:
+        raise click.UsageError("--fix and --free need --calibrate")
+    report = build_report(m, mech, out, gauge=gauge, alpha=alpha, coverage=coverage,
+                          confidence=confidence, lock=split_locks(lock), scale=fit_scale,
+                          progress=step, calibration=cal, acceptance=acceptance,
+                          traceability=trace, instrument_sigma=instrument_sigma,
+                          instrument_sigma_from=sigma_from,
+                          record=None if record is None else record.as_dict(),
+                          pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
+                          observations_csv=observations_csv,
+                          **labels)
+    bar.close()   # before the result is printed
+    pdf_path = report.pdf
     s = report.document["summary"]
     notes = report.document["data_notes"] + report.document["device_notes"]
     verdict = report.document["verdict"]
@@ -187,7 +191,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                                      "estimated": list(cal.estimated)} if cal else None),
                     "instrument": report.document["instrument"], "verdict": verdict})
         if rejected:
-            raise click.exceptions.Exit(1)
+            raise ResultFailure(_REJECTED)
         return
     from ..formatting import plus_minus
 
@@ -230,7 +234,11 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     console.print(f"  wrote {report.html}, {report.results}, {len(report.figures)} figures in "
                f"{out / 'figures'}" + (f", {pdf_path}" if pdf_path else ""))
     if rejected:
-        raise click.exceptions.Exit(1)
+        raise ResultFailure(_REJECTED)
+
+
+#: --fail-on-reject's line when the verdict is FAIL (exit 1: a result, not a bad input).
+_REJECTED = "verdict FAIL (--fail-on-reject); the report is written"
 
 
 def _print_calibrated_frame(cf: dict[str, Any] | None, indent: str = "  ") -> None:
