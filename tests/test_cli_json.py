@@ -256,3 +256,44 @@ def test_a_bad_line_of_a_fed_session_under_json(capsys, tmp_path):
     doc = json.loads(out)
     assert doc["exit_code"] == 2 and "the session stops here (1 committed)" in doc["error"]
     assert run_json(capsys, "campaign", "status", "--db", db, "--campaign", cid)["measured"] == 1
+
+
+def test_a_typed_session_under_json_prompts_on_stderr(tmp_path):
+    """A person at a terminal (stdin and stderr a pseudo-terminal, stdout a pipe): the prompts
+    and each reading's line on the terminal, the document alone on stdout."""
+    import os
+    import pty
+    import subprocess
+    import sys
+
+    db = tmp_path / "s.db"
+    assert main(["campaign", "new", "--db", str(db), "--design", "factorial",
+                 "--replicates", "2"]) == 0
+    readings = _readings(db, 1)
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "kinverify", "campaign", "measure", "--db",
+                             str(db), "--campaign", "1", "--json"], stdin=slave,
+                            stdout=subprocess.PIPE, stderr=slave)
+    os.close(slave)
+    for k in (1, 2):
+        os.write(master, (" ".join(map(repr, readings[k])) + "\n").encode())
+    os.write(master, b"\n")                      # an empty line ends the session
+    assert proc.stdout is not None
+    out = proc.stdout.read().decode()
+    proc.stdout.close()
+    assert proc.wait(timeout=300) == 0
+    terminal = b""
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:
+            break
+        if not chunk:
+            break
+        terminal += chunk
+    os.close(master)
+    doc = json.loads(out)
+    assert (doc["committed"], doc["left"], doc["ended"]) == (2, 8, "end of the readings")
+    shown = terminal.decode("utf-8", "replace")
+    assert "measured x y z, mm (empty line: end) >" in shown
+    assert "observation 2 committed" in shown and "8 observation(s) left" in shown

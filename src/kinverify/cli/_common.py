@@ -47,6 +47,7 @@ __all__ = [
     "json_option",
     "names_option",
     "nonempty_path",
+    "print_document",
     "progress_bar",
     "refuse_existing",
     "shown_path",
@@ -82,6 +83,8 @@ device_option = click.option(
     "--device", "device_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
     help="Device file (TOML) of any mechanism ([mechanism] kind = joint_cutter or five_bar). "
          "Default: the illustrative joint cutter that ships inside.")
+
+
 @dataclasses.dataclass
 class Run:
     """What one run of the command line has said it wants: ``json``, errors as one JSON object
@@ -373,12 +376,15 @@ class ProgressBar:
                          total=total, count=self._count(done, total))
 
     def close(self) -> None:
+        """The job has ended: no bar from now on, and the one drawn is cleared (again: a
+        no-op)."""
         with self._lock:
             self._stopped = True
             if self._timer is not None:
                 self._timer.cancel()
             if self._started:
                 self._bar.stop()
+                self._started = False
 
 
 def command_bar(description: str, unit: str) -> ProgressBar:
