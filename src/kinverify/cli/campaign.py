@@ -12,6 +12,8 @@ import click
 from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
+    TypesetConsole,
+    command_bar,
     console,
     device_option,
     emit_json,
@@ -121,6 +123,8 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
     notes = _text(notes, "--notes") or ""
     text = device_source_text(device_file)
     mech = mechanism_from_text(text, str(device_file or "<built-in device>"))
+    bar = command_bar("campaign new", "steps")
+    bar.step("campaign new: " + ("reading the plan" if plan_file else "the design"), 0, 2)
     if plan_file is not None:
         plan = store.load_plan(plan_file, mech)
         source = str(plan_file)
@@ -134,15 +138,18 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
     else:
         from ..calibration.design import design_calibration
 
+        bar.restart(f"campaign new: {postures} optimal postures", "candidate scans")
         plan = dataclasses.replace(design_calibration(
-            mech, postures, rng=np.random.default_rng(seed)).plan, seed=seed)
+            mech, postures, rng=np.random.default_rng(seed), progress=bar).plan, seed=seed)
         source = f"kinverify campaign new --design optimal --postures {postures}"
+    bar.step("campaign new: writing the store", 1, 2)
     # a new SQLite store appears whole, with this campaign, or not at all (store.connect)
     with store.connect(db, create=True) as engine:
         cid = store.new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
                                  device_text=text, plan_source=source,
                                  temperature_c=temperature, notes=notes)
         info = store.campaign_info(engine, cid)
+    bar.close()
     if as_json:
         emit_json({"db": str(db)} | info.as_dict())
         return
@@ -165,7 +172,8 @@ def _lines(source: Path | None) -> tuple[TextIO | None, bool]:
 
 
 def _measure(db: str, campaign_id: int, device_file: Path | None, source: Path | None,
-             gross: float, repeat: float, who: dict[str, Any], resuming: bool) -> None:
+             gross: float, repeat: float, who: dict[str, Any], resuming: bool,
+             as_json: bool) -> None:
     """Check the session's options, open its feed, run it, close the feed."""
     for key, flag in (("operator", "--operator"), ("instrument", "--instrument"),
                       ("serial", "--serial"), ("certificate", "--certificate")):
@@ -176,16 +184,29 @@ def _measure(db: str, campaign_id: int, device_file: Path | None, source: Path |
                                "--instrument: name it")
     stream, interactive = _lines(source)
     try:
-        _session(db, campaign_id, device_file, stream, interactive, gross, repeat, who,
-                 resuming)
+        doc = _session(db, campaign_id, device_file, stream, interactive, gross, repeat, who,
+                       resuming, _session_console(as_json, interactive))
     finally:
         if stream is not None and stream is not sys.stdin:
             stream.close()
+    if as_json:
+        emit_json({"db": str(db)} | doc)
+
+
+def _session_console(as_json: bool, interactive: bool) -> Any:
+    """Where a session speaks: stdout; under --json stderr when a person types the readings
+    (the prompts), nowhere when they are fed (the document says it all)."""
+    if not as_json:
+        return console
+    return TypesetConsole(stderr=True, highlight=False, soft_wrap=True, markup=False,
+                          emoji=False, quiet=not interactive)
 
 
 def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO | None,
              interactive: bool, gross: float, repeat: float, who: dict[str, Any],
-             resuming: bool) -> None:
+             resuming: bool, say: Any) -> dict[str, Any]:
+    """Run the session, telling ``say`` (a console) what happens; return its document (the
+    JSON of ``campaign measure --json``)."""
     from rich.progress_bar import ProgressBar
     from rich.table import Table
 
@@ -194,6 +215,7 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
     from ..errors import StoreError
     from .campaign_io import readings
 
+    log: list[dict[str, Any]] = []
     # the campaign's lock first, before the session reads or writes anything: of two
     # sessions started at once, one runs and the other is refused having changed nothing
     with store.connect(db) as engine, store.campaign_lock(engine, campaign_id,
@@ -213,20 +235,38 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
         session = store.MeasuringSession(engine, campaign_id, operator=who["operator"],
                                          instrument=who["instrument"], gross_mm=gross,
                                          repeat_mm=repeat, serial=who["serial"] or "")
-        if session.current is None:
-            console.print(f"campaign {campaign_id}: all {info.planned} planned "
-                          "observations are measured; nothing to do")
-            return
         done = info.measured
+        first = None if session.current is None else session.current.run_order
+
+        def document(ended: str, committed: int) -> dict[str, Any]:
+            nxt = session.current
+            return {"campaign": campaign_id, "started_at": first, "ended": ended,
+                    "committed": committed, "measured": done, "planned": info.planned,
+                    "left": info.planned - done, "complete": nxt is None,
+                    "next_run_order": None if nxt is None else nxt.run_order,
+                    "readings": log}
+
+        if session.current is None:
+            say.print(f"campaign {campaign_id}: all {info.planned} planned "
+                      "observations are measured; nothing to do")
+            return document("nothing to do", 0)
         if resuming or done:
-            console.print(f"campaign {campaign_id}: resuming at observation "
-                          f"{session.current.run_order} ({done} of {info.planned} "
-                          "measured)")
+            say.print(f"campaign {campaign_id}: resuming at observation "
+                      f"{session.current.run_order} ({done} of {info.planned} "
+                      "measured)")
         committed = 0
+        ended = "end of the readings"
         try:
             for text in readings(stream, interactive,
-                                 lambda: _prompt(session, mech, info.planned, info.frame)):
+                                 lambda: _prompt(session, mech, info.planned, info.frame),
+                                 say):
+                p = session.current
+                assert p is not None   # the loop ends when the last one is committed
                 out = session.offer(text)
+                log.append({"run_order": p.run_order, "point": p.point,
+                            "replicate": p.replicate, "outcome": out.kind,
+                            "message": out.message, "observation_id": out.observation_id,
+                            "deviation_mm": out.deviation})
                 if out.kind == "committed":
                     committed += 1
                     done += 1
@@ -234,35 +274,37 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
                     grid.add_row(f"  {out.message}", ProgressBar(
                         total=info.planned, completed=done, width=20),
                         f"{done}/{info.planned}")
-                    console.print(grid)
+                    say.print(grid)
                     if session.current is None:
                         break
                 elif out.kind == "gross":
-                    console.print(styled("  ", ("not committed", "yellow"),
-                                         f": {out.message}"))
+                    say.print(styled("  ", ("not committed", "yellow"), f": {out.message}"))
                 else:
                     if not interactive:
                         raise StoreError(f"{out.message}; the session stops here "
                                          f"({committed} committed)")
-                    console.print(styled("  ", ("not a reading", "red"),
-                                         f": {out.message}"))
+                    say.print(styled("  ", ("not a reading", "red"), f": {out.message}"))
         except KeyboardInterrupt:
             # the store, not the loop's counter, says what is committed: Ctrl-C may land
             # between a commit and the counter's increment
             now = store.campaign_info(engine, campaign_id).measured
             committed = now - info.measured
             done = now
-            console.print(f"\nsession ended: {committed} observation(s) committed this "
-                          "session, nothing half-written")
+            ended = "interrupted"
+            session.current = store.next_unmeasured(engine, campaign_id)
+            say.print(f"\nsession ended: {committed} observation(s) committed this "
+                      "session, nothing half-written")
         if session.current is None:
-            console.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
-                          f" Verify it: kinverify verify --db {db} --campaign "
-                          f"{campaign_id}", markup=False)
+            ended = "complete"
+            say.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
+                      f" Verify it: kinverify verify --db {db} --campaign "
+                      f"{campaign_id}", markup=False)
         else:
             left = info.planned - done
-            console.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
-                          f"kinverify campaign resume --db {db} --campaign {campaign_id}",
-                          markup=False)
+            say.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
+                      f"kinverify campaign resume --db {db} --campaign {campaign_id}",
+                      markup=False)
+        return document(ended, committed)
 
 
 def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
@@ -286,10 +328,11 @@ def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
 @_with(who_options)
 @device_option
 @_with(session_options)
+@json_option
 def measure(db: str, campaign_id: int, operator: str | None, instrument: str | None,
             serial: str, certificate: str, instrument_u: float | None,
             device_file: Path | None, source: Path | None, gross: float,
-            repeat: float) -> None:
+            repeat: float, as_json: bool) -> None:
     """The guided session: the next planned observation, its commanded inputs, the reading;
     each checked and committed at once. Ctrl-C ends it; resume goes on.
 
@@ -297,7 +340,8 @@ def measure(db: str, campaign_id: int, operator: str | None, instrument: str | N
     """
     _measure(db, campaign_id, device_file, source, gross, repeat,
              {"operator": operator, "instrument": instrument, "serial": serial,
-              "certificate": certificate, "instrument_u": instrument_u}, resuming=False)
+              "certificate": certificate, "instrument_u": instrument_u}, resuming=False,
+             as_json=as_json)
 
 
 @campaign.command("resume")
@@ -306,17 +350,19 @@ def measure(db: str, campaign_id: int, operator: str | None, instrument: str | N
 @_with(who_options)
 @device_option
 @_with(session_options)
+@json_option
 def resume(db: str, campaign_id: int, operator: str | None, instrument: str | None,
            serial: str, certificate: str, instrument_u: float | None,
            device_file: Path | None, source: Path | None, gross: float,
-           repeat: float) -> None:
+           repeat: float, as_json: bool) -> None:
     """Go on measuring at the first unmeasured planned observation.
 
     Example: kinverify campaign resume --db line3.db --campaign 1 --operator ann
     """
     _measure(db, campaign_id, device_file, source, gross, repeat,
              {"operator": operator, "instrument": instrument, "serial": serial,
-              "certificate": certificate, "instrument_u": instrument_u}, resuming=True)
+              "certificate": certificate, "instrument_u": instrument_u}, resuming=True,
+             as_json=as_json)
 
 
 @campaign.command("status")
@@ -332,11 +378,14 @@ def status(db: str, campaign_id: int, as_json: bool) -> None:
 
     from ..campaign import store
 
+    bar = command_bar("campaign status", "steps")
+    bar.step("campaign status: reading the store", 0, 1)
     with store.connect(db) as engine:
         info = store.campaign_info(engine, campaign_id)
         rows = store.planned_observations(engine, campaign_id)
         current = store.current_observations(engine, campaign_id)
         nxt = store.next_unmeasured(engine, campaign_id)
+    bar.close()
     per: dict[str, list[int]] = {}
     corrected = 0
     for r in rows:
@@ -381,9 +430,10 @@ def status(db: str, campaign_id: int, as_json: bool) -> None:
               show_default=True, metavar="MM",
               help="A corrected value farther than this from the prediction is refused (a "
                    "wrong run number?); raise it to accept a real large error.")
+@json_option
 def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason: str,
                 operator: str | None, instrument: str | None, serial: str,
-                gross: float) -> None:
+                gross: float, as_json: bool) -> None:
     """Supersede an observation's value with a new one, saying why (the old one stays).
 
     Example: kinverify campaign correct --db line3.db --campaign 1 --run 7 --measured
@@ -402,6 +452,15 @@ def correct_cmd(db: str, campaign_id: int, run_order: int, measured: str, reason
         oid = store.correct(engine, campaign_id, run_order, xyz, reason=reason,
                             operator=operator, instrument=instrument, gross_mm=gross,
                             serial=serial)
+        now = store.current_observations(engine, campaign_id)
+    if as_json:
+        new = next(o for o in now.values() if o.id == oid)
+        emit_json({"db": str(db), "campaign": campaign_id, "run_order": run_order,
+                   "record": oid, "supersedes": new.supersedes_id,
+                   "measured": [float(v) for v in new.measured],
+                   "measured_at": str(new.measured_at), "reason": new.reason,
+                   "operator": new.operator, "instrument": new.instrument})
+        return
     console.print(f"campaign {campaign_id}: observation {run_order} corrected (record {oid}); "
                   "the earlier value stays in the store", highlight=False)
 
@@ -418,8 +477,11 @@ def list_cmd(db: str, as_json: bool) -> None:
 
     from ..campaign import store
 
+    bar = command_bar("campaign list", "steps")
+    bar.step("campaign list: reading the store", 0, 1)
     with store.connect(db) as engine:
         infos = store.list_campaigns(engine)
+    bar.close()
     if as_json:
         emit_json({"campaigns": [i.as_dict() for i in infos]})
         return
@@ -439,29 +501,44 @@ def list_cmd(db: str, as_json: bool) -> None:
               callback=lambda _c, _p, v: nonempty_path(v, "--out"),
               help="The CSV to write (refused if it exists, unless --force); - for stdout.")
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
-def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
+@json_option
+def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> None:
     """The campaign as the measurement CSV (docs/measurements.md), corrections applied.
 
     Example: kinverify campaign export --db line3.db --campaign 1 --out campaign1.csv
     """
+    import hashlib
+
     from .._io import atomic_write_text
     from ..campaign import store
     from ..device_file import mechanism_from_text
 
     to_stdout = str(out) == "-"
+    if to_stdout and as_json:
+        raise click.UsageError("--out - writes the CSV on stdout, where --json writes its "
+                               "document: give --out FILE, or leave out --json")
     if not to_stdout and store.is_store_file(db, out):
         raise click.ClickException(f"--out {out} is the store itself (or its journal): the "
                                    "export would overwrite it")
     if not to_stdout and out.exists() and not force:
         raise click.ClickException(f"{out} exists: choose another --out, or pass --force")
+    bar = command_bar("campaign export", "steps")
+    bar.step("campaign export: reading the store", 0, 2)
     with store.connect(db) as engine:
         info = store.campaign_info(engine, campaign_id)
         mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
         text, n, left = store.export_csv(engine, campaign_id, mech)
+    bar.step("campaign export: writing the CSV", 1, 2)
     if to_stdout:
+        bar.close()
         click.echo(text, nl=False)
         return
     atomic_write_text(out, text)
+    bar.close()
+    if as_json:
+        emit_json({"db": str(db), "campaign": campaign_id, "out": str(out), "exported": n,
+                   "not_measured": left, "sha256": hashlib.sha256(text.encode()).hexdigest()})
+        return
     console.print(f"wrote {out}: {n} observation(s) of campaign {campaign_id}"
                   + (f"; {left} not measured yet" if left else ""), highlight=False)
 
@@ -499,11 +576,15 @@ def history(db: str, device_name: str, out: Path, tolerance: float | None, lam: 
     from ..campaign.store.history import device_history
     from ..report.history_page import write_history
 
+    bar = command_bar("history", "steps")
+    bar.step("history: reading the store", 0, 2)
     with store.connect(db) as engine:
         h = device_history(engine, device_name, lam=lam, width=width, baseline=baseline,
                            tolerance=tolerance, tolerance_from="--tolerance")
+    bar.step("history: the page and its charts", 1, 2)
     files = write_history(h, out, store=db)
     written = [files.page, *files.figures.values()]
+    bar.close()
     if as_json:
         emit_json(h.as_dict() | {"page": str(files.page),
                                  "figures": {k: str(v) for k, v in files.figures.items()}})

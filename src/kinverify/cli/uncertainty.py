@@ -18,6 +18,7 @@ from ._common import (
     emit_json,
     json_option,
     nonempty_path,
+    progress_bar,
     styled,
 )
 
@@ -127,16 +128,25 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
         from ..campaign.files import load_gauge_study
 
         gauge = load_gauge_study(gauge_file)
-    try:
-        study = study_of(mech, at, campaign=m, frame=frame, gauge=gauge,
-                         instrument_sigma=instrument_sigma, inputs=inputs,
-                         frame_fit=frame_fit, monte_carlo=with_mc, trials=trials, ndig=ndig,
-                         seed=seed, dask=on_dask)
-    except UnreachableError as e:
-        if m is None:
-            raise
-        raise click.ClickException(f"the campaign's points are not all within this device's "
-                                   f"reach (is --device the campaign's device?): {e}") from None
+    with progress_bar("Monte Carlo", "trials", passes=3 if streamed else 1,
+                      show=with_mc) as bar:
+
+        def point_bar(k: int, name: str) -> Any:
+            bar.restart("Monte Carlo" + (f", point {name} ({k + 1} of {len(m.points)})"
+                                         if m is not None else ""))
+            return bar
+
+        try:
+            study = study_of(mech, at, campaign=m, frame=frame, gauge=gauge,
+                             instrument_sigma=instrument_sigma, inputs=inputs,
+                             frame_fit=frame_fit, monte_carlo=with_mc, trials=trials,
+                             ndig=ndig, seed=seed, dask=on_dask, progress=point_bar)
+        except UnreachableError as e:
+            if m is None:
+                raise
+            raise click.ClickException(f"the campaign's points are not all within this "
+                                       "device's reach (is --device the campaign's device?): "
+                                       f"{e}") from None
     budget, results, names = study.budget, list(study.gum), list(study.names)
     docs = []
     for k, (name, r) in enumerate(zip(names, results, strict=True)):

@@ -11,7 +11,7 @@ registration), the commanded inputs of each point, the GUM at each, and the Mont
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -24,6 +24,7 @@ from ..errors import InvalidInputError
 from ..formatting import with_uncertainty
 from ..loaders import DeviceLike, campaign_of, gauge_of, mechanism_of
 from ..mechanism import PlanarMechanism
+from ..progress import Progress
 from .budget import Budget, instrument_budget
 from .gum import COVERAGE, GumResult, gum
 from .montecarlo import MAX_TRIALS, MonteCarloResult, Validation, monte_carlo, validate
@@ -182,7 +183,9 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
                 inputs: Sequence[str] | Mapping[str, Mapping[str, Any]] = (),
                 frame_fit: bool = False, monte_carlo: bool = False,
                 trials: int | None = None, ndig: int = 2, seed: int = 0,
-                dask: bool = False) -> UncertaintyStudy:
+                dask: bool = False,
+                progress: Callable[[int, str], Progress | None] | None = None
+                ) -> UncertaintyStudy:
     """The uncertainty of the device's point: the GUM budget (JCGM 100) at each point and,
     with ``monte_carlo``, a JCGM 101 Monte Carlo that validates it.
 
@@ -224,6 +227,10 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
         Of the Monte Carlo's draws (its ``SeedSequence``; the same seed, the same trials).
     dask : bool
         Stream the blocks on Dask's configured scheduler (trials beyond ``MAX_TRIALS``).
+    progress : callable, optional
+        ``progress(k, name)`` is called before the Monte Carlo of the k-th point (0-based,
+        named ``name``) and returns the :data:`~kinverify.progress.Progress` that point's
+        trials are told to (or None); see :mod:`kinverify.progress` for the units.
 
     Returns
     -------
@@ -273,7 +280,8 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
     results = tuple(gum(mech, budget, q[k], frame=frame) for k in range(len(q)))
     mcs = checks = None
     if monte_carlo:
-        mcs = tuple(_monte_carlo(mech, budget, q[k], frame, trials, ndig, seed, dask)
+        mcs = tuple(_monte_carlo(mech, budget, q[k], frame, trials, ndig, seed, dask,
+                                 None if progress is None else progress(k, names[k]))
                     for k in range(len(q)))
         checks = tuple(validate(r, mc) for r, mc in zip(results, mcs, strict=True))
     elif trials is not None or dask:
@@ -284,14 +292,16 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
 
 
 def _monte_carlo(mech: PlanarMechanism, budget: Budget, q: Array, frame: str,
-                 trials: int | None, ndig: int, seed: int, dask: bool) -> MonteCarloResult:
+                 trials: int | None, ndig: int, seed: int, dask: bool,
+                 progress: Progress | None) -> MonteCarloResult:
     if trials is not None and not isinstance(trials, bool) and isinstance(trials, int) \
             and trials > MAX_TRIALS:
         from .streamed import monte_carlo_streamed
 
         return monte_carlo_streamed(mech, budget, q, frame=frame, seed=seed, trials=trials,
-                                    ndig=ndig, dask=dask)
+                                    ndig=ndig, dask=dask, progress=progress)
     if dask:
         raise InvalidInputError(f"dask streams the trials beyond {MAX_TRIALS:,} only: give "
                                 "more trials, or no dask", name="dask")
-    return monte_carlo(mech, budget, q, frame=frame, seed=seed, trials=trials, ndig=ndig)
+    return monte_carlo(mech, budget, q, frame=frame, seed=seed, trials=trials, ndig=ndig,
+                       progress=progress)
