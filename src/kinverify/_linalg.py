@@ -6,6 +6,8 @@ algebra free of Python loops and of LAPACK calls per matrix.
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -19,8 +21,8 @@ Array = NDArray[np.float64]
 def check_max_condition(max_condition: object) -> None:
     """InvalidInputError unless ``max_condition`` is a number >= 1 (a condition number is never
     below 1: a smaller limit would call every matrix singular)."""
-    if isinstance(max_condition, bool) or not (isinstance(max_condition, int | float)
-                                               and max_condition >= 1):
+    if isinstance(max_condition, bool | np.bool_) or not (
+            isinstance(max_condition, numbers.Real) and float(max_condition) >= 1):
         raise InvalidInputError(f"max_condition must be a number >= 1 (a condition number is "
                                 f"never below 1), got {max_condition!r}", name="max_condition")
 
@@ -54,10 +56,15 @@ def condition_number(j: ArrayLike) -> Array:
 
     With T = ||J||_F^2 and d = det J, the singular values satisfy
     s_max^2 + s_min^2 = T and s_max s_min = |d|, so
-    ``cond = s_max / s_min = (T + sqrt(T^2 - 4 d^2)) / (2 |d|)``.
+    ``cond = s_max / s_min = (T + sqrt(T^2 - 4 d^2)) / (2 |d|)``. A singular matrix (d = 0),
+    the all-zero one included, has ``inf`` (numpy.linalg.cond's convention); a matrix with a
+    NaN entry has NaN (this kernel checks nothing: the public, checked one is
+    :func:`kinverify.joint_cutter.velocity.condition_number`).
     """
     j = np.asarray(j, dtype=np.float64)
     det = determinant(j)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.sum(j * j, axis=(-2, -1))
-        return (t + np.sqrt(np.maximum(t * t - 4.0 * det * det, 0.0))) / (2.0 * np.abs(det))
+        cond = (t + np.sqrt(np.maximum(t * t - 4.0 * det * det, 0.0))) / (2.0 * np.abs(det))
+    out: Array = np.where(det == 0.0, np.inf, cond)
+    return out if out.ndim else out[()]

@@ -39,6 +39,7 @@ from typing import Any, Literal, Protocol, Self, TypeAlias, overload, runtime_ch
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._arrays import real_array
 from .errors import InvalidInputError, UnreachableError
 from .measuring_frame import FRAME_TABLE, MeasuringFrame
 
@@ -414,14 +415,7 @@ def as_points(points: ArrayLike, n: int, names: Sequence[str] = ()) -> Array:
 
 
 def _last_axis(value: ArrayLike, n: int, what: str, names: Sequence[str]) -> Array:
-    try:
-        if np.iscomplexobj(value):
-            raise InvalidInputError(f"{what} must be real numbers, got complex ones", name=what)
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError):   # text, None, ragged lists, 10**400
-        shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:60] + "..."
-        raise InvalidInputError(f"{what} must be numeric, of one shape, got {shown}",
-                                name=what) from None
+    a = real_array(value, what)   # texts, bools, masks, objects, None refused by name
     if a.ndim == 0 or a.shape[-1] != n:
         listed = f" ({', '.join(names)})" if names else ""
         raise InvalidInputError(f"{what} must have shape (..., {n}){listed}, got {a.shape}",

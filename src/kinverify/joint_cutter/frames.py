@@ -15,8 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._arrays import real_array
 from ..errors import InvalidInputError
-from .geometry import DeviceGeometry
+from .geometry import DeviceGeometry, require_geometry
 
 __all__ = ["device_from_home", "home_from_device"]
 
@@ -24,8 +25,9 @@ __all__ = ["device_from_home", "home_from_device"]
 def device_from_home(g: DeviceGeometry, x: ArrayLike,
                      z: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Points (x, z) in the home frame, mm, to the device frame, mm (any broadcasting
-    shapes; NaN and infinity refused with :class:`~kinverify.errors.InvalidInputError`)."""
-    cx, cz = g.home_origin
+    shapes; NaN, infinity, texts, bools and masked arrays refused with
+    :class:`~kinverify.errors.InvalidInputError`)."""
+    cx, cz = require_geometry(g).home_origin
     ax, az = _checked(x, z)
     return ax + cx, az + cz
 
@@ -33,18 +35,16 @@ def device_from_home(g: DeviceGeometry, x: ArrayLike,
 def home_from_device(g: DeviceGeometry, x: ArrayLike,
                      z: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Points (x, z) in the device frame, mm, to the home frame, mm (any broadcasting
-    shapes; NaN and infinity refused with :class:`~kinverify.errors.InvalidInputError`)."""
-    cx, cz = g.home_origin
+    shapes; NaN, infinity, texts, bools and masked arrays refused with
+    :class:`~kinverify.errors.InvalidInputError`)."""
+    cx, cz = require_geometry(g).home_origin
     ax, az = _checked(x, z)
     return ax - cx, az - cz
 
 
 def _checked(x: ArrayLike, z: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """x and z as float arrays of one broadcast shape, finite."""
-    try:
-        ax, az = np.asarray(x, dtype=np.float64), np.asarray(z, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"x and z must be numeric, got {x!r}, {z!r}", name="x") from None
+    ax, az = real_array(x, "x"), real_array(z, "z")
     try:
         ax, az = np.broadcast_arrays(ax, az)
     except ValueError:

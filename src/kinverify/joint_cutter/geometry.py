@@ -18,15 +18,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._arrays import described
 from ..errors import InvalidInputError
 
 __all__ = ["DEFAULT_DEVICE_FILE", "PARAMETER_NAMES", "STROKE_TOLERANCE", "DeviceGeometry",
-           "kernel_constants"]
+           "kernel_constants", "require_geometry"]
 
 #: Lengths within this distance (mm) outside a stroke limit are accepted (rounding of the
 #: inverse kinematics at a limit), 1 pm: far below any encoder's resolution.
@@ -204,11 +206,17 @@ class DeviceGeometry:
     def __post_init__(self) -> None:
         for f in _NUMERIC_FIELDS:
             v = getattr(self, f)
-            if isinstance(v, bool) or not isinstance(v, int | float):
-                raise _bad(f, v, "must be a number")
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
+                raise _bad(f, v, "must be a number (a float or an integer)")
+            try:
+                v = float(v)
+            except OverflowError:
+                raise _bad(f, v, "is beyond the range of a float") from None
             if not math.isfinite(v):
                 raise _bad(f, v, "must be finite")
-            object.__setattr__(self, f, float(v))
+            object.__setattr__(self, f, v)
+        if not isinstance(self.name, str):
+            raise _bad("name", self.name, "must be a text (the label reports show)")
         for f in ("R", "L", "L2", "R1", "r1_home", "r1_min", "r2_min"):
             if getattr(self, f) <= 0.0:
                 raise _bad(f, getattr(self, f), "must be a positive length in mm")
@@ -241,8 +249,12 @@ class DeviceGeometry:
                            f"{what} = {home:g} mm")
         if self.home_frame is not None:
             try:
+                if isinstance(self.home_frame, str | bytes) or not all(
+                        isinstance(c, numbers.Real) and not isinstance(c, bool)
+                        for c in self.home_frame):
+                    raise TypeError(self.home_frame)
                 hx, hz = (float(c) for c in self.home_frame)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise _bad("home_frame", self.home_frame, "must be two numbers (x, z) in mm"
                            ) from None
             if not (math.isfinite(hx) and math.isfinite(hz)):
@@ -320,7 +332,18 @@ class DeviceGeometry:
         return kernel_constants(self.parameter_values, self.stroke)
 
     def replace(self, **changes: Any) -> DeviceGeometry:
-        """Return a copy with some fields changed (validated again), e.g. for calibration."""
+        """Return a copy with some fields changed (validated again), e.g. for calibration.
+
+        Raises
+        ------
+        InvalidInputError
+            A key that is not a field (naming the fields), or a value the field refuses.
+        """
+        fields = [f.name for f in dataclasses.fields(self)]
+        for key in changes:
+            if key not in fields:
+                raise InvalidInputError(f"unknown field {key!r} of DeviceGeometry (fields: "
+                                        f"{', '.join(fields)})", name=key)
         return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
@@ -331,6 +354,24 @@ class DeviceGeometry:
                  theta3_deg=math.degrees(self.theta3), r2_home=self.r2_home,
                  o1=list(self.o1), o2=list(self.o2), centre_home=list(self.centre_home))
         return d
+
+
+def require_geometry(g: object) -> DeviceGeometry:
+    """``g`` itself when it is a :class:`DeviceGeometry` (the first argument of every function
+    of the joint cutter's kinematics).
+
+    Raises
+    ------
+    InvalidInputError
+        Anything else (None, a dict, a JointCutter: its ``.geometry`` is one), naming it.
+    """
+    if isinstance(g, DeviceGeometry):
+        return g
+    hint = (" (a JointCutter: give its .geometry)"
+            if isinstance(getattr(g, "geometry", None), DeviceGeometry) else "")
+    raise InvalidInputError(f"g must be a DeviceGeometry (kinverify.default_geometry(), "
+                            f"load_geometry(FILE) or DeviceGeometry(...)), got "
+                            f"{type(g).__name__} {described(g)}{hint}", name="g")
 
 
 def _bad(field: str, value: object, detail: str) -> InvalidInputError:

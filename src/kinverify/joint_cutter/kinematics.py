@@ -36,11 +36,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import backend
+from .._arrays import real_array
 from ..errors import InvalidInputError
 from . import _kernels as kernels
 from . import _validity as validity
 from .frames import device_from_home, home_from_device
-from .geometry import STROKE_TOLERANCE, DeviceGeometry, _Constants
+from .geometry import STROKE_TOLERANCE, DeviceGeometry, _Constants, require_geometry
 
 __all__ = [
     "STROKE_TOLERANCE",
@@ -70,14 +71,16 @@ _BLOCK = 8192
 
 
 # ------------------------------------------------------------------ evaluation machinery
+def _constants(g: DeviceGeometry) -> _Constants:
+    """The kernels' constants of ``g``, refusing anything but a DeviceGeometry by name."""
+    return require_geometry(g).constants
+
+
 def _as_arrays(**named: ArrayLike) -> list[Array]:
-    """Float arrays broadcast to one shape (finiteness is checked later, on the slow path)."""
-    arrays = []
-    for name, value in named.items():
-        try:
-            arrays.append(np.asarray(value, dtype=np.float64))
-        except (TypeError, ValueError, OverflowError):   # text, None, 10**400
-            raise InvalidInputError(f"{name} must be numeric, got {value!r}", name=name) from None
+    """Float arrays broadcast to one shape (finiteness is checked later, on the slow path):
+    texts, bools, masked arrays, objects and None refused (:func:`kinverify._arrays.real_array`).
+    """
+    arrays = [real_array(value, name) for name, value in named.items()]
     try:
         return list(np.broadcast_arrays(*arrays))
     except ValueError:
@@ -127,7 +130,12 @@ def _finish(outs: tuple[Array, ...], ok: Mask, on_invalid: OnInvalid,
     return tuple(np.where(ok, o, np.nan) for o in outs)
 
 
-in_stroke = kernels.in_stroke
+def in_stroke(g: DeviceGeometry, r1: ArrayLike, r2: ArrayLike) -> Mask:
+    """Whether actuator lengths ``r1, r2`` (mm, broadcasting) lie inside their strokes,
+    widened by :data:`STROKE_TOLERANCE` (a NaN length is outside)."""
+    k = _constants(g)
+    a1, a2 = _as_arrays(r1=r1, r2=r2)
+    return np.asarray(kernels.in_stroke(k, a1, a2))[()]
 
 
 def _evaluate_compiled(name: str, k: _Constants, arrays: list[Array]) -> tuple[Any, ...] | None:
@@ -205,8 +213,8 @@ def lengths_from_counts(g: DeviceGeometry, e1: ArrayLike, e2: ArrayLike, *,
     InvalidInputError
         NaN or infinite counts.
     """
+    k = _constants(g)
     a1, a2 = _as_arrays(e1=e1, e2=e2)
-    k = g.constants
     r1, r2 = _lengths(k, a1, a2)
 
     def explain(raise_all: bool) -> None:
@@ -214,7 +222,7 @@ def lengths_from_counts(g: DeviceGeometry, e1: ArrayLike, e2: ArrayLike, *,
                          {"e1": a1, "e2": a2})
 
     return _scalarize(
-        _finish((r1, r2), in_stroke(k, r1, r2), on_invalid, explain, "lengths_from_counts"))
+        _finish((r1, r2), kernels.in_stroke(k, r1, r2), on_invalid, explain, "lengths_from_counts"))
 
 
 def counts_from_lengths(g: DeviceGeometry, r1: ArrayLike, r2: ArrayLike, *,
@@ -228,15 +236,15 @@ def counts_from_lengths(g: DeviceGeometry, r1: ArrayLike, r2: ArrayLike, *,
     InvalidInputError
         NaN or infinite lengths.
     """
+    k = _constants(g)
     a1, a2 = _as_arrays(r1=r1, r2=r2)
-    k = g.constants
 
     def explain(raise_all: bool) -> None:
         _explain_lengths(g, a1, a2, validity.describe_lengths(a1, a2), raise_all,
                          {"r1": a1, "r2": a2})
 
     return _scalarize(
-        _finish(_counts(k, a1, a2), in_stroke(k, a1, a2), on_invalid, explain,
+        _finish(_counts(k, a1, a2), kernels.in_stroke(k, a1, a2), on_invalid, explain,
                 "counts_from_lengths"))
 
 
@@ -261,12 +269,12 @@ def angles_from_lengths(g: DeviceGeometry, r1: ArrayLike, r2: ArrayLike, *,
     ------
     StrokeLimitError, UnreachableError, InvalidInputError
     """
+    k = _constants(g)
     a1, a2 = _as_arrays(r1=r1, r2=r2)
-    k = g.constants
 
     def kernel(r1: Array, r2: Array) -> tuple[Any, ...]:
         s1, c1, s2, c2 = kernels.trig_from_lengths(k, r1, r2, np.sqrt)
-        return np.arctan2(s1, c1), np.arctan2(s2, c2), in_stroke(k, r1, r2) & (s2 == s2)
+        return np.arctan2(s1, c1), np.arctan2(s2, c2), kernels.in_stroke(k, r1, r2) & (s2 == s2)
 
     def explain(raise_all: bool) -> None:
         _explain_lengths(g, a1, a2, validity.describe_lengths(a1, a2), raise_all,
@@ -288,12 +296,12 @@ def lengths_from_angles(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike,
     InvalidInputError
         NaN or infinite angles.
     """
+    k = _constants(g)
     t1, t2 = _as_arrays(theta1=theta1, theta2=theta2)
-    k = g.constants
 
     def kernel(a: Array, b: Array) -> tuple[Any, ...]:
         r1, r2 = kernels.lengths_from_trig(k, np.sin(a), np.cos(a), np.sin(b), np.cos(b), np.sqrt)
-        return r1, r2, in_stroke(k, r1, r2)
+        return r1, r2, kernels.in_stroke(k, r1, r2)
 
     r1, r2, ok = _evaluate(kernel, [t1, t2])
 
@@ -308,8 +316,8 @@ def lengths_from_angles(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike,
 # ------------------------------------------------------------------ angles <-> points
 def _point_from_angles(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike,
                        point_from_trig: Callable[..., tuple[Array, Array]]) -> tuple[Array, Array]:
+    k = _constants(g)
     t1, t2 = _as_arrays(theta1=theta1, theta2=theta2)
-    k = g.constants
 
     def kernel(a: Array, b: Array) -> tuple[Any, ...]:
         x, z = point_from_trig(k, np.sin(a), np.cos(a), np.sin(b), np.cos(b))
@@ -349,8 +357,8 @@ def edge_from_angles(g: DeviceGeometry, theta1: ArrayLike,
 def _angles_from_point(g: DeviceGeometry, x: ArrayLike, z: ArrayLike, point: str,
                        on_invalid: OnInvalid) -> tuple[Array, Array]:
     _check_point(point)
+    k = _constants(g)
     ax, az = _as_arrays(x=x, z=z)
-    k = g.constants
     trig_from_point = kernels.trig_from_centre if point == "C" else kernels.trig_from_edge
 
     def kernel(a: Array, b: Array) -> tuple[Any, ...]:
@@ -411,8 +419,8 @@ def centre_from_counts(g: DeviceGeometry, e1: ArrayLike, e2: ArrayLike, *,
     ------
     StrokeLimitError, UnreachableError, InvalidInputError
     """
+    k = _constants(g)
     a1, a2 = _as_arrays(e1=e1, e2=e2)
-    k = g.constants
 
     def kernel(e1: Array, e2: Array) -> tuple[Any, ...]:
         return kernels.centre_from_counts(k, e1, e2, np.sqrt)
@@ -436,8 +444,8 @@ def counts_from_centre(g: DeviceGeometry, x: ArrayLike, z: ArrayLike, *,
     ------
     UnreachableError, StrokeLimitError, InvalidInputError
     """
+    k = _constants(g)
     ax, az = _as_arrays(x=x, z=z)
-    k = g.constants
 
     def kernel(a: Array, b: Array) -> tuple[Any, ...]:
         return kernels.counts_from_centre(k, a, b, np.sqrt)
@@ -566,6 +574,7 @@ def forward(g: DeviceGeometry, *, counts: tuple[ArrayLike, ArrayLike] | None = N
     ------
     StrokeLimitError, UnreachableError, InvalidInputError
     """
+    k = _constants(g)
     given = [n for n, v in (("counts", counts), ("lengths", lengths), ("angles", angles))
              if v is not None]
     if len(given) != 1:
@@ -577,14 +586,13 @@ def forward(g: DeviceGeometry, *, counts: tuple[ArrayLike, ArrayLike] | None = N
         names = {"counts": "e1, e2", "lengths": "r1, r2", "angles": "theta1, theta2"}
         raise InvalidInputError(f"{given[0]} must be a pair ({names[given[0]]}), got {shown}",
                                 name=given[0])
-    k = g.constants
     if angles is not None:
         t1, t2 = _as_arrays(theta1=angles[0], theta2=angles[1])
 
         def from_angles(a: Array, b: Array) -> tuple[Any, ...]:
             s1, c1, s2, c2 = np.sin(a), np.cos(a), np.sin(b), np.cos(b)
             r1, r2 = kernels.lengths_from_trig(k, s1, c1, s2, c2, np.sqrt)
-            return (*_posture_outputs(k, s1, c1, s2, c2, r1, r2), in_stroke(k, r1, r2))
+            return (*_posture_outputs(k, s1, c1, s2, c2, r1, r2), kernels.in_stroke(k, r1, r2))
 
         *outs, ok = _evaluate(from_angles, [t1, t2])
 
@@ -606,7 +614,7 @@ def forward(g: DeviceGeometry, *, counts: tuple[ArrayLike, ArrayLike] | None = N
     def from_lengths(r1: Array, r2: Array) -> tuple[Any, ...]:
         s1, c1, s2, c2 = kernels.trig_from_lengths(k, r1, r2, np.sqrt)
         return (*_posture_outputs(k, s1, c1, s2, c2, r1, r2),
-                in_stroke(k, r1, r2) & (s2 == s2))
+                kernels.in_stroke(k, r1, r2) & (s2 == s2))
 
     *outs, ok = _evaluate(from_lengths, [r1, r2])
     if counts is not None:  # keep the counts as given, not as recomputed from the lengths
@@ -651,16 +659,16 @@ def inverse(g: DeviceGeometry, x: ArrayLike, z: ArrayLike, *, point: Literal["C"
     _check_point(point)
     if frame not in ("device", "home"):
         raise InvalidInputError(f"frame must be 'device' or 'home', got {frame!r}", name="frame")
+    k = _constants(g)
     ax, az = _as_arrays(x=x, z=z)
     if frame == "home":
         ax, az = device_from_home(g, ax, az)
-    k = g.constants
     trig_from_point = kernels.trig_from_centre if point == "C" else kernels.trig_from_edge
 
     def kernel(a: Array, b: Array) -> tuple[Any, ...]:
         s1, c1, s2, c2 = trig_from_point(k, a, b, np.sqrt)
         r1, r2 = kernels.lengths_from_trig(k, s1, c1, s2, c2, np.sqrt)
-        return (*_posture_outputs(k, s1, c1, s2, c2, r1, r2), in_stroke(k, r1, r2))
+        return (*_posture_outputs(k, s1, c1, s2, c2, r1, r2), kernels.in_stroke(k, r1, r2))
 
     def explain(raise_all: bool) -> None:
         _explain_target(g, ax, az, point, frame, raise_all, stroke=True)

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import backend
+from .._arrays import real_array
 from .._blocks import evaluate_broadcast, evaluate_pairs, fill_pairs
 from .._linalg import condition_number
 from ..errors import InvalidInputError
@@ -50,7 +51,13 @@ from ..mechanism import (
 from . import _kernels as kernels
 from . import kinematics, scalar
 from .drive import ServoParameters
-from .geometry import PARAMETER_NAMES, DeviceGeometry, _Constants, kernel_constants
+from .geometry import (
+    PARAMETER_NAMES,
+    DeviceGeometry,
+    _Constants,
+    kernel_constants,
+    require_geometry,
+)
 
 __all__ = ["PARAMETER_UNITS", "JointCutter"]
 
@@ -119,7 +126,7 @@ class JointCutter(PlanarMechanism):
                  servo: tuple[ServoParameters, ServoParameters] | None = None,
                  parameters: ParameterSet | None = None, description: str = "",
                  source: str = "<memory>", servo_shared: dict[str, float] | None = None) -> None:
-        self.geometry = geometry
+        self.geometry = require_geometry(geometry)
         self.limits = limits
         self.servo = servo
         self.servo_shared = servo_shared if servo is not None else None
@@ -248,7 +255,7 @@ class JointCutter(PlanarMechanism):
         with np.errstate(all="ignore"):
             r1, r2 = r1h + k1 * e1, R + k2 * e2
             s1, c1, s2, c2 = kernels.trig_from_lengths(k, r1, r2, np.sqrt)
-            ok = kinematics.in_stroke(k, r1, r2) & np.isfinite(s2)
+            ok = kernels.in_stroke(k, r1, r2) & np.isfinite(s2)
             nan = np.where(ok, 0.0, np.nan)  # poisons invalid postures
             s1, c1, s2, c2 = s1 + nan, c1 + nan, s2 + nan, c2 + nan
             u = R * s1 + L2 * c2 - L2
@@ -331,7 +338,7 @@ class JointCutter(PlanarMechanism):
     def actuator_rates(self, input_rates: ArrayLike) -> Array:
         """Actuator speeds dr/dt, mm/s, from count rates: kappa_i dE_i/dt."""
         g = self.geometry
-        return np.asarray(input_rates, dtype=np.float64) * np.array([g.kappa1, g.kappa2])
+        return real_array(input_rates, "input_rates") * np.array([g.kappa1, g.kappa2])
 
     def setpoint_columns(self, points: Array, inputs: Array, commanded: Array
                          ) -> dict[str, tuple[Array, str]]:

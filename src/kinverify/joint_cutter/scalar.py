@@ -5,10 +5,14 @@ call. The closed-form kernels of :mod:`kinverify.joint_cutter._kernels` are writ
 inline, on local floats unpacked in one step from the geometry's constants, because a Python
 function call and an attribute lookup each cost as much as several of the formula's
 operations. The operations and their order are the kernels', so the results are the vectorized
-functions' to the last bit (a property test holds them to it). Inputs must be finite floats; a
-posture out of reach or out of stroke raises the same errors, with the same messages, as the
-vectorized functions (by asking them to explain it). Points are (x, z) in mm in the device
-frame.
+functions' to the last bit (a property test holds them to it). Inputs must be finite real
+numbers: Python floats and ints go straight in (a type test or two each); anything else is
+checked as the seam's single-point paths check it (:func:`kinverify.mechanism.one_number`: a
+bool, a text, a numpy array or a masked one, None refused; a numpy float64 or float32 taken as
+the float it is, so that the formulas run on Python floats). A posture out of reach or out of
+stroke raises the same errors, with the same messages, as the vectorized functions (by asking
+them to explain it), and so does a ``g`` that is not a DeviceGeometry. Points are (x, z) in mm
+in the device frame.
 """
 
 from __future__ import annotations
@@ -24,11 +28,11 @@ __all__ = ["centre_from_counts", "counts_from_centre"]
 _sqrt = math.sqrt  # raises ValueError on a negative radicand: the slow path explains
 
 
-def _refuse_non_scalar(function: str, **values: object) -> None:
-    """InvalidInputError unless every value is one real number (the slow path then explains
-    a point out of stroke or reach)."""
-    for name, v in values.items():
-        one_number(name, v, f"this is the single-point path; kinverify.{function} takes arrays")
+def _floats(function: str, names: tuple[str, str], a: object,
+            b: object) -> tuple[float, float]:
+    """``a, b`` as floats; InvalidInputError unless each is one real number (not a bool)."""
+    where = f"this is the single-point path; kinverify.{function} takes arrays"
+    return one_number(names[0], a, where), one_number(names[1], b, where)
 
 
 def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, float]:
@@ -40,9 +44,12 @@ def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, 
     ------
     StrokeLimitError, UnreachableError, InvalidInputError
     """
-    (r1_zero, kappa1, r2_zero, kappa2, r1_lo, r1_hi, r2_lo, r2_hi, R, L2, K1, inv_K2, cos0,
-     sin0, D0, inv2L2, L) = g.constants.scalar_forward
+    if (e1.__class__ is not float and e1.__class__ is not int) or (
+            e2.__class__ is not float and e2.__class__ is not int):
+        e1, e2 = _floats("centre_from_counts", ("e1", "e2"), e1, e2)
     try:
+        (r1_zero, kappa1, r2_zero, kappa2, r1_lo, r1_hi, r2_lo, r2_hi, R, L2, K1, inv_K2, cos0,
+         sin0, D0, inv2L2, L) = g.constants.scalar_forward
         r1 = r1_zero + kappa1 * e1
         r2 = r2_zero + kappa2 * e2
         if r1_lo <= r1 <= r1_hi and r2_lo <= r2 <= r2_hi:
@@ -57,9 +64,8 @@ def centre_from_counts(g: DeviceGeometry, e1: float, e2: float) -> tuple[float, 
             inv_n2 = 1.0 / n2
             return (Rs1 + L * ((a * d + b * q) * inv_n2),
                     b - L * ((b * d - a * q) * inv_n2))
-    except (TypeError, ValueError, OverflowError):   # not numbers; cannot be assembled; NaN
+    except (AttributeError, TypeError, ValueError, OverflowError):  # g; reach; NaN; 10**400
         pass
-    _refuse_non_scalar("centre_from_counts", e1=e1, e2=e2)
     kinematics.centre_from_counts(g, e1, e2)  # raises the detailed error
     raise AssertionError("unreachable")  # pragma: no cover
 
@@ -73,9 +79,12 @@ def counts_from_centre(g: DeviceGeometry, x: float, z: float) -> tuple[float, fl
     ------
     UnreachableError, StrokeLimitError, InvalidInputError
     """
-    (R, R2, inv_r, L, inv_L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, inv_kappa1, inv_kappa2,
-     r1_lo, r1_hi, r2_lo, r2_hi) = g.constants.scalar_inverse
+    if (x.__class__ is not float and x.__class__ is not int) or (
+            z.__class__ is not float and z.__class__ is not int):
+        x, z = _floats("counts_from_centre", ("x", "z"), x, z)
     try:
+        (R, R2, inv_r, L, inv_L, K1, K2, cos0, sin0, L2, r1_zero, r2_zero, inv_kappa1,
+         inv_kappa2, r1_lo, r1_hi, r2_lo, r2_hi) = g.constants.scalar_inverse
         rho2 = x * x + z * z
         inv_rho2 = 1.0 / rho2
         a = (rho2 + R2 - L * L) * (0.5 * inv_rho2)
@@ -90,8 +99,8 @@ def counts_from_centre(g: DeviceGeometry, x: float, z: float) -> tuple[float, fl
         r2 = _sqrt(u * u + w * w)
         if r1_lo <= r1 <= r1_hi and r2_lo <= r2 <= r2_hi:
             return (r1 - r1_zero) * inv_kappa1, (r2 - r2_zero) * inv_kappa2
-    except (ValueError, ZeroDivisionError, TypeError, OverflowError):  # unreachable, O, texts
+    except (AttributeError, ValueError, ZeroDivisionError, TypeError,
+            OverflowError):   # g; unreachable; O; 10**400
         pass
-    _refuse_non_scalar("counts_from_centre", x=x, z=z)
     kinematics.counts_from_centre(g, x, z)  # raises the detailed error
     raise AssertionError("unreachable")  # pragma: no cover

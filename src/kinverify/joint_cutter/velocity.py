@@ -22,12 +22,14 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._linalg import check_max_condition, condition_number
+from .._arrays import real_array
+from .._linalg import check_max_condition
+from .._linalg import condition_number as _condition
 from .._linalg import inverse as _inverse2
 from .._linalg import matrix as _matrix
 from ..errors import InvalidInputError, SingularPostureError
-from ._validity import require_finite
-from .geometry import DeviceGeometry
+from ._validity import first, require_finite
+from .geometry import DeviceGeometry, require_geometry
 from .kinematics import _as_arrays
 
 __all__ = [
@@ -65,6 +67,7 @@ def task_jacobian(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike,
     For C (paper eq. 5 with its columns swapped): ``[[R c1, -L s2], [-R s1, -L c2]]``.
     For E = C + Rc (s2, c2) the second column gains ``Rc (c2, -s2)``.
     """
+    g = require_geometry(g)
     s1, c1, s2, c2 = _trig(theta1, theta2)
     if point == "C":
         return _matrix(g.R * c1, -g.L * s2, -g.R * s1, -g.L * c2)
@@ -95,6 +98,7 @@ def actuator_jacobian(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike) -
     ``dr1/dtheta1 = L1 R1 cos(theta1 - theta0) / r1``, ``dr1/dtheta2 = 0``,
     ``r2 dr2/dtheta1 = a R c1 - b R s1``, ``r2 dr2/dtheta2 = -(a L2 s2 + b L2 c2)``.
     """
+    g = require_geometry(g)
     s1, c1, s2, c2 = _trig(theta1, theta2)
     r2, d11, n2 = _actuator_terms(g, s1, c1, s2, c2)
     return _matrix(d11, np.zeros_like(d11), n2[..., 0] / r2, n2[..., 1] / r2)
@@ -143,20 +147,54 @@ class Singularity:
 
 def singularity(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike,
                 point: Point = "C") -> Singularity:
-    """Determinants and condition numbers of the device's Jacobians at joint angles (rad)."""
+    """Determinants and condition numbers of the device's Jacobians at joint angles (rad).
+
+    A condition number is ``inf`` where its Jacobian is singular.
+
+    Raises
+    ------
+    InvalidInputError
+        Angles that are not finite real numbers, or a point other than C or E.
+    """
     jt = task_jacobian(g, theta1, theta2, point)
     ja = actuator_jacobian(g, theta1, theta2)
     inv, det_a = _inverse2(ja)
     with np.errstate(invalid="ignore"):
         jl = jt @ inv
     _, det_t = _inverse2(jt)
-    return Singularity(det_t, condition_number(jt), det_a, condition_number(ja),
-                       condition_number(jl))
+    return Singularity(det_t, _condition(jt), det_a, _condition(ja), _condition(jl))
+
+
+def condition_number(j: ArrayLike) -> Array:
+    """2-norm condition number of 2x2 Jacobians, shape (..., 2, 2), as an array (...).
+
+    ``inf`` for a singular matrix (determinant 0): the all-zero matrix is singular too (it
+    maps every rate to zero: the limiting case), so its condition number is ``inf``, as
+    numpy.linalg.cond says.
+
+    Raises
+    ------
+    InvalidInputError
+        Not numeric (texts, bools, masked arrays, objects), not of shape (..., 2, 2), or with
+        a NaN or infinite entry (its condition number is not defined).
+    """
+    a = real_array(j, "j")
+    if a.ndim < 2 or a.shape[-2:] != (2, 2):
+        raise InvalidInputError(f"j must be 2x2 Jacobians, shape (..., 2, 2), got shape "
+                                f"{a.shape}", name="j")
+    bad = np.asarray(~np.isfinite(a).all(axis=(-2, -1)))
+    if bad.any():
+        index = first(bad)[0] if bad.ndim else ()
+        where = f" (element {index})" if index else ""
+        raise InvalidInputError(f"j must be finite{where}, got {a[index].tolist()}: a "
+                                "Jacobian with a NaN or infinite entry has no condition "
+                                "number", name="j", index=index)
+    return _condition(a)
 
 
 def _solve_checked(j: Array, v: Array, what: str, max_condition: float) -> Array:
     check_max_condition(max_condition)
-    cond = condition_number(j)
+    cond = _condition(j)
     bad = ~(cond <= max_condition)
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0]) if bad.ndim else ()

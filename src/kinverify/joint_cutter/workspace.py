@@ -10,18 +10,27 @@ rectangle's boundary. Points are (x, z) in mm in the device frame.
 from __future__ import annotations
 
 import dataclasses
+import numbers
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from ..errors import UnreachableError
-from .geometry import DeviceGeometry
+from .._arrays import real_array
+from ..errors import InvalidInputError, UnreachableError
+from .geometry import STROKE_TOLERANCE, DeviceGeometry, require_geometry
 from .kinematics import angles_from_lengths, centre_from_angles
 from .velocity import lengths_jacobian, singularity
 
 __all__ = ["Workspace", "polygon_area", "workspace"]
 
 Array = NDArray[np.float64]
+
+#: The most samples along each side of the stroke rectangle (the boundary then has 4 x this
+#: many points; a million per side is far below a micrometre's spacing on any stroke).
+MAX_EDGE_POINTS = 1_000_000
+#: The most samples per actuator of the conditioning map (grid x grid postures: 1000 x 1000
+#: is a million postures, a few hundred MB of temporaries).
+MAX_GRID = 1000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,18 +69,48 @@ class Workspace:
     task_condition: Array
     fold_free: bool
 
-    def contains(self, x: Array, z: Array) -> NDArray[np.bool_]:
-        """Whether points (x, z), mm in the device frame, lie inside the boundary polygon."""
+    def contains(self, x: ArrayLike, z: ArrayLike) -> NDArray[np.bool_]:
+        """Whether points (x, z), mm in the device frame (broadcasting), lie inside the
+        boundary polygon (a NaN point is outside).
+
+        Raises
+        ------
+        InvalidInputError
+            Coordinates that are not real numbers, or shapes that do not broadcast.
+        """
         from matplotlib.path import Path
 
-        pts = np.stack(np.broadcast_arrays(np.asarray(x, float), np.asarray(z, float)), axis=-1)
+        ax, az = real_array(x, "x"), real_array(z, "z")
+        try:
+            ax, az = np.broadcast_arrays(ax, az)
+        except ValueError:
+            raise InvalidInputError(f"shapes do not broadcast: x {ax.shape}, z {az.shape}",
+                                    name="x") from None
+        pts = np.stack([ax, az], axis=-1)
         inside = Path(self.boundary).contains_points(pts.reshape(-1, 2))
         return inside.reshape(pts.shape[:-1])
 
 
-def polygon_area(polygon: Array) -> float:
-    """Area of a simple polygon, shape (N, 2), by the shoelace formula (absolute value)."""
-    x, z = polygon[:, 0], polygon[:, 1]
+def polygon_area(polygon: ArrayLike) -> float:
+    """Area of a simple polygon, shape (N, 2) of (x, z) in mm (any one frame), by the
+    shoelace formula (absolute value), mm^2.
+
+    Raises
+    ------
+    InvalidInputError
+        Not real numbers, not of shape (N, 2) with N >= 3 (fewer points enclose nothing), or a
+        NaN or infinite vertex.
+    """
+    p = real_array(polygon, "polygon")
+    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 3:
+        raise InvalidInputError(f"polygon must be N >= 3 vertices (x, z), shape (N, 2), got "
+                                f"shape {p.shape}", name="polygon")
+    bad = ~np.isfinite(p).all(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise InvalidInputError(f"polygon must be finite, vertex {k} is {p[k].tolist()}",
+                                name="polygon", index=(k,))
+    x, z = p[:, 0], p[:, 1]
     return 0.5 * abs(float(np.dot(x, np.roll(z, -1)) - np.dot(z, np.roll(x, -1))))
 
 
@@ -84,12 +123,14 @@ def workspace(g: DeviceGeometry, *, edge_points: int = 400, grid: int = 81,
     ----------
     g : DeviceGeometry
     edge_points : int
-        Samples along each side of the stroke rectangle for the boundary.
+        Samples along each side of the stroke rectangle for the boundary, a whole number from 1
+        (the corners only) to :data:`MAX_EDGE_POINTS`.
     grid : int
-        Samples per actuator for the conditioning map (grid x grid postures).
+        Samples per actuator for the conditioning map (grid x grid postures), a whole number
+        from 2 to :data:`MAX_GRID`.
     stroke : ((r1_min, r1_max), (r2_min, r2_max)), optional
         A box of actuator lengths inside the strokes, mm, to map instead of the whole strokes
-        (e.g. the strokes less a margin).
+        (e.g. the strokes less a margin); each pair increasing.
 
     Returns
     -------
@@ -100,8 +141,15 @@ def workspace(g: DeviceGeometry, *, edge_points: int = 400, grid: int = 81,
     UnreachableError
         When part of the stroke rectangle cannot be assembled (the workspace is then not the
         image of the rectangle; the message names the first such pair of lengths).
+    InvalidInputError
+        A ``g`` that is not a DeviceGeometry, ``edge_points`` or ``grid`` that is not a whole
+        number in its range, a ``stroke`` box that is not two increasing pairs of finite
+        lengths inside the strokes.
     """
-    (a0, a1), (b0, b1) = g.stroke if stroke is None else stroke
+    g = require_geometry(g)
+    _whole("edge_points", edge_points, 1, MAX_EDGE_POINTS)
+    _whole("grid", grid, 2, MAX_GRID)
+    (a0, a1), (b0, b1) = g.stroke if stroke is None else _box(g, stroke)
     s = np.linspace(0.0, 1.0, edge_points, endpoint=False)
     r1 = np.concatenate([np.full_like(s, a0), a0 + (a1 - a0) * s, np.full_like(s, a1),
                          a1 - (a1 - a0) * s])
@@ -132,3 +180,30 @@ def workspace(g: DeviceGeometry, *, edge_points: int = 400, grid: int = 81,
         condition=sing.lengths_condition, task_condition=sing.task_condition,
         fold_free=fold_free,
     )
+
+
+def _whole(name: str, value: object, lo: int, hi: int) -> None:
+    """InvalidInputError unless ``value`` is a whole number (not a bool) in [lo, hi]."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral) or not (
+            lo <= int(value) <= hi):
+        raise InvalidInputError(f"{name} must be a whole number from {lo} to {hi:,}, got "
+                                f"{value!r}", name=name)
+
+
+def _box(g: DeviceGeometry, stroke: object) -> tuple[tuple[float, float], tuple[float, float]]:
+    """``stroke`` as ((r1_lo, r1_hi), (r2_lo, r2_hi)), mm: finite, increasing, inside g's."""
+    box = real_array(stroke, "stroke")
+    if box.shape != (2, 2):
+        raise InvalidInputError(f"stroke must be ((r1_min, r1_max), (r2_min, r2_max)) in mm, "
+                                f"shape (2, 2), got shape {box.shape}", name="stroke")
+    for i, ((lo, hi), (s_lo, s_hi)) in enumerate(zip(box.tolist(), g.stroke, strict=True)):
+        if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+            raise InvalidInputError(f"stroke of r{i + 1} must be two finite lengths, the "
+                                    f"first below the second, got [{lo:g}, {hi:g}] mm",
+                                    name="stroke")
+        if lo < s_lo - STROKE_TOLERANCE or hi > s_hi + STROKE_TOLERANCE:
+            raise InvalidInputError(f"stroke of r{i + 1} [{lo:g}, {hi:g}] mm must lie inside "
+                                    f"the actuator's stroke [{s_lo:g}, {s_hi:g}] mm",
+                                    name="stroke")
+    (a0, a1), (b0, b1) = box.tolist()
+    return (a0, a1), (b0, b1)
