@@ -46,6 +46,14 @@ def real_array(value: object, name: str) -> NDArray[np.float64]:
         numbers is read), complex numbers, dates, a ragged list, a mapping, or an integer
         beyond the range of a float.
     """
+    if type(value) is np.ndarray:   # the usual cases first (a masked array is a subclass)
+        if value.dtype.kind in "fiu":
+            return value.astype(np.float64, copy=False)
+    elif type(value) is float or type(value) is int:
+        try:
+            return np.asarray(value, dtype=np.float64)
+        except OverflowError:
+            raise _refuse(name, f"{described(value)}, beyond the range of a float") from None
     if isinstance(value, np.ma.MaskedArray):
         raise _refuse(name, "a masked array (kinverify reads no masks: give a.filled(numpy.nan) "
                             "or a.compressed())")

@@ -16,16 +16,42 @@ from pathlib import Path
 from .errors import WriteError
 
 __all__ = ["MAX_INPUT_BYTES", "atomic_write_bytes", "atomic_write_text", "current_umask",
-           "os_error_reason", "read_input"]
+           "not_a_regular_file", "os_error_reason", "read_input"]
 
 
 #: The largest input file read (a campaign of 10^7 observations is about 750 MB of CSV).
 MAX_INPUT_BYTES = 4 * 1024**3
 
+#: What a path that is not a regular file is, by its mode (os.stat's S_IFMT bits).
+_KINDS = ((stat.S_ISFIFO, "a FIFO (a named pipe: opening it waits for a writer)"),
+          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISSOCK, "a socket"))
+
+
+def not_a_regular_file(path: str | Path) -> OSError | None:
+    """Why ``path`` is not an input file kinverify reads, found by ``os.stat`` alone (never by
+    opening it: opening a FIFO with no writer blocks): a folder, a FIFO, a device or a socket.
+
+    Every input path is checked with it before anything opens or hashes it (:func:`read_input`,
+    and the command line's input paths as they are parsed). None for a regular file, and for a
+    path ``os.stat`` cannot see (missing, denied): the reader's open then says why.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):   # missing, denied, a NUL in the name
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return IsADirectoryError(errno.EISDIR, "it is a folder, not a file", str(path))
+    kind = next((what for test, what in _KINDS if test(mode)), "of an unknown kind")
+    return OSError(errno.EINVAL, f"not a regular file: it is {kind}", str(path))
+
 
 def read_input(path: str | Path) -> bytes:
-    """The bytes of an input file, refusing what is not one: a FIFO (which would block), a
-    device, a socket or a folder, and a file too large to hold.
+    """The bytes of an input file, refusing what is not one (:func:`not_a_regular_file`: a
+    FIFO, which would block, a device, a socket or a folder) before opening it, and a file too
+    large to hold.
 
     Raises
     ------
@@ -33,15 +59,13 @@ def read_input(path: str | Path) -> bytes:
         With ``strerror`` in words (callers turn it into their own error naming the file).
     """
     p = Path(path)
+    problem = not_a_regular_file(p)
+    if problem is not None:
+        raise problem
     try:
         st = p.stat()
     except OSError:
         return p.read_bytes()   # raises the operating system's own reason (missing, denied)
-    if stat.S_ISDIR(st.st_mode):
-        raise IsADirectoryError(errno.EISDIR, "it is a folder, not a file", str(p))
-    if not stat.S_ISREG(st.st_mode):
-        raise OSError(errno.EINVAL, "not a regular file (a FIFO, device or socket): give a "
-                                    "file", str(p))
     if st.st_size > MAX_INPUT_BYTES:
         raise OSError(errno.EFBIG, f"{st.st_size / 1e9:.1f} GB, more than the "
                                    f"{MAX_INPUT_BYTES / 1e9:.1f} GB kinverify reads", str(p))

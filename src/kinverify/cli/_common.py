@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,7 @@ import click
 from rich.console import Console
 from rich.text import Text
 
+from .._io import not_a_regular_file
 from ..csvfile import MAX_COORDINATE
 from ..formatting import typeset
 from ..mechanism import PlanarMechanism
@@ -23,6 +25,7 @@ from ..mechanism import PlanarMechanism
 __all__ = [
     "INSTRUMENT_SIGMA",
     "FloatRange",
+    "InputFile",
     "Pair",
     "Triple",
     "TypesetConsole",
@@ -66,8 +69,30 @@ def styled(*parts: str | tuple[str, str]) -> Text:
     return Text.assemble(*(typeset(p) if isinstance(p, str) else (typeset(p[0]), p[1])
                            for p in parts))
 
+class InputFile(click.Path):
+    """A file the command reads: a FIFO, a device or a socket is refused as the command line
+    is parsed, by ``os.stat`` alone (:func:`kinverify._io.not_a_regular_file`), before anything
+    opens or hashes it (opening a FIFO with no writer would block); a folder is refused by
+    click. A missing file is left to the reader, which names it. With ``allow_dash``, ``-``
+    is standard input."""
+
+    def __init__(self, *, allow_dash: bool = False) -> None:
+        super().__init__(dir_okay=False, path_type=Path, allow_dash=allow_dash)
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> Any:
+        path = Path(os.fsdecode(super().convert(value, param, ctx)))
+        if self.allow_dash and str(path) == "-":
+            return path
+        problem = not_a_regular_file(path)
+        if problem is not None:
+            dash = " (give a file, or - for standard input)" if self.allow_dash else ""
+            self.fail(f"{click.format_filename(path)}: {problem.strerror}{dash}", param, ctx)
+        return path
+
+
 device_option = click.option(
-    "--device", "device_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    "--device", "device_file", type=InputFile(), default=None,
     help="Device file (TOML) of any mechanism ([mechanism] kind = joint_cutter or five_bar). "
          "Default: the illustrative joint cutter that ships inside.")
 json_option = click.option("--json", "as_json", is_flag=True,

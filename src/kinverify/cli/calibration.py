@@ -12,6 +12,7 @@ from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ..formatting import with_uncertainty
 from ._common import (
     INSTRUMENT_SIGMA,
+    InputFile,
     console,
     device_note,
     device_option,
@@ -31,9 +32,9 @@ __all__ = ["calibrate"]
 
 @click.command()
 @click.argument("data", required=False, default=None,
-                type=click.Path(dir_okay=False, path_type=Path))
+                type=InputFile())
 @device_option
-@click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--gauge", "gauge_file", type=InputFile(),
               default=None, help="Gauge-study CSV: the instrument's uncertainty (default: the "
                                  "embedded one when DATA is not given).")
 @click.option("--instrument-sigma", type=INSTRUMENT_SIGMA, default=None,

@@ -12,6 +12,7 @@ import click
 from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
+    InputFile,
     console,
     device_option,
     emit_json,
@@ -53,8 +54,7 @@ def _text(value: str | None, flag: str) -> str | None:
 
 
 session_options = [
-    click.option("--from", "source", type=click.Path(dir_okay=False, allow_dash=True,
-                                                     path_type=Path), default=None,
+    click.option("--from", "source", type=InputFile(allow_dash=True), default=None,
                  help="Readings, one 'x y z' line each, from a file or - (stdin), for an "
                       "automated instrument (default: typed at a prompt)."),
     click.option("--gross", type=FloatRange(0, 1e4, min_open=True), default=5.0,
@@ -85,7 +85,7 @@ def campaign() -> None:
 @campaign.command("new")
 @db_option
 @device_option
-@click.option("--plan", "plan_file", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--plan", "plan_file", type=InputFile(),
               default=None, help="A plan CSV (kinverify design writes one).")
 @click.option("--design", type=click.Choice(["factorial", "optimal"]), default=None,
               help="Or design it now: the randomized 2^2 factorial with centre points, or "

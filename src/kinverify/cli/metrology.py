@@ -9,6 +9,7 @@ import click
 
 from ._common import (
     FloatRange,
+    InputFile,
     Triple,
     console,
     emit_json,
@@ -28,7 +29,7 @@ def _vec3(v: Any, digits: int = 4) -> str:
 
 
 @click.command()
-@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("file", type=InputFile())
 @click.option("--name", default="tPointer", show_default=True, help="Name of the tooldata.")
 @click.option("--mass", type=FloatRange(0.001, 1e4), default=1.0,
               show_default=True, help="Tool mass for the tooldata's load, kg (not measured).")
@@ -75,7 +76,7 @@ def tcp(file: Path, name: str, mass: float, rapid_out: Path | None, force: bool,
 
 
 @click.command()
-@click.argument("file", required=False, type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("file", required=False, type=InputFile())
 @click.option("--x1", type=Triple(), help="Origin X1, base frame, mm.")
 @click.option("--x2", type=Triple(), help="Point X2 on the +x axis, mm.")
 @click.option("--y1", type=Triple(), help="Point Y1 towards +y, mm.")
@@ -128,7 +129,7 @@ def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Pa
 
 
 @click.command(name="frame-check")
-@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("file", type=InputFile())
 @click.option("--long", "long_side", type=FloatRange(0, 1e4, min_open=True),
               default=152.4, show_default=True, help="Gauge side |P1P2|, mm.")
 @click.option("--short", "short_side", type=FloatRange(0, 1e4, min_open=True),
@@ -164,7 +165,7 @@ def frame_check_cmd(file: Path, long_side: float, short_side: float, confidence:
 
 
 @click.command(name="repeatability")
-@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("file", type=InputFile())
 @click.option("--threshold", type=FloatRange(min=0, min_open=True), default=None,
               help="Pass if RP <= this, mm (the paper claims 0.05).")
 @json_option

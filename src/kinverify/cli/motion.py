@@ -11,6 +11,7 @@ from ..examples import JOINT_CUT_FILE, example_path
 from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
+    InputFile,
     Pair,
     console,
     device_note,
@@ -26,7 +27,7 @@ from ._common import (
 
 
 @click.command()
-@click.argument("path", required=False, type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("path", required=False, type=InputFile())
 @click.option("--out", type=click.Path(dir_okay=False), required=True,
               callback=lambda _c, _p, v: nonempty_path(v, "--out"),
               help="Setpoints CSV to write (refused if it exists, unless --force).")
@@ -115,13 +116,13 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
 
 
 @click.command()
-@click.argument("setpoints", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("setpoints", type=InputFile())
 @click.option("--out-dir", "out", type=click.Path(file_okay=False), default="kinverify-servo",
               show_default=True, callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
               help="Folder for servo.csv and the figures.")
 @click.option("--hold", type=FloatRange(min=0), default=0.2, show_default=True,
               help="Seconds to hold the last setpoint (to see the settling).")
-@click.option("--device", "device_file", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--device", "device_file", type=InputFile(),
               default=None, help="Joint-cutter device file with a [servo] section (the servo "
                                  "model is the joint cutter's). Default: the built-in one.")
 @json_option

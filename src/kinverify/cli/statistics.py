@@ -12,6 +12,7 @@ from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ..formatting import number, p_value
 from ._common import (
     FloatRange,
+    InputFile,
     analysis_options,
     console,
     device_note,
@@ -24,7 +25,7 @@ from ._common import (
 )
 
 _data_argument = click.argument("data", required=False, default=None,
-                                type=click.Path(dir_okay=False, path_type=Path))
+                                type=InputFile())
 
 
 @click.command()

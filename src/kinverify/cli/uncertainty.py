@@ -11,6 +11,7 @@ from rich.table import Table
 from ..formatting import with_uncertainty
 from ._common import (
     INSTRUMENT_SIGMA,
+    InputFile,
     Pair,
     console,
     device_note,
@@ -31,12 +32,12 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
 @click.option("--at", "at", type=Pair(), default=None, metavar="A,B",
               help="The point, mm, in --frame (the plane's coordinates: x,z for the joint "
                    "cutter, x,y for the five-bar). Default: the reference posture's point.")
-@click.option("--campaign-csv", "campaign", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--campaign-csv", "campaign", type=InputFile(),
               default=None, help="A measurement CSV: the budget at each of its points (in the "
                                  "campaign's frame).")
 @click.option("--frame", default="device", show_default=True,
               help="Frame of --at and of the results: device, or another of the device's.")
-@click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--gauge", "gauge_file", type=InputFile(),
               default=None, help="Gauge-study CSV: adds the instrument's repeatability and "
                                  "scale error (the measurement budget).")
 @click.option("--instrument-sigma", type=INSTRUMENT_SIGMA, default=None,

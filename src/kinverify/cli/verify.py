@@ -13,6 +13,7 @@ from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
+    InputFile,
     analysis_options,
     console,
     device_option,
@@ -29,8 +30,8 @@ from ._common import (
 
 @click.command()
 @click.argument("data", required=False, default=None,
-                type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
+                type=InputFile())
+@click.option("--gauge", "gauge_file", type=InputFile(),
               default=None, help="Gauge-study CSV (default: the embedded one when DATA is not "
                                  "given, none otherwise).")
 @device_option

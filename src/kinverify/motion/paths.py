@@ -277,31 +277,78 @@ def _from_toml(path: Path) -> CuttingPath:
         if key not in known:
             raise PathFileError(f"{src}: unknown key '{key}' (expected one of: "
                                 f"{', '.join(sorted(known))})")
+    for key in ("frame", "name", "description"):
+        if key in doc and not isinstance(doc[key], str):
+            raise PathFileError(f"{src}: '{key}' must be a text (a quoted string), got "
+                                f"{_shown(doc[key])}")
+    if not isinstance(doc.get("template", False), bool):
+        raise PathFileError(f"{src}: 'template' must be true or false, got "
+                            f"{_shown(doc['template'])}")
     current = _pair(doc.get("start"), "start", src)
     segs: list[Segment] = []
-    for k, seg in enumerate(doc.get("segments", [])):
+    for k, seg in enumerate(_segment_tables(doc.get("segments", []), src)):
         where = f"segment {k + 1}"
         kind = seg.get("type")
+        keys = _SEGMENT_KEYS.get(kind) if isinstance(kind, str) else None
+        if keys is None:
+            raise PathFileError(f"{src}, {where}: type must be 'line' or 'arc', got "
+                                f"{_shown(kind)}")
+        for key in seg:
+            if key not in keys:
+                raise PathFileError(f"{src}, {where}: unknown key '{key}' ({kind} segments have: "
+                                    f"{', '.join(keys)})")
         to = _pair(seg.get("to"), f"{where} 'to'", src)
         try:
             if kind == "line":
                 segs.append(Line(current, to))
-            elif kind == "arc":
+            else:
+                direction = seg.get("direction", "")
+                if not isinstance(direction, str):
+                    raise PathFileError(f"{src}, {where}: 'direction' must be \"cw\" or "
+                                        f"\"ccw\", got {_shown(direction)}")
                 segs.append(Arc.through(current, to, _pair(seg.get("center"),
                                                           f"{where} 'center'", src),
-                                        str(seg.get("direction", ""))))
-            else:
-                raise PathFileError(f"{src}, {where}: type must be 'line' or 'arc', got "
-                                    f"{kind!r}")
+                                        direction))
         except InvalidInputError as e:
             raise PathFileError(f"{src}, {where}: {e}") from None
         current = to
     try:
-        return CuttingPath(tuple(segs), frame=str(doc.get("frame", "home")),
+        return CuttingPath(tuple(segs), frame=doc.get("frame", "home"),
                            reference=_pair(doc.get("reference", [0.0, 0.0]), "reference", src),
-                           template=bool(doc.get("template", False)), source=src)
+                           template=doc.get("template", False), source=src)
     except InvalidInputError as e:
         raise PathFileError(f"{src}: {e}") from None
+
+
+#: The keys of each kind of segment table.
+_SEGMENT_KEYS = {"line": ("type", "to"), "arc": ("type", "to", "center", "direction")}
+
+
+def _shown(value: Any) -> str:
+    """A TOML value in a message: its repr (cut to 60 characters) and its TOML type."""
+    kind = {str: "a string", int: "an integer", float: "a number", bool: "a boolean",
+            list: "an array", dict: "a table"}.get(type(value), type(value).__name__)
+    text = repr(value) if len(repr(value)) <= 60 else repr(value)[:57] + "..."
+    return f"{kind}, {text}"
+
+
+def _segment_tables(segments: Any, src: str) -> list[dict[str, Any]]:
+    """``segments`` as the list of tables it must be (``[[segments]]`` blocks).
+
+    Raises
+    ------
+    PathFileError
+        A string, a number, one table or a list of anything but tables, named.
+    """
+    how = ("an array of tables: one [[segments]] block per segment, each with type = "
+           "\"line\" or \"arc\" and to = [a, b]")
+    if not isinstance(segments, list):
+        raise PathFileError(f"{src}: 'segments' must be {how}; got {_shown(segments)}")
+    for k, seg in enumerate(segments):
+        if not isinstance(seg, dict):
+            raise PathFileError(f"{src}: 'segments' must be {how}; its item {k + 1} is "
+                                f"{_shown(seg)}")
+    return segments
 
 
 def _from_csv(path: Path, frame: str, axes: tuple[str, str]) -> CuttingPath:

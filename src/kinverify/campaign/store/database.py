@@ -19,6 +19,7 @@ from sqlalchemy import Engine, create_engine, event, inspect
 from sqlalchemy.engine import Connection, make_url
 from sqlalchemy.exc import ArgumentError, DBAPIError, SQLAlchemyError
 
+from ..._io import not_a_regular_file
 from ...errors import SchemaVersionError, StoreError
 
 __all__ = ["MIGRATIONS", "connect", "engine_url", "head_revision", "is_store_file",
@@ -135,6 +136,9 @@ def connect(db: str | Path, *, create: bool = False) -> Iterator[Engine]:
     url = engine_url(db)
     if url.startswith("sqlite"):
         path = Path(make_url(url).database or "")
+        problem = not_a_regular_file(path) if path.exists() else None
+        if problem is not None:   # before anything opens it (a FIFO would block)
+            raise StoreError(f"--db {db}: {problem.strerror}; a store is a SQLite file")
         if not create and path.is_file() and path.stat().st_size == 0:
             raise StoreError(f"{db} is an empty file, not a campaign store (create one with "
                              "kinverify campaign new; an empty file is never written into)")
@@ -143,9 +147,6 @@ def connect(db: str | Path, *, create: bool = False) -> Iterator[Engine]:
                              "new --db FILE)")
         if create and not path.parent.is_dir():
             raise StoreError(f"cannot create the store {db}: no folder {path.parent}")
-        if path.exists() and not path.is_file():
-            raise StoreError(f"--db {db} is {'a folder' if path.is_dir() else 'not a regular file'}"
-                             ": a store is a SQLite file")
         if path.is_file() and path.stat().st_nlink > 1:
             raise StoreError(f"--db {db} has {path.stat().st_nlink} hard links: SQLite keeps its "
                              "journal per name, so sessions through two names would not see "
