@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import kinverify as kv
-from kinverify.errors import InvalidInputError
-from kinverify.joint_cutter import scalar
+from kinverify.errors import DeviceFileError, InvalidInputError
+from kinverify.joint_cutter import load_device, load_geometry, scalar
 from kinverify.joint_cutter.velocity import joint_rates
 
 G = kv.default_geometry()
@@ -354,3 +354,18 @@ def test_servo_parameters_name_what_they_refuse(key, value, match):
 def test_servo_parameters_keep_their_values_as_floats():
     s = ServoParameters(**(SERVO | {"rate": np.int64(500), "kp": 1}))
     assert s.rate == 500.0 and type(s.rate) is float and s.kp == 1.0
+
+
+# ------------------------------------------------------------------ device files by path
+@pytest.mark.parametrize(("path", "match"), [
+    (5, "a file's path is a text or a pathlib.Path, not int 5"),
+    (b"dev.toml", "a file's path is a text or a pathlib.Path, not bytes b'dev.toml'"),
+    ({"R": 150.0}, "a file's path is a text or a pathlib.Path, not dict"),
+    ("", "an empty path names no file"),
+    ("/dev/zero", "not a regular file: it is a character device"),
+])
+@pytest.mark.parametrize("load", [load_device, load_geometry, kv.load_mechanism],
+                         ids=["load_device", "load_geometry", "load_mechanism"])
+def test_a_device_file_path_that_is_not_one_is_named(load, path, match):
+    with pytest.raises(DeviceFileError, match=match):
+        load(path)

@@ -56,8 +56,15 @@ def read_input(path: str | Path) -> bytes:
     Raises
     ------
     OSError
-        With ``strerror`` in words (callers turn it into their own error naming the file).
+        With ``strerror`` in words (callers turn it into their own error naming the file);
+        also for a path that is not a text or a pathlib.Path, or an empty text.
     """
+    if isinstance(path, bytes) or not isinstance(path, str | os.PathLike):
+        shown = repr(path) if len(repr(path)) <= 60 else repr(path)[:57] + "..."
+        raise OSError(errno.EINVAL, f"a file's path is a text or a pathlib.Path, not "
+                                    f"{type(path).__name__} {shown}", shown)
+    if isinstance(path, str) and not path.strip():
+        raise OSError(errno.EINVAL, "an empty path names no file", path)
     p = Path(path)
     problem = not_a_regular_file(p)
     if problem is not None:

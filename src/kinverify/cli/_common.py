@@ -73,14 +73,16 @@ class InputFile(click.Path):
     """A file the command reads: a FIFO, a device or a socket is refused as the command line
     is parsed, by ``os.stat`` alone (:func:`kinverify._io.not_a_regular_file`), before anything
     opens or hashes it (opening a FIFO with no writer would block); a folder is refused by
-    click. A missing file is left to the reader, which names it. With ``allow_dash``, ``-``
-    is standard input."""
+    click, an empty path here. A missing file is left to the reader, which names it. With
+    ``allow_dash``, ``-`` is standard input."""
 
     def __init__(self, *, allow_dash: bool = False) -> None:
         super().__init__(dir_okay=False, path_type=Path, allow_dash=allow_dash)
 
     def convert(self, value: Any, param: click.Parameter | None,
                 ctx: click.Context | None) -> Any:
+        if not str(value).strip():   # pathlib would read "" as the working folder
+            self.fail("is empty: name a file", param, ctx)
         path = Path(os.fsdecode(super().convert(value, param, ctx)))
         if self.allow_dash and str(path) == "-":
             return path
