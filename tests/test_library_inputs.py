@@ -369,3 +369,15 @@ def test_servo_parameters_keep_their_values_as_floats():
 def test_a_device_file_path_that_is_not_one_is_named(load, path, match):
     with pytest.raises(DeviceFileError, match=match):
         load(path)
+
+
+@pytest.mark.parametrize("mech", [
+    kv.JointCutter(G), kv.FiveBar(a1=(0, 0), a2=(100, 0), proximal=(120, 120), distal=(150, 150))],
+    ids=["joint_cutter", "five_bar"])
+@pytest.mark.parametrize("bad", ["5", True, None, [1.0]])
+def test_the_seams_margin_is_one_number(mech, bad):
+    points = mech.forward(mech.home_inputs)[0]
+    with pytest.raises(InvalidInputError, match=r"margin must be one number \(") as e:
+        mech.admissible(points, bad)
+    assert e.value.name == "margin"
+    assert mech.admissible(points, 0) == mech.admissible(points, np.float32(0.0))

@@ -725,7 +725,7 @@ class PlanarMechanism(abc.ABC):
     def actuator_rates(self, input_rates: ArrayLike) -> Array:
         """Actuator speeds (..., 2), in :attr:`actuator_units`, from input rates (..., 2) in
         input units per second (the identity unless a mechanism's actuators move otherwise)."""
-        return np.asarray(input_rates, dtype=np.float64)
+        return real_array(input_rates, "input_rates")
 
     #: Columns of the setpoint file holding the commanded inputs, in the inputs' order.
     command_columns: tuple[str, str] = ("", "")

@@ -35,6 +35,7 @@ from ..mechanism import (
     as_points,
     check_broadcast,
     frame_name,
+    one_number,
     one_parameter_vector,
     parameter_set,
     resolve_parameters,
@@ -416,6 +417,7 @@ class FiveBar(PlanarMechanism):
         """Reachable with every input at least ``margin`` degrees inside its stroke and every
         singular alignment (a leg stretched or folded, the distal links in line) at least
         ``margin`` degrees away."""
+        margin = one_number("margin", margin, self.margin_unit)
         if not (math.isfinite(margin) and 0 <= margin < 90):
             raise InvalidInputError(f"a margin of {margin:g} deg must lie in [0, 90) deg",
                                     name="margin")

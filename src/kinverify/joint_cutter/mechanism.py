@@ -43,6 +43,7 @@ from ..mechanism import (
     as_inputs,
     as_points,
     check_broadcast,
+    one_number,
     one_parameter_vector,
     one_posture,
     parameter_set,
@@ -355,6 +356,7 @@ class JointCutter(PlanarMechanism):
         return columns
 
     def _shrunk_stroke(self, margin: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        margin = one_number("margin", margin, self.margin_unit)
         (a0, a1), (b0, b1) = self.geometry.stroke
         if not (margin >= 0 and 2 * margin < a1 - a0 and 2 * margin < b1 - b0):
             raise InvalidInputError(f"a margin of {margin:g} mm leaves no stroke (strokes "
