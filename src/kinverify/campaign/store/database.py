@@ -22,6 +22,7 @@ from sqlalchemy import Engine, create_engine, event, func, inspect, select
 from sqlalchemy.engine import Connection, make_url
 from sqlalchemy.exc import ArgumentError, DBAPIError, SQLAlchemyError
 
+from ..._io import not_a_regular_file
 from ..._locking import exclusive_lock
 from ...errors import SchemaVersionError, StoreError
 from .lock import PG_LOCK_CLASS, session_holder
@@ -175,9 +176,9 @@ def _check_sqlite_path(path: Path, db: str | Path, create: bool) -> None:
                          "new --db FILE)")
     if create and not path.parent.is_dir():
         raise StoreError(f"cannot create the store {db}: no folder {path.parent}")
-    if path.exists() and not path.is_file():
-        raise StoreError(f"--db {db} is {'a folder' if path.is_dir() else 'not a regular file'}"
-                         ": a store is a SQLite file")
+    problem = not_a_regular_file(path) if path.exists() else None
+    if problem is not None:   # by stat alone, before anything opens it (a FIFO would block)
+        raise StoreError(f"--db {db}: {problem.strerror}; a store is a SQLite file")
     if path.is_symlink() and not path.exists():
         raise StoreError(f"--db {db} is a link to nothing: a store is a SQLite file")
 
