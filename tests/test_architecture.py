@@ -174,16 +174,25 @@ def test_import_kinverify_loads_no_numpy_until_a_name_needs_it():
     assert out == ["False", "True", "True", "True", "True"]
 
 
-def test_an_unknown_top_level_name_is_an_attribute_error():
+def test_an_unknown_top_level_name_is_an_attribute_error_and_a_subpackage_is_imported():
+    """``kv.joint_cutter.scalar`` works after ``import kinverify`` alone, as it did when the
+    top level imported the joint cutter eagerly."""
+    import subprocess
+    import sys
+
     import kinverify as kv
 
     with pytest.raises(AttributeError, match="no_such_name"):
         kv.no_such_name  # noqa: B018
+    code = ("import kinverify as kv\nprint(kv.joint_cutter.scalar.__name__, "
+            "kv.mechanism.ActuatorLimits.__name__)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split() == ["kinverify.joint_cutter.scalar", "ActuatorLimits"]
 
 
-@pytest.mark.parametrize("package", ["kinverify", "kinverify.calibration",
-                                     "kinverify.verification", "kinverify.report",
-                                     "kinverify.report.figures"])
+@pytest.mark.parametrize("package", ["kinverify.calibration", "kinverify.verification",
+                                     "kinverify.report", "kinverify.report.figures"])
 def test_a_lazy_package_lists_what_it_offers(package):
     """dir() and a notebook's tab completion show the package's parts (imported when first
     asked for), not its own plumbing (issue 22, item 8)."""

@@ -8,13 +8,22 @@ are in ``docs/conventions.md``.
 - the mechanism seam: :class:`Mechanism` (the protocol), :class:`ParameterSet`,
   :class:`JointCutter`, :class:`FiveBar`, :func:`load_mechanism` (a device file of any kind);
 - the joint cutter's direct kinematics: :class:`DeviceGeometry`, :func:`forward`,
-  :func:`inverse` and the ``a_from_b`` conversions (more in :mod:`kinverify.joint_cutter`).
+  :func:`inverse` and the ``a_from_b`` conversions (more in :mod:`kinverify.joint_cutter`);
+- the main jobs, for a script or a notebook, imported when first asked for (``import
+  kinverify`` stays as fast as it was): :func:`analyze`, :func:`verify`, :func:`calibrate`
+  (:mod:`kinverify.jobs`), ``uncertainty(...)`` (the package :mod:`kinverify.uncertainty`,
+  callable: :func:`kinverify.uncertainty.study.uncertainty`), and the loaders
+  :func:`load_measurements`, :func:`load_gauge_study`, :func:`example_path`
+  (:mod:`kinverify.loaders`). Their results show a short ``repr``, an HTML table in Jupyter
+  and ``to_frame()`` (pandas).
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+import importlib as _importlib
+from importlib.util import find_spec as _find_spec
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+from typing import Any as _Any
 
 from ._version import __version__
 from .errors import (
@@ -26,9 +35,10 @@ from .errors import (
     UnreachableError,
 )
 
-if TYPE_CHECKING:
+if _TYPE_CHECKING:
     from .device_file import device_file_text, load_mechanism, write_device_file
     from .five_bar import FiveBar
+    from .jobs import analyze, calibrate, verify
     from .joint_cutter import JointCutter
     from .joint_cutter.device_file import default_geometry, load_geometry
     from .joint_cutter.frames import device_from_home, home_from_device
@@ -48,7 +58,29 @@ if TYPE_CHECKING:
         lengths_from_angles,
         lengths_from_counts,
     )
+    from .loaders import example_path, load_gauge_study, load_measurements
     from .mechanism import Coordinate, Mechanism, Parameter, ParameterSet, PlanarMechanism
+
+#: The names imported when first asked for, and the module of each (``uncertainty``: the
+#: package itself, callable): every name that needs numpy, so that the command line's start
+#: (``kinverify --help``) and ``import kinverify`` load none.
+_LAZY = {
+    **dict.fromkeys(("device_file_text", "load_mechanism", "write_device_file"), ".device_file"),
+    "FiveBar": ".five_bar",
+    "JointCutter": ".joint_cutter",
+    **dict.fromkeys(("default_geometry", "load_geometry"), ".joint_cutter.device_file"),
+    **dict.fromkeys(("device_from_home", "home_from_device"), ".joint_cutter.frames"),
+    "DeviceGeometry": ".joint_cutter.geometry",
+    **dict.fromkeys(("Posture", "angles_from_centre", "angles_from_edge", "angles_from_lengths",
+                     "centre_from_angles", "centre_from_counts", "counts_from_centre",
+                     "counts_from_lengths", "edge_from_angles", "forward", "inverse",
+                     "lengths_from_angles", "lengths_from_counts"), ".joint_cutter.kinematics"),
+    **dict.fromkeys(("Coordinate", "Mechanism", "Parameter", "ParameterSet",
+                     "PlanarMechanism"), ".mechanism"),
+    "analyze": ".jobs", "calibrate": ".jobs", "verify": ".jobs",
+    "example_path": ".loaders", "load_gauge_study": ".loaders",
+    "load_measurements": ".loaders", "uncertainty": None,
+}
 
 __all__ = [
     "Coordinate",
@@ -67,9 +99,11 @@ __all__ = [
     "StrokeLimitError",
     "UnreachableError",
     "__version__",
+    "analyze",
     "angles_from_centre",
     "angles_from_edge",
     "angles_from_lengths",
+    "calibrate",
     "centre_from_angles",
     "centre_from_counts",
     "counts_from_centre",
@@ -78,48 +112,41 @@ __all__ = [
     "device_file_text",
     "device_from_home",
     "edge_from_angles",
+    "example_path",
     "forward",
     "home_from_device",
     "inverse",
     "lengths_from_angles",
     "lengths_from_counts",
+    "load_gauge_study",
     "load_geometry",
+    "load_measurements",
     "load_mechanism",
+    "uncertainty",
+    "verify",
     "write_device_file",
 ]
 
-#: Where each name that needs numpy lives: imported when first asked for, so that the command
-#: line's start (``kinverify --help``) and ``import kinverify`` load no numpy.
-_WHERE = {
-    **dict.fromkeys(("device_file_text", "load_mechanism", "write_device_file"), ".device_file"),
-    "FiveBar": ".five_bar",
-    "JointCutter": ".joint_cutter",
-    **dict.fromkeys(("default_geometry", "load_geometry"), ".joint_cutter.device_file"),
-    **dict.fromkeys(("device_from_home", "home_from_device"), ".joint_cutter.frames"),
-    "DeviceGeometry": ".joint_cutter.geometry",
-    **dict.fromkeys(("Posture", "angles_from_centre", "angles_from_edge", "angles_from_lengths",
-                     "centre_from_angles", "centre_from_counts", "counts_from_centre",
-                     "counts_from_lengths", "edge_from_angles", "forward", "inverse",
-                     "lengths_from_angles", "lengths_from_counts"), ".joint_cutter.kinematics"),
-    **dict.fromkeys(("Coordinate", "Mechanism", "Parameter", "ParameterSet",
-                     "PlanarMechanism"), ".mechanism"),
-}
+
+def __getattr__(name: str) -> _Any:
+    """The public names, imported when first asked for (``from kinverify import X`` too; the
+    heavy libraries a job uses, later still: when it runs)."""
+    if name in _LAZY:
+        where = _LAZY[name]
+        if where is None:   # a package: importing it binds it here
+            return _importlib.import_module(f".{name}", __name__)
+        value = getattr(_importlib.import_module(where, __name__), name)
+        globals()[name] = value   # the next look-up is an ordinary attribute's
+        return value
+    if not name.startswith("_") and _find_spec(f"{__name__}.{name}") is not None:
+        return _importlib.import_module(f".{name}", __name__)   # kv.joint_cutter.scalar
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:
-    """What the package offers (its parts are imported when first asked for): for
-    ``dir()`` and a notebook's tab completion."""
-    return sorted(__all__)
-
-
-def __getattr__(name: str) -> Any:
-    """Import a part when it is first asked for (``from kinverify import X`` too); it is kept
-    here, so the next look-up is an ordinary attribute's."""
-    if name in _WHERE:
-        value = getattr(importlib.import_module(_WHERE[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    """The public names, those imported when first asked for too, and the subpackages
+    already imported: for ``dir()`` and a notebook's tab completion."""
+    return sorted(set(__all__) | {k for k in globals() if not k.startswith("_")})
 
 
 # `from __future__ import annotations` binds a name a user would only trip over

@@ -52,12 +52,14 @@ import numpy as np
 import scipy.stats
 from numpy.typing import NDArray
 
+from .._display import Table, Tabular, result_repr
 from .._threads import one_blas_thread
 from .._version import __version__
 from ..campaign.records import GaugeStudy, MeasurementSet
 from ..errors import DatasetError, InvalidInputError
 from ..formatting import p_clause
 from ..mechanism import PlanarMechanism, display_unit
+from ..progress import Progress
 from .identifiability import CORRELATION_LIMIT, Identifiability, analyse
 from .problem import (
     FRAME_DOF,
@@ -68,7 +70,7 @@ from .problem import (
     observations,
 )
 from .solver import BOUND_FACTOR, LOSSES, FitResult, Loss, fit, loss_weights, scales_of
-from .validation import Validation, validate_calibration
+from .validation import Validation, planned_folds, validate_calibration
 
 __all__ = ["OUTLIER_SIGMAS", "Calibration", "ParameterEstimate", "calibrate",
            "instrument_sigma_of"]
@@ -154,8 +156,12 @@ class ParameterEstimate:
 
 
 @dataclasses.dataclass(frozen=True)
-class Calibration:
+class Calibration(Tabular):
     """A calibration's result: every parameter, the frame, the evidence, the validation.
+
+    In a notebook: a short ``repr``, an HTML table and ``to_frame()``, every parameter's
+    nominal value, estimate and uncertainty in its unit inside the library (mm, rad, counts;
+    the table says which), indexed by name.
 
     Attributes
     ----------
@@ -450,6 +456,44 @@ class Calibration:
                             "the device file or the model may be wrong there" if bound else "")
                 + caveat)
 
+    def __repr__(self) -> str:
+        lines = [f"{self.observations} observations of {self.points} points; "
+                 f"{self.status} ({self.loss} loss); device {self.mechanism.kind}: "
+                 f"{self.mechanism.name}",
+                 f"estimated: {', '.join(self.estimated) or 'none'}; held: "
+                 f"{len(self.parameters) - len(self.estimated)} of {len(self.parameters)}; "
+                 f"instrument sigma {self.instrument_sigma:.4g} mm"]
+        v = self.validation
+        if v is not None and v.holdout is not None:
+            h = v.holdout
+            lines.append(f"held-out rms {h.nominal_rms:.4g} -> {h.calibrated_rms:.4g} mm "
+                         f"({h.method}); gain: {'yes' if self.gain else 'no'}")
+        return result_repr("Calibration", lines)
+
+    def _table(self) -> Table:
+        ps = list(self.parameters.values())
+        summary = [("observations", f"{self.observations} of {self.points} points"),
+                   ("instrument", f"{self.instrument_sigma:.4g} mm per coordinate, "
+                                  f"{self.sigma_from}"),
+                   ("identifiable", self.identified),
+                   ("fit", f"{self.status} ({self.loss} loss): {self.model_fit}"),
+                   ("in-sample rms", f"{np.sqrt(np.mean(self.before**2)):.4f} -> "
+                                     f"{np.sqrt(np.mean(self.after**2)):.4f} mm (nominal "
+                                     "parameters with a best-fit frame -> calibrated)"),
+                   ("verdict", self.verdict)]
+        return Table(
+            "Calibration: each parameter, in its unit inside the library (angles in rad)",
+            {"parameter": [p.name for p in ps], "unit": [p.unit for p in ps],
+             "nominal": [p.nominal for p in ps], "estimate": [p.estimate for p in ps],
+             "change": [p.change for p in ps], "std_error": [p.std_error for p in ps],
+             "std_error_noise": [p.std_error_noise for p in ps],
+             "change_over_sigma": [p.change_over_sigma for p in ps],
+             "held": [p.held for p in ps], "tolerance": [p.tolerance for p in ps],
+             "at_bound": [p.at_bound for p in ps],
+             "beyond_tolerance": [p.beyond_tolerance for p in ps],
+             "reason": [p.reason for p in ps]},
+            summary, index="parameter")
+
     def as_dict(self) -> dict[str, Any]:
         """Every number, JSON-ready (the document of ``kinverify calibrate --json``)."""
         def stats(e: Array) -> dict[str, float]:
@@ -693,7 +737,7 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
               gauge: GaugeStudy | None = None, instrument_sigma: float | None = None,
               loss: Loss = "soft_l1", fix: Sequence[str] = (), free: Sequence[str] = (),
               folds: int = 5, rng: np.random.Generator | None = None,
-              validate: bool = True) -> Calibration:
+              validate: bool = True, progress: Progress | None = None) -> Calibration:
     """Calibrate a mechanism's parameters and the measuring frame from a campaign.
 
     Parameters
@@ -718,6 +762,10 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
         Shuffles the points into the k folds (default: seed 0).
     validate : bool
         Run the validation (two fits per fold).
+    progress : callable, optional
+        Told ``(fits done, fits planned)``: the calibration's own fit counts one, each
+        validation fold one more (:func:`~.validation.planned_folds`; the last call
+        has done == total: :mod:`kinverify.progress`).
 
     Raises
     ------
@@ -759,6 +807,9 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
         sigma_from = ""
     base, ident, auto_held, kept, u_held, sigma, loss_scale = _solve(
         mech, obs, candidates, frame_only.x, set(free), loss, sigma)
+    planned = 1 + (planned_folds(len(set(obs.point)), folds) if validate else 0)
+    if progress is not None:
+        progress(1, planned)
     if not sigma_from:
         sigma_from = _estimated_sigma(base)[1]
     if base.problem.size == 6:
@@ -803,9 +854,11 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
     chi_square_dof = 3 * kept_rows.size - problem.size
     validation = None
     if validate:
+        told = None if progress is None else (
+            lambda done, total: progress(1 + done, None if total is None else 1 + total))
         validation = validate_calibration(mech, obs, problem.free, base.x, frame_only.x,
                                           loss=loss, f_scale=loss_scale, folds=folds, rng=rng,
-                                          exclude=outliers)
+                                          exclude=outliers, progress=told)
     ordered = {p.name: held[p.name] for p in params if p.name in held}
     names = problem.names
     d_all = np.sqrt(np.abs(np.diag(cov)))

@@ -15,7 +15,14 @@ import click
 from rich.table import Table
 
 from ..errors import UnreachableError
-from ._common import console, device_note, device_option, emit_json, json_option
+from ._common import (
+    command_bar,
+    console,
+    device_note,
+    device_option,
+    emit_json,
+    json_option,
+)
 
 if TYPE_CHECKING:   # the library is imported by each command, not by the command line's start
     import numpy as np
@@ -310,8 +317,12 @@ def workspace_cmd(out: Path, device_file: Path | None, as_json: bool) -> None:
     if out.suffix.lower() not in (".png", ".svg"):
         raise click.BadParameter(f"'{out}' must end in .png or .svg", param_hint="--out")
     mech = load_mechanism(device_file)
+    bar = command_bar("workspace", "steps")
+    bar.step("workspace: the workspace", 0, 2)
     ws = mech.workspace()
+    bar.step("workspace: the figure", 1, 2)
     save_figure(workspace_figure(ws, mech), out)
+    bar.close()
     cond = ws.as_dict()["condition_inputs"]
     doc: dict[str, Any] = {
            "device": mech.name, "kind": mech.kind, "figure": str(out), "area_mm2": ws.area,

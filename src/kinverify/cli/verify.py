@@ -6,13 +6,15 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.console import Console
 
 from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
+    InputFile,
+    ResultFailure,
     analysis_options,
+    command_bar,
     console,
     device_option,
     emit_json,
@@ -29,8 +31,8 @@ from ._common import (
 
 @click.command()
 @click.argument("data", required=False, default=None,
-                type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--gauge", "gauge_file", type=click.Path(dir_okay=False, path_type=Path),
+                type=InputFile())
+@click.option("--gauge", "gauge_file", type=InputFile(),
               default=None, help="Gauge-study CSV (default: the embedded one when DATA is not "
                                  "given, none otherwise).")
 @device_option
@@ -93,19 +95,28 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     """
     import dataclasses
 
-    from rich.progress import Progress, SpinnerColumn, TextColumn
-
     import_libraries("kinverify.device_file", "kinverify.campaign.files", "kinverify.report.build",
+                     "kinverify.report.traceability",
                      *(f"kinverify.report.figures.{name}" for name in (
                          "_save", "statistics", "uncertainty", "verification", "workspace")))
     from ..campaign.files import load_gauge_study, load_measurements
     from ..device_file import load_mechanism
     from ..report import build_report
+    from ..report.build import report_steps
+    from ..report.traceability import traceability
 
     if (db is None) != (campaign_id is None):
         raise click.UsageError("--db and --campaign go together")
     if db is not None and data is not None:
         raise click.UsageError("give DATA or --db with --campaign, not both")
+    steps = ("reading the campaign", *(("calibrating",) if with_calibration else ()),
+             *report_steps(pdf=pdf, observations_csv=observations_csv))
+    bar = command_bar("verify", "steps")
+
+    def step(name: str) -> None:
+        bar.step(f"verify: {name}", steps.index(name), len(steps))
+
+    step("reading the campaign")
     record: Any = None     # a store's CampaignRecord
     sigma_from = "--instrument-sigma"
     if db is not None and campaign_id is not None:
@@ -141,9 +152,9 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     if fail_on_reject and acceptance is None:
         raise click.UsageError("--fail-on-reject needs a tolerance (--tolerance MM or the "
                                "device file's [acceptance] table)")
-    trace = _traceability(data, gauge_path, device_file, date,
-                          None if db is None or device_file is not None else info.device_sha256,
-                          record)
+    trace = traceability(data, gauge_path, device_file, date,
+                         None if db is None or device_file is not None else info.device_sha256,
+                         record)
     m = dataclasses.replace(m, source=shown_path(m.source))
     labels: dict[str, Any] = {
         "data_label": shown_path(data_label),
@@ -152,30 +163,26 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
         "device_label": f"{mech.name}" + (f" ({shown_path(str(device_file))})" if device_file else
                                           " (the campaign's version)" if db else " (built-in)"),
     }
-    err = Console(stderr=True)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), console=err,
-                  transient=True, disable=as_json or not err.is_terminal) as bar:
-        task = bar.add_task("verifying", total=None)
-        cal = None
-        if with_calibration:
-            from ..calibration import calibrate
+    cal = None
+    if with_calibration:
+        from ..calibration import calibrate
 
-            bar.update(task, description="verify: calibrating")
-            cal = calibrate(mech, m, gauge=gauge, instrument_sigma=instrument_sigma,
-                            fix=split_names(fix), free=split_names(free))
-        elif fix or free:
-            raise click.UsageError("--fix and --free need --calibrate")
-        report = build_report(m, mech, out, gauge=gauge, alpha=alpha, coverage=coverage,
-                              confidence=confidence, lock=split_locks(lock), scale=fit_scale,
-                              progress=lambda s: bar.update(task, description=f"verify: {s}"),
-                              calibration=cal, acceptance=acceptance, traceability=trace,
-                              instrument_sigma=instrument_sigma,
-                              instrument_sigma_from=sigma_from,
-                              record=None if record is None else record.as_dict(),
-                              pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
-                              observations_csv=observations_csv,
-                              **labels)
-        pdf_path = report.pdf
+        step("calibrating")
+        cal = calibrate(mech, m, gauge=gauge, instrument_sigma=instrument_sigma,
+                        fix=split_names(fix), free=split_names(free))
+    elif fix or free:
+        raise click.UsageError("--fix and --free need --calibrate")
+    report = build_report(m, mech, out, gauge=gauge, alpha=alpha, coverage=coverage,
+                          confidence=confidence, lock=split_locks(lock), scale=fit_scale,
+                          progress=step, calibration=cal, acceptance=acceptance,
+                          traceability=trace, instrument_sigma=instrument_sigma,
+                          instrument_sigma_from=sigma_from,
+                          record=None if record is None else record.as_dict(),
+                          pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
+                          observations_csv=observations_csv,
+                          **labels)
+    bar.close()   # before the result is printed
+    pdf_path = report.pdf
     s = report.document["summary"]
     notes = report.document["data_notes"] + report.document["device_notes"]
     verdict = report.document["verdict"]
@@ -191,7 +198,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                                      "estimated": list(cal.estimated)} if cal else None),
                     "instrument": report.document["instrument"], "verdict": verdict})
         if rejected:
-            raise click.exceptions.Exit(1)
+            raise ResultFailure(_REJECTED)
         return
     from ..formatting import plus_minus
 
@@ -234,7 +241,11 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     console.print(f"  wrote {report.html}, {report.results}, {len(report.figures)} figures in "
                f"{out / 'figures'}" + (f", {pdf_path}" if pdf_path else ""))
     if rejected:
-        raise click.exceptions.Exit(1)
+        raise ResultFailure(_REJECTED)
+
+
+#: --fail-on-reject's line when the verdict is FAIL (exit 1: a result, not a bad input).
+_REJECTED = "verdict FAIL (--fail-on-reject); the report is written"
 
 
 def _print_calibrated_frame(cf: dict[str, Any] | None, indent: str = "  ") -> None:
@@ -254,47 +265,9 @@ def _print_calibrated_frame(cf: dict[str, Any] | None, indent: str = "  ") -> No
                       "instrument and the work object stay where they were)")
 
 
-def _traceability(data: Path | None, gauge: Path | None, device_file: Path | None,
-                  date: str | None, device_sha256: str | None,
-                  record: Any = None) -> dict[str, Any]:
-    """SHA-256 of every input (full; a store's data: its export's, ``record``) and of the
-    device file, the kinverify version and the date with whence it came: ``--date``, else
-    SOURCE_DATE_EPOCH's day, else the day of the store's last measurement, else none."""
-    import os
-
-    from .._version import __version__
-    from ..calibration.export import calibration_date, sha256_of
-    from ..device_file import device_sha256 as store_sha256
-    from ..device_file import device_source_text
-    from ..examples import COORDINATES_FILE, example_path
-
-    day: str | None = None
-    day_from: str | None = None
-    if date is not None or "SOURCE_DATE_EPOCH" in os.environ:
-        day = calibration_date(date)
-        day_from = "--date" if date is not None else "SOURCE_DATE_EPOCH"
-    elif record is not None and record.last_day is not None:
-        day, day_from = record.last_day, "the last measurement's day (UTC)"
-    if device_sha256 is None:
-        device_sha256 = store_sha256(device_source_text(device_file))
-    files: dict[str, str | None] = {
-        "data": record.data_sha256 if record is not None else sha256_of(
-            data if data is not None else example_path(COORDINATES_FILE))}
-    files["gauge"] = sha256_of(gauge) if gauge is not None else None
-    files["device"] = device_sha256
-    return {"kinverify": __version__, "date": day, "date_from": day_from,
-            "data_sha256_of": ("the campaign's export (kinverify campaign export)"
-                               if record is not None else "the data file"),
-            "sha256": files}
-
-
 def _acceptance(mech: Any, tolerance: float | None, device_file: Path | None) -> Any:
     """The limits to judge by: --tolerance, else the device file's [acceptance] (None)."""
-    from ..verification.acceptance import Acceptance
+    from ..verification.acceptance import acceptance_for
 
-    table = mech.acceptance_table
-    if tolerance is not None:
-        return Acceptance(tolerance, table.get("ap_mm"), table.get("rp_mm"), "--tolerance")
-    if table:
-        return Acceptance.from_table(table, f"{device_file or 'the device file'} [acceptance]")
-    return None
+    return acceptance_for(mech.acceptance_table, tolerance,
+                          f"{device_file or 'the device file'} [acceptance]")

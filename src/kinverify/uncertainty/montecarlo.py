@@ -33,8 +33,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._display import Table, Tabular, result_repr
 from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism
+from ..progress import Progress, Tally
 from ..streaming import Moments
 from .budget import Budget
 from .gum import COVERAGE, GumResult
@@ -119,7 +121,7 @@ def draw(budget: Budget, rng: np.random.Generator, m: int) -> Array:
 
 
 @dataclasses.dataclass(frozen=True)
-class MonteCarloResult:
+class MonteCarloResult(Tabular):
     """A Monte Carlo propagation at one posture.
 
     Attributes
@@ -143,6 +145,12 @@ class MonteCarloResult:
         :data:`MAX_TRIALS`; True for a fixed number of trials).
     values : ndarray, shape (M, 2), optional
         The trials' points (kept when asked for).
+    axes : tuple of str
+        The point's coordinates (``x, z`` or ``x, y``).
+    frame : str
+        Of the point.
+
+    In a notebook: a short ``repr``, an HTML table and ``to_frame()``, one row per coordinate.
     """
 
     trials: int
@@ -157,6 +165,29 @@ class MonteCarloResult:
     seed: int | None
     converged: bool = True
     values: Array | None = None
+    axes: tuple[str, ...] = ("y1", "y2")
+    frame: str = "device"
+
+    def __repr__(self) -> str:
+        how = "adaptive" if self.adaptive else "fixed"
+        return result_repr("MonteCarloResult", [
+            f"{self.trials:,} trials ({how}, seed {self.seed}"
+            + (f", {self.invalid:,} out of reach" if self.invalid else "")
+            + (", not converged" if not self.converged else "") + f"), {self.frame} frame",
+            "; ".join(f"u({c}) = {self.std[i]:.4f} mm, interval [{self.interval[i, 0]:.4f}, "
+                      f"{self.interval[i, 1]:.4f}] mm" for i, c in enumerate(self.axes))])
+
+    def _table(self) -> Table:
+        how = "adaptive" if self.adaptive else "fixed"
+        return Table(f"Monte Carlo (JCGM 101), mm, {self.frame} frame: each coordinate's "
+                     f"mean, standard uncertainty and {COVERAGE:.2%} coverage interval",
+                     {"coordinate": list(self.axes), "mean": self.mean, "std": self.std,
+                      "low": self.interval[:, 0], "high": self.interval[:, 1]},
+                     [("trials", f"{self.trials:,} ({how}, seed {self.seed})"),
+                      ("out of reach", f"{self.invalid:,}"),
+                      ("numerical tolerance", f"{self.tolerance:.2g} mm ({self.ndig} "
+                                              "significant digits)"),
+                      ("converged", "yes" if self.converged else "no")], index="coordinate")
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (``monte_carlo`` of ``uncertainty --json``)."""
@@ -182,7 +213,7 @@ def _interval(values: Array) -> Array:
 def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "device",
                 seed: int | None = 0, trials: int | None = None, ndig: int = 2,
                 batch_size: int = 50_000, workers: int = 2,
-                keep: bool = False) -> MonteCarloResult:
+                keep: bool = False, progress: Progress | None = None) -> MonteCarloResult:
     """The Monte Carlo of a budget at commanded inputs q (2,).
 
     Parameters
@@ -200,6 +231,10 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
         the result (each chunk's blocks come from their own generators, taken in order).
     keep : bool
         Keep every trial's point in ``values``.
+    progress : callable, optional
+        Told ``(trials taken, trials)`` as each chunk (adaptive: each block) is taken in, the
+        total None while the adaptive procedure runs; the last call is ``(M, M)``
+        (:mod:`kinverify.progress`).
 
     Raises
     ------
@@ -255,6 +290,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
 
     n_workers = max(1, min(workers, os.cpu_count() or 1))
     moments = Moments(0, np.zeros(2), np.zeros((2, 2)))
+    tally = Tally(progress, trials)
     with ThreadPoolExecutor(max_workers=n_workers) as pool:
         while planned < target and not stopped:
             jobs = []
@@ -273,6 +309,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
                     valid_blocks.append(ok)
                     for bm in block_moments:
                         moments = moments.merge(bm)
+                    tally.add(sum(sizes))
                     continue
                 start = 0
                 for size, bm in zip(sizes, block_moments, strict=True):
@@ -281,6 +318,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
                     blocks.append(yb)
                     valid_blocks.append(okb)
                     moments = moments.merge(bm)
+                    tally.add(size)
                     good = yb[okb]
                     if len(good) < 10:
                         raise InvalidInputError("the draws put the posture out of reach in "
@@ -309,11 +347,13 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
     delta = max(numerical_tolerance(float(s), ndig) for s in std)
     if trials is not None:
         tolerance = delta
+    tally.finish()
     return MonteCarloResult(trials=len(values), invalid=int((~ok_all).sum()),
                             adaptive=trials is None, ndig=ndig, tolerance=float(tolerance),
                             mean=mean, std=std, covariance=cov, interval=interval,
                             seed=seed, converged=trials is not None or stopped,
-                            values=values if keep else None)
+                            values=values if keep else None, axes=mech.output_names,
+                            frame=frame)
 
 
 def _converged(stats: Array, ndig: int) -> tuple[float, bool]:
