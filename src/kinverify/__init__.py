@@ -10,7 +10,7 @@ are in ``docs/conventions.md``.
 - the joint cutter's direct kinematics: :class:`DeviceGeometry`, :func:`forward`,
   :func:`inverse` and the ``a_from_b`` conversions (more in :mod:`kinverify.joint_cutter`);
 - the main jobs, for a script or a notebook, imported when first asked for (``import
-  kinverify`` stays as fast as it was): :func:`analyze`, :func:`verify`, :func:`calibrate`
+  kinverify`` stays fast): :func:`analyze`, :func:`verify`, :func:`calibrate`
   (:mod:`kinverify.jobs`), ``uncertainty(...)`` (the package :mod:`kinverify.uncertainty`,
   callable: :func:`kinverify.uncertainty.study.uncertainty`), and the loaders
   :func:`load_measurements`, :func:`load_gauge_study`, :func:`example_path`
