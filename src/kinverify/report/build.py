@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import base64
 import dataclasses
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,11 +25,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._io import atomic_write_bytes, atomic_write_text
+from .._json import dumps as json_text
+from .._listing import each_point
 from ..campaign.prediction import predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..mechanism import PlanarMechanism, PlanarWorkspace
 from ..uncertainty.campaign import (
     CampaignUncertainty,
+    PointBudgets,
     campaign_uncertainty,
     mean_error_U,
     observation_U,
@@ -47,6 +49,7 @@ from .pdf import print_pdf, require_chromium
 
 if TYPE_CHECKING:
     from ..calibration import Calibration
+    from ..uncertainty.gum import GumResult
 
 __all__ = ["FRAMED_FIGURES", "Report", "build_report", "figure_frame"]
 
@@ -122,9 +125,11 @@ def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
         out["residual_plots"] = ("The regression's residuals four ways (Minitab's four-in-one): "
                                  "normal probability, versus fits, histogram, versus order.",
                                  fg.residual_plots_figure(a.regression, m.order))
-    out["error_vectors"] = ("Error vector of every observation, nominal to measured, in the "
-                            "mechanism's plane (scaled as shown), with the mean out-of-plane "
-                            "error per point.", fg.error_vectors_figure(a, outline))
+    out["error_vectors"] = (("Error vector of every observation, nominal to measured, in the "
+                             "mechanism's plane (scaled as shown), with the mean out-of-plane "
+                             "error per point." if each_point(len(m.points)) else
+                             "Error vectors, nominal to measured, in the mechanism's plane "
+                             "(scaled as shown)."), fg.error_vectors_figure(a, outline))
     out["point_spread"] = ("Spread of the error at each point.", fg.point_spread_figure(a))
     if a.factorial is not None:
         out["effects"] = ("Main effects (with the centre point) and the interaction plot.",
@@ -173,11 +178,12 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
 
     grid, result = gum_map(mech, unc.budget, 101)          # device frame
     frame = figure_frame(m, mech)
-    names = [p for p in m.points if p in unc.position]     # only when frame is m.frame
+    g = m.grouping
+    reached = [k for k, p in enumerate(g.names) if p in unc.position]   # when frame is m.frame
+    names = [g.names[k] for k in reached]
     pts = None
     if names:
-        first = [int(m.indices(p)[0]) for p in names]
-        pts = mech.project(m.nominal[first])               # the campaign's frame
+        pts = mech.project(m.nominal[g.order[g.bounds[:-1]][reached]])   # the campaign's frame
     out: dict[str, tuple[str, Any]] = {
         "uncertainty_map": ("The device's expanded uncertainty (k = 2) in its least certain "
                             "direction over the workspace, from its position budget "
@@ -185,14 +191,24 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
                             fu.uncertainty_map_figure(mech, ws, grid, result, pts,
                                                       frame=frame))}
     if names and pts is not None:
-        results = [unc.position[p] for p in names]
-        worst = int(np.argmax([float(r.U_max) for r in results]))
+        results: list[GumResult] | GumResult
+        batch = unc.position.batch if isinstance(unc.position, PointBudgets) else None
+        if batch is not None and list(unc.position) == names:   # every point's, in one batch
+            results, U = batch, batch.U_max
+        else:
+            results = [unc.position[p] for p in names]
+            U = np.array([float(r.U_max) for r in results])
+        worst = int(np.argmax(U))
         out["uncertainty_budget"] = (f"The position budget at point {names[worst]}, where the "
                                      "device is least certain of the campaign's points: each "
                                      "input's share of the variance.",
-                                     fu.budget_figure(results[worst], names[worst]))
-        out["uncertainty_ellipses"] = ("The 95 % coverage ellipse of the device's point at "
-                                       "each of the campaign's points, magnified.",
+                                     fu.budget_figure(unc.position[names[worst]],
+                                                      names[worst]))
+        out["uncertainty_ellipses"] = (("The 95 % coverage ellipse of the device's point at "
+                                        "each of the campaign's points, magnified."
+                                        if each_point(len(names)) else
+                                        "The 95 % coverage ellipses of the device's point, "
+                                        "magnified."),
                                        fu.ellipses_figure(mech, ws, pts, results, names,
                                                           frame=frame))
     return out
@@ -309,6 +325,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     doc["instrument"] = (None if gres is None else assess_instrument(
         gres, a.error, None if acceptance is None else acceptance.max_position_error).as_dict())
     from .figures._save import encode_figures
+    from .figures.verification import caption_of_many
 
     step("figures")
     judged = None
@@ -321,7 +338,10 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     frame = figure_frame(pc, mech)
     for name, (caption, fig) in list(drawn.items()):
         if name in FRAMED_FIGURES:
-            drawn[name] = (f"{caption} ({frame} frame, mm)", fig)
+            caption = f"{caption} ({frame} frame, mm)"
+        many = (None if name == "error_order" and judged is not None else
+                caption_of_many(name, len(pc.points)))
+        drawn[name] = (caption if many is None else f"{caption} {many}", fig)
     doc["figures"] = {k: f"figures/{k}.png" for k in drawn}
     doc["frame"] = {"name": frame, "note": (
         f"every coordinate of this report, its tables and figures, is in the {frame} frame"
@@ -339,7 +359,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                             + base64.b64encode(png).decode("ascii")}
         step("report")
         atomic_write_text(work / "results.json",
-                          json.dumps(doc, indent=2, allow_nan=False) + "\n")
+                          json_text(doc) + "\n")
         atomic_write_text(work / "report.html", render_html(doc, images, paper=paper))
         if observations_csv:
             step("observations.csv")

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -50,10 +51,11 @@ def observations_table(m: MeasurementSet, error: NDArray[np.float64]) -> str:
     return buf.getvalue()
 
 
-def _input_value(c: Coordinate, value: float) -> float | int | None:
-    if not np.isfinite(value):
+def _shown(c: Coordinate, shown: float) -> float | int | None:
+    """An input as the report gives it, from its value in its display unit: a whole count as
+    an integer, a non-finite value as None."""
+    if not math.isfinite(shown):
         return None
-    shown = float(c.to_display(value))
     return round(shown) if c.unit == "count" and shown == round(shown) else shown
 
 
@@ -66,15 +68,17 @@ def commands_document(m: MeasurementSet, mech: PlanarMechanism) -> dict[str, Any
     nominal = mech.project(m.nominal[first_observations(m)])
     q, _, ok = mech.commands_for(nominal, m.frame)
     details = mech.posture_details(np.where(ok[:, None], q, np.nan))
+    # every column converted once (not a numpy scalar per cell)
+    inputs = [[_shown(c, v) for v in c.to_display(q[:, i]).tolist()]
+              for i, c in enumerate(mech.inputs)]
+    extra = {key: [v if math.isfinite(v) else None for v in np.asarray(values, float).tolist()]
+             for key, (values, _, _) in details.items()}
     rows = []
-    for k, name in enumerate(m.points):
-        good = bool(ok[k])
+    for k, (name, good) in enumerate(zip(m.points, ok.tolist(), strict=True)):
         row: dict[str, Any] = {"point": name, "reachable": good, "inputs": {
-            c.name: _input_value(c, q[k, i]) if good else None
-            for i, c in enumerate(mech.inputs)}}
-        for key, (values, _, _) in details.items():
-            v = float(values[k])
-            row[key] = v if good and np.isfinite(v) else None
+            c.name: inputs[i][k] if good else None for i, c in enumerate(mech.inputs)}}
+        for key, values in extra.items():
+            row[key] = values[k] if good else None
         rows.append(row)
     return {"frame": m.frame,
             "inputs": [{"name": c.name, "unit": c.display_unit} for c in mech.inputs],

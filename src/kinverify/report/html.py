@@ -15,6 +15,7 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 
 from .. import formatting
+from .._listing import WORST_NAMED, each_point, worst
 from ..verification.analysis import OBSERVATIONS_LISTED
 
 __all__ = ["OBSERVATIONS_IN_PAGE", "PAPER_SIZES", "render_html"]
@@ -33,6 +34,27 @@ def _fixed(v: Any, digits: int = 3) -> str:
     return formatting.number(v, digits)
 
 
+def _bounded(rows: Any, key: str | None = None,
+             lookup: dict[str, Any] | None = None) -> tuple[list[Any], int]:
+    """A table's rows as the page shows them, and how many it leaves to results.json: every
+    row up to :data:`~kinverify._listing.EACH_POINT_UP_TO`, else the
+    :data:`~kinverify._listing.WORST_NAMED` of largest ``key`` (``lookup[row["point"]]``
+    when a ``lookup`` is given; the first ones when ``key`` is None), largest first. A row is
+    a dict, or a (name, dict) pair (``mapping.items()``)."""
+    rows = list(rows)
+    if each_point(len(rows)):
+        return rows, 0
+    if key is None and lookup is None:
+        return rows[:WORST_NAMED], len(rows) - WORST_NAMED
+
+    def value(row: Any) -> float:
+        name, fields = row if isinstance(row, tuple) else (row.get("point"), row)
+        v = lookup.get(name) if lookup is not None else fields.get(key)
+        return float("nan") if v is None else float(v)
+    pick = worst([value(r) for r in rows])
+    return [rows[k] for k in pick], len(rows) - len(pick)
+
+
 def _environment() -> Environment:
     env = Environment(loader=PackageLoader("kinverify.report", "templates"), autoescape=True,
                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
@@ -48,6 +70,10 @@ def _environment() -> Environment:
     env.filters["ru"] = lambda U: formatting.with_uncertainty(1.0, U)[1] or "-"
     # a budget's rows, largest share of the variance (on either coordinate) first
     env.filters["by_share"] = lambda rows: sorted(rows, key=lambda r: -max(r["share"]))
+    # a table of a campaign's points: bounded (the worst ones), and what it leaves out
+    env.filters["bounded"] = _bounded
+    env.filters["by_point"] = lambda rows, field: {r["point"]: r[field] for r in rows}
+    env.filters["count"] = lambda v: f"{int(v):,}"
     return env
 
 
@@ -68,4 +94,5 @@ def render_html(doc: dict[str, Any], images: dict[str, dict[str, str]], *,
     template = _environment().get_template("report.html.j2")
     return template.render(doc=doc, a=doc["analysis"], images=images, paper=paper,
                            observations_in_page=OBSERVATIONS_IN_PAGE,
-                           observations_listed_limit=OBSERVATIONS_LISTED)
+                           observations_listed_limit=OBSERVATIONS_LISTED,
+                           worst_named=WORST_NAMED)

@@ -37,11 +37,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .._listing import each_point, named, worst
 from ..campaign.records import GaugeStudy, MeasurementSet
 from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism
@@ -49,10 +51,41 @@ from .budget import Budget, instrument_budget
 from .gum import COVERAGE, GumResult, gum
 from .table import device_budget
 
-__all__ = ["CampaignUncertainty", "PointError", "campaign_uncertainty", "critical_mahalanobis2",
-           "mean_error_U", "observation_U"]
+__all__ = ["BUDGETS_LISTED", "CampaignUncertainty", "PointBudgets", "PointError",
+           "campaign_uncertainty", "critical_mahalanobis2", "mean_error_U", "observation_U"]
 
 Array = NDArray[np.float64]
+
+#: :meth:`CampaignUncertainty.as_dict` gives each point's whole position budget (some 9 kB
+#: each) for campaigns of up to this many points; a larger one's, the least certain point's
+#: (every point's device U stays in ``points``).
+BUDGETS_LISTED = 1_000
+
+
+class PointBudgets(Mapping[str, GumResult]):
+    """Point id -> the GUM of the device's position budget at that point: one batch computed
+    at once, each point's result sliced from it when asked for."""
+
+    def __init__(self, names: list[str], batch: GumResult | None) -> None:
+        self._index = {name: k for k, name in enumerate(names)}
+        self.batch = batch
+
+    def __getitem__(self, name: str) -> GumResult:
+        if self.batch is None:
+            raise KeyError(name)
+        return self.batch.at(self._index[name])
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._index)
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def U_max(self) -> Array:
+        """Each point's device U in its least certain direction, mm, in iteration order."""
+        if self.batch is None:
+            return np.zeros(0)
+        return self.batch.U_max
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,7 +104,10 @@ class PointError:
     critical: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self) | {"error_vector": list(self.error_vector)}
+        return {"point": self.point, "replicates": self.replicates, "error": self.error,
+                "error_vector": list(self.error_vector), "u": self.u, "U": self.U,
+                "exceeds": self.exceeds, "device_U": self.device_U,
+                "mahalanobis2": self.mahalanobis2, "critical": self.critical}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,8 +123,9 @@ class CampaignUncertainty:
         The instrument's relative scale uncertainty (from a gauge study).
     budget : Budget
         The device's position budget.
-    position : dict
-        Point id -> its GUM of the position budget (the campaign's frame).
+    position : Mapping
+        Point id -> its GUM of the position budget (the campaign's frame): a
+        :class:`PointBudgets`, or any mapping.
     """
 
     points: tuple[PointError, ...]
@@ -96,7 +133,7 @@ class CampaignUncertainty:
     instrument_from: str
     scale_u: float | None
     budget: Budget
-    position: dict[str, GumResult]
+    position: Mapping[str, GumResult]
     instrument_dof: float = math.inf
     critical: float | None = None
 
@@ -107,14 +144,20 @@ class CampaignUncertainty:
             return ("the measurement's uncertainty is unknown (no gauge study and no "
                     "replicates): whether the errors are the device's cannot be said")
         judged = [p for p in self.points if p.exceeds is not None]
-        beyond = [p.point for p in judged if p.exceeds]
+        beyond = [p for p in judged if p.exceeds]
         if not beyond:
             return (f"no point's error exceeds its measurement uncertainty (95.45 %): the "
                     f"errors cannot be told from the measurement's ({self.instrument_from})")
+        where, rest = named([p.point for p in beyond]), ""
+        if not each_point(len(beyond)):   # the largest errors named, the rest counted
+            largest = worst([p.error for p in beyond])
+            where = (named([beyond[k].point for k in largest], len(beyond))
+                     + ", the largest errors first")
+            rest = "; results.json lists every one"
         return (f"{len(beyond)} of {len(judged)} points' errors exceed their measurement "
                 f"uncertainty (95.45 %): real errors, not measurement noise, at "
-                f"{', '.join(beyond)} (of the device or of its measuring frame: the "
-                f"registration tells them apart; {self.instrument_from})")
+                f"{where} (of the device or of its measuring frame: the "
+                f"registration tells them apart; {self.instrument_from}){rest}")
 
     @property
     def least_certain(self) -> str | None:
@@ -122,6 +165,8 @@ class CampaignUncertainty:
         campaign's frame is not the device's)."""
         if not self.position:
             return None
+        if isinstance(self.position, PointBudgets):   # the first of the largest, as max()
+            return list(self.position)[int(np.argmax(self.position.U_max()))]
         return max(self.position, key=lambda name: float(self.position[name].U_max))
 
     def as_dict(self) -> dict[str, Any]:
@@ -133,20 +178,21 @@ class CampaignUncertainty:
             "coverage": COVERAGE, "critical_mahalanobis2": self.critical,
             "least_certain": self.least_certain,
             "points": [p.as_dict() for p in self.points],
-            "position_budget": {name: r.as_dict() for name, r in self.position.items()},
+            "position_budget_listed": len(self.position) <= BUDGETS_LISTED,
+            "position_budget": {name: self.position[name].as_dict() for name in (
+                self.position if len(self.position) <= BUDGETS_LISTED else
+                [n for n in (self.least_certain,) if n is not None])},
         }
 
 
 def _replicate_sigma(m: MeasurementSet) -> tuple[float | None, int]:
     """The pooled within-point standard deviation per coordinate, and its degrees of
     freedom (None without replicates)."""
-    ss, dof = 0.0, 0
-    for p in m.points:
-        idx = m.indices(p)
-        if len(idx) > 1:
-            x = m.measured[idx]
-            ss += float(np.sum((x - x.mean(axis=0)) ** 2))
-            dof += 3 * (len(idx) - 1)
+    g = m.grouping
+    if not len(g.names):
+        return None, 0
+    dof = 3 * int(np.sum(g.counts - 1))
+    ss = float(np.sum((m.measured - g.means(m.measured)[g.code]) ** 2))
     return (math.sqrt(ss / dof), dof) if dof else (None, 0)
 
 
@@ -201,44 +247,53 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
         source = (f"the instrument's standard uncertainty as stated, {sigma:g} mm per "
                   f"coordinate ({instrument_sigma_from})"
                   + (", with the gauge study's scale error" if scale_u is not None else ""))
-    origin = np.zeros(3)  # the campaign's frame's origin
     budget = device_budget(mech)
-    position: dict[str, GumResult] = {}
-    if m.frame in mech.frames:
-        names = m.points
-        first = [int(m.indices(p)[0]) for p in names]
+    g = m.grouping
+    names = list(g.names)
+    first = g.order[g.bounds[:-1]]              # each point's first observation
+    position: Mapping[str, GumResult] = PointBudgets([], None)
+    device_U = np.full(len(names), np.nan)
+    if m.frame in mech.frames and names:
         q, ok = mech.inverse(mech.to_device(mech.project(m.nominal[first]), m.frame))
-        for k, name in enumerate(names):
-            if ok[k]:
-                position[name] = gum(mech, budget, q[k], frame=m.frame)
+        reach = np.flatnonzero(ok)
+        batch = gum(mech, budget, q[reach], frame=m.frame) if reach.size else None
+        position = PointBudgets([names[k] for k in reach], batch)
+        if batch is not None:
+            device_U[reach] = batch.U_max
     crit = None if sigma is None else critical_mahalanobis2(dof)
-    points = []
-    for name in m.points:
-        idx = m.indices(name)
-        mean = m.measured[idx].mean(axis=0)
-        e = mean - m.nominal[idx[0]]
-        length = float(np.linalg.norm(e))
-        u = big = exceeds = d2 = None
-        if sigma is not None and crit is not None:
-            cov = np.eye(3) * sigma**2 / len(idx)
-            if scale_u is not None:
-                arm = mean - origin
-                cov = cov + scale_u**2 * np.outer(arm, arm)
-            direction = e / length if length > 0 else np.array([1.0, 0.0, 0.0])
-            u = float(math.sqrt(direction @ cov @ direction))
-            if sigma > 0:
-                inv = np.linalg.inv(cov)
-                d2 = float(e @ inv @ e)
-                big = float(math.sqrt(crit / float(direction @ inv @ direction)))
-                exceeds = bool(d2 > crit)
-            else:  # an instrument without scatter: any error is resolved (d2 unbounded)
-                d2 = None if length > 0 else 0.0
-                big = 0.0
-                exceeds = length > 0
-        device = position.get(name)
-        points.append(PointError(
-            name, len(idx), length, (float(e[0]), float(e[1]), float(e[2])), u, big, exceeds,
-            float(device.U_max) if device is not None else None, d2, crit))
+    n = g.counts
+    mean = g.means(m.measured)                  # (k, 3), mm
+    e = mean - m.nominal[first]
+    length = np.linalg.norm(e, axis=1)
+    direction = np.zeros_like(e)
+    np.divide(e, length[:, None], out=direction, where=length[:, None] > 0)
+    direction[length == 0] = (1.0, 0.0, 0.0)
+    u = big = d2 = exceeds = None
+    if sigma is not None and crit is not None:
+        cov = np.eye(3) * (sigma**2 / n)[:, None, None]   # (k, 3, 3); origin: the frame's
+        if scale_u is not None:
+            cov = cov + scale_u**2 * np.einsum("ki,kj->kij", mean, mean)
+        u = np.sqrt(np.einsum("ki,kij,kj->k", direction, cov, direction))
+        if sigma > 0:
+            inv = np.linalg.inv(cov)
+            d2 = np.einsum("ki,kij,kj->k", e, inv, e)
+            big = np.sqrt(crit / np.einsum("ki,kij,kj->k", direction, inv, direction))
+            exceeds = d2 > crit
+        else:  # an instrument without scatter: any error is resolved (d2 unbounded)
+            d2 = np.where(length > 0, np.nan, 0.0)
+            big = np.zeros(len(names))
+            exceeds = length > 0
+    lists = {"e": e.tolist(), "length": length.tolist(), "n": n.tolist(),
+             "u": None if u is None else u.tolist(), "U": None if big is None else big.tolist(),
+             "d2": None if d2 is None else [None if math.isnan(v) else v for v in d2.tolist()],
+             "exceeds": None if exceeds is None else exceeds.tolist(),
+             "device": [None if math.isnan(v) else v for v in device_U.tolist()]}
+    points = [PointError(name, lists["n"][k], lists["length"][k], tuple(lists["e"][k]),
+                         None if u is None else lists["u"][k],
+                         None if big is None else lists["U"][k],
+                         None if exceeds is None else lists["exceeds"][k],
+                         lists["device"][k], None if d2 is None else lists["d2"][k], crit)
+              for k, name in enumerate(names)]
     return CampaignUncertainty(tuple(points), sigma, source or "unknown", scale_u, budget,
                                position, dof, crit)
 

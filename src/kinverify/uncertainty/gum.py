@@ -106,6 +106,19 @@ class GumResult:
         return np.asarray(np.max(self.k, axis=-1) * self.ellipse_axes[..., 0]
                           / math.sqrt(_CHI2_95))
 
+    def at(self, index: int) -> GumResult:
+        """The result at one posture of a batch of leading shape (n,)."""
+        if self.point.ndim != 2:
+            raise ValueError("at() takes a posture of a one-dimensional batch")
+        return dataclasses.replace(
+            self, point=self.point[index], sensitivity=self.sensitivity[index],
+            covariance=self.covariance[index], contribution=self.contribution[index],
+            share=self.share[index], u=self.u[index],
+            dof_eff=None if self.dof_eff is None else self.dof_eff[index],
+            k=self.k[index], U=self.U[index], ellipse_axes=self.ellipse_axes[index],
+            ellipse_angle=self.ellipse_angle[index], valid=self.valid[index],
+            condition=None if self.condition is None else self.condition[index])
+
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready, for a single posture (the ``uncertainty --json`` document)."""
         if self.point.ndim != 1:

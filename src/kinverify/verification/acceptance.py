@@ -31,6 +31,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..campaign.records import Grouping
 from ..errors import InvalidInputError
 
 __all__ = ["ACCEPTANCE_KEYS", "Acceptance", "PointVerdict", "Verdict", "decide"]
@@ -130,7 +131,10 @@ class PointVerdict:
         return max(found, key=_RANK.__getitem__)
 
     def as_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self) | {"worst": self.worst}
+        return {"point": self.point, "observations": self.observations,
+                "max_error": self.max_error, "U": self.U, "decision": self.decision,
+                "ap": self.ap, "ap_U": self.ap_U, "ap_decision": self.ap_decision,
+                "rp": self.rp, "rp_decision": self.rp_decision, "worst": self.worst}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -197,22 +201,31 @@ def decide(point: tuple[str, ...], errors: NDArray[np.float64], U: NDArray[np.fl
         Point id -> RP, mm (points with replicates).
     """
     e = np.asarray(errors, dtype=np.float64)
-    decisions = [_decide(float(e[k]), None if U is None else float(U[k]),
-                         acceptance.max_position_error) for k in range(len(e))]
-    groups: dict[str, list[int]] = {}
-    for k, q in enumerate(point):
-        groups.setdefault(q, []).append(k)
+    tol = acceptance.max_position_error
+    rank = np.full(e.shape, _RANK["not decided"], dtype=np.intp)  # U unknown: proves nothing
+    if U is not None:   # ISO 14253-1, every observation at once (as _decide, one by one)
+        u = np.asarray(U, dtype=np.float64)
+        rank = np.where(e + u <= tol, _RANK["conforms"],
+                        np.where(e - u > tol, _RANK["does not conform"], rank))
+    names = np.array(sorted(_RANK, key=_RANK.__getitem__), dtype=object)
+    decisions: list[Decision] = names[rank].tolist()
+    g = Grouping.of(point)
     rows = []
-    for p, idx in groups.items():
-        worst = max(idx, key=lambda k: (_RANK[decisions[k]], e[k]))
-        a, a_u = ap[p]
-        r = None if rp is None else rp.get(p)
-        rows.append(PointVerdict(
-            p, len(idx), float(e[idx].max()), None if U is None else float(U[worst]),
-            max((decisions[k] for k in idx), key=_RANK.__getitem__), a, a_u,
-            None if acceptance.ap is None else _decide(a, a_u, acceptance.ap), r,
-            None if acceptance.rp is None or r is None else
-            _decide(r, None, acceptance.rp, as_measured=True)))
-    return Verdict(acceptance, tuple(rows), decisions.count("conforms"),
-                   decisions.count("does not conform"), decisions.count("not decided"),
+    if g.names:
+        # each point's worst observation: highest rank, then largest error, then first
+        order = np.lexsort((np.arange(e.size), -e, -rank, g.code))
+        worst_of = order[g.bounds[:-1]].tolist()
+        largest = np.maximum.reduceat(e[g.order], g.bounds[:-1]).tolist()
+        for p, n, worst, big in zip(g.names, g.counts.tolist(), worst_of, largest,
+                                    strict=True):
+            a, a_u = ap[p]
+            r = None if rp is None else rp.get(p)
+            rows.append(PointVerdict(
+                p, n, big, None if U is None else float(U[worst]), decisions[worst], a, a_u,
+                None if acceptance.ap is None else _decide(a, a_u, acceptance.ap), r,
+                None if acceptance.rp is None or r is None else
+                _decide(r, None, acceptance.rp, as_measured=True)))
+    counts = np.bincount(rank, minlength=len(_RANK)).tolist()
+    return Verdict(acceptance, tuple(rows), counts[_RANK["conforms"]],
+                   counts[_RANK["does not conform"]], counts[_RANK["not decided"]],
                    U is not None, tuple(decisions))

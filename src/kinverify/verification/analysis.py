@@ -102,20 +102,25 @@ class Analysis:
 
     def _per_point(self) -> list[dict]:
         """Each point's observations summarised: count, mean, sd and largest error, mean
-        error vector (mm)."""
+        error vector (mm); every point's in one pass (no loop over points in numpy)."""
         m = self.measurements
-        errors = m.errors
-        out = []
-        for p in m.points:
-            k = m.indices(p)
-            e = self.error[k]
-            out.append({"point": p, "role": m.role[int(k[0])], "n": int(k.size),
-                        "nominal": m.nominal[k[0]].tolist(),
-                        "mean_error": float(e.mean()),
-                        "sd_error": float(e.std(ddof=1)) if k.size > 1 else None,
-                        "max_error": float(e.max()),
-                        "mean_delta": errors[k].mean(axis=0).tolist()})
-        return out
+        g = m.grouping
+        if not g.names:
+            return []
+        n = g.counts
+        first = g.order[g.bounds[:-1]]
+        mean = g.means(self.error)
+        sq = g.sums((self.error - mean[g.code]) ** 2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sd = np.sqrt(sq / (n - 1))
+        largest = np.maximum.reduceat(self.error[g.order], g.bounds[:-1])
+        columns = zip(g.names, (m.role[k] for k in first.tolist()), n.tolist(),
+                      m.nominal[first].tolist(), mean.tolist(), sd.tolist(),
+                      (n > 1).tolist(), largest.tolist(), g.means(m.errors).tolist(),
+                      strict=True)
+        return [{"point": p, "role": r, "n": k, "nominal": nom, "mean_error": e,
+                 "sd_error": s if several else None, "max_error": big, "mean_delta": d}
+                for p, r, k, nom, e, s, several, big, d in columns]
 
     def _regression_dict(self) -> dict | None:
         """The regression's document, each unusual observation with its point and replicate."""

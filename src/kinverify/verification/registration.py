@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from ..campaign.records import Grouping
 from ..errors import DegenerateRegistrationError, InvalidInputError
 
 __all__ = ["DOF", "DegenerateRegistrationError", "Registration", "register"]
@@ -142,17 +143,15 @@ class Registration:
         PolyWorks show first): the mean residual vector over its replicates (mm, the measured
         frame's axes), its length, and the largest residual length; in the order the points
         first appear."""
-        groups: dict[str, list[int]] = {}
-        for k, p in enumerate(point):
-            groups.setdefault(p, []).append(k)
-        rows = []
-        for p, idx in groups.items():
-            r = self.residuals[idx]
-            mean = r.mean(axis=0)
-            rows.append({"point": p, "n": len(idx), "dx": float(mean[0]), "dy": float(mean[1]),
-                         "dz": float(mean[2]), "deviation": float(np.linalg.norm(mean)),
-                         "max": float(self.after[idx].max())})
-        return rows
+        g = Grouping.of(point)
+        if not g.names:
+            return []
+        mean = g.means(self.residuals)                          # (k, 3), mm
+        largest = np.maximum.reduceat(self.after[g.order], g.bounds[:-1])
+        columns = zip(g.names, g.counts.tolist(), mean.tolist(),
+                      np.linalg.norm(mean, axis=1).tolist(), largest.tolist(), strict=True)
+        return [{"point": p, "n": k, "dx": d[0], "dy": d[1], "dz": d[2], "deviation": dev,
+                 "max": big} for p, k, d, dev, big in columns]
 
     def as_dict(self) -> dict:
         """The registration as a JSON-ready dict (degrees, mm)."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..._listing import each_point, worst
 from ...calibration import Calibration
 from ...calibration.identifiability import RANK_TOLERANCE
 
@@ -72,10 +73,13 @@ def singular_values_figure(cal: Calibration) -> Figure:
 
 def point_errors_figure(cal: Calibration) -> Figure:
     """Each point's rms error, nominal parameters with a best-fit frame against calibrated
-    (in-sample), with the held-out ones where the validation ran."""
+    (in-sample), with the held-out ones where the validation ran. Of more points than
+    :data:`kinverify._listing.EACH_POINT_UP_TO`: each series over the points ranked by the
+    first one's (left), the worst :data:`~kinverify._listing.WORST_NAMED` as bars (right)."""
     ids = list(cal.point_ids)
     points = list(dict.fromkeys(ids))
-    index = np.array([points.index(p) for p in ids])
+    place = {p: k for k, p in enumerate(points)}
+    index = np.fromiter(map(place.__getitem__, ids), dtype=np.intp, count=len(ids))
 
     def per_point(e: np.ndarray) -> np.ndarray:
         return np.sqrt(np.bincount(index, weights=np.asarray(e) ** 2, minlength=len(points))
@@ -88,6 +92,8 @@ def point_errors_figure(cal: Calibration) -> Figure:
     if v is not None and v.holdout is not None and cal.estimated:
         series.append((f"calibrated, held out ({v.holdout.method})",
                        per_point(v.holdout.calibrated), "tab:orange"))
+    if not each_point(len(points)):
+        return _point_errors_of_many(cal, points, series)
     fig = Figure(figsize=(max(7.0, 0.22 * len(points) + 3.0), 4), layout="constrained")
     ax = fig.subplots()
     width = 0.8 / len(series)
@@ -104,4 +110,34 @@ def point_errors_figure(cal: Calibration) -> Figure:
     ax.set_ylim(0.0, 1.3 * top if top > 0 else 1.0)  # room for the legend above the bars
     ax.legend(fontsize=8, ncol=len(series), loc="upper center")
     ax.grid(alpha=0.3, axis="y")
+    return fig
+
+
+def _point_errors_of_many(cal: Calibration, points: list[str],
+                          series: list[tuple[str, np.ndarray, str]]) -> Figure:
+    fig = Figure(figsize=(10, 4.5), layout="constrained")
+    ax, ax_w = fig.subplots(1, 2, width_ratios=(3, 2), sharey=True)
+    rank = np.argsort(series[0][1], kind="stable")
+    x = np.arange(1, len(points) + 1)
+    for label, values, color in series:
+        ax.plot(x, values[rank], ".", ms=2, color=color, label=label,
+                rasterized=len(points) > 2000)
+    ax.set_xlabel(f"points ranked by their rms error with the nominal parameters (1 to "
+                  f"{len(points):,})")
+    ax.set_ylabel("rms error (mm)")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.grid(alpha=0.3, axis="y")
+    w = worst(series[0][1])
+    width = 0.8 / len(series)
+    xw = np.arange(w.size)
+    for k, (_, values, color) in enumerate(series):
+        ax_w.bar(xw + (k - (len(series) - 1) / 2) * width, values[w], width, color=color)
+    ax_w.set_xticks(xw, [points[i] for i in w], rotation=90, fontsize=7)
+    ax_w.set_title(f"The {w.size} points of largest error", fontsize=10)
+    ax_w.grid(alpha=0.3, axis="y")
+    fig.suptitle("Error per point before and after the calibration" if cal.estimated else
+                 "Error per point of the nominal device with its best-fit frame (nothing "
+                 "estimated)", fontsize=11)
+    top = max(float(np.max(values)) for _, values, _ in series)
+    ax.set_ylim(0.0, 1.3 * top if top > 0 else 1.0)
     return fig

@@ -8,16 +8,23 @@ a report draws them in the campaign's frame, as every other figure of it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
 from numpy.typing import NDArray
 
+from ..._listing import each_point
 from ...mechanism import PlanarMechanism, PlanarWorkspace
 from ...uncertainty.gum import ELLIPSE_PROBABILITY, GumResult
+from ._aggregate import largest_per_cell
 
-__all__ = ["budget_figure", "ellipses_figure", "uncertainty_map_figure"]
+__all__ = ["ELLIPSE_CELLS", "budget_figure", "ellipses_figure", "uncertainty_map_figure"]
+
+#: Of many points, the ellipses figure draws one ellipse in each of this many x this many
+#: cells over the points: that of the cell's least certain point.
+ELLIPSE_CELLS = 5
 
 
 def _outline(ax: object, ws: PlanarWorkspace, origin: NDArray[np.float64]) -> None:
@@ -50,9 +57,12 @@ def uncertainty_map_figure(mech: PlanarMechanism, ws: PlanarWorkspace,
     fig.colorbar(mesh, ax=ax, extend="max" if finite.size and finite.max() > top else
                  "neither", label="U, least certain direction (mm)")
     _outline(ax, ws, origin)
-    if points is not None and len(points):
+    if points is not None and len(points) and each_point(len(points)):
         ax.plot(points[:, 0], points[:, 1], "s", mfc="none", mec="tab:red", ms=7,
                 label=points_label)
+    elif points is not None and len(points):   # many: small dots, an image in the SVG
+        ax.plot(points[:, 0], points[:, 1], "s", color="tab:red", ms=1.5, mew=0,
+                label=points_label, rasterized=True)
     if finite.size:
         k = np.unravel_index(int(np.nanargmax(np.where(np.isfinite(u), u, -np.inf))), u.shape)
         ax.plot(*grid[k], "x", color="tab:red", ms=9, clip_on=False,
@@ -94,21 +104,36 @@ def budget_figure(result: GumResult, point: str = "") -> Figure:
 
 
 def ellipses_figure(mech: PlanarMechanism, ws: PlanarWorkspace, points: NDArray[np.float64],
-                    results: list[GumResult], labels: list[str], *,
+                    results: Sequence[GumResult] | GumResult, labels: list[str], *,
                     frame: str = "device") -> Figure:
     """The 95 % coverage ellipse at each point, magnified to be seen (the factor is shown);
     ``points`` and the figure in ``frame`` (the frames differ by a translation: the ellipses
-    are the same in each)."""
+    are the same in each); ``results`` each point's GUM, a list or one batch of leading
+    shape (n,). Of more points than :data:`kinverify._listing.EACH_POINT_UP_TO`,
+    every point's centre, and in each of :data:`ELLIPSE_CELLS` x :data:`ELLIPSE_CELLS` cells
+    over them the ellipse of its least certain point (largest U), labelled."""
     a, b = mech.output_names
     origin = mech.frame_origin(frame)
     fig = Figure(figsize=(7, 5.5), layout="constrained")
     ax = fig.subplots()
     _outline(ax, ws, origin)
     span = float(np.ptp(ws.boundary, axis=0).max()) if len(ws.boundary) else 1.0
-    largest = max((float(r.ellipse_axes[0]) for r in results
-                   if np.isfinite(r.ellipse_axes[0])), default=0.0)
+    if isinstance(results, GumResult):   # a batch: one posture per point
+        major, U = results.ellipse_axes[:, 0], results.U_max
+    else:
+        major = np.array([float(r.ellipse_axes[0]) for r in results])
+        U = np.array([float(r.U_max) for r in results])
+
+    def one(k: int) -> GumResult:
+        return results.at(k) if isinstance(results, GumResult) else results[k]
+    finite = major[np.isfinite(major)]
+    largest = float(finite.max()) if finite.size else 0.0
     magnify = 10 ** math.floor(math.log10(0.06 * span / largest)) if largest > 0 else 1.0
-    for p, r, label in zip(points, results, labels, strict=True):
+    few = each_point(len(points))
+    drawn: list[int] = (list(range(len(points))) if few else
+                        largest_per_cell(points, U, ELLIPSE_CELLS).tolist())
+    for k in drawn:
+        p, r, label = points[k], one(k), labels[k]
         if not np.isfinite(r.ellipse_axes[0]):
             continue
         ax.add_patch(Ellipse(tuple(p), 2 * magnify * float(r.ellipse_axes[0]),
@@ -116,7 +141,11 @@ def ellipses_figure(mech: PlanarMechanism, ws: PlanarWorkspace, points: NDArray[
                              angle=math.degrees(float(r.ellipse_angle)), fill=False,
                              color="tab:blue", lw=1.5))
         ax.annotate(label, tuple(p), textcoords="offset points", xytext=(4, 4), fontsize=8)
-    ax.plot(points[:, 0], points[:, 1], "+", color="tab:red")
+    if few:
+        ax.plot(points[:, 0], points[:, 1], "+", color="tab:red")
+    else:
+        ax.plot(points[:, 0], points[:, 1], "+", color="0.55", ms=3, mew=0.6,
+                rasterized=len(points) > 2000)
     ax.set_aspect("equal")
     ax.set_xlabel(f"{a} ({frame} frame, mm)")
     ax.set_ylabel(f"{b} ({frame} frame, mm)")

@@ -2,6 +2,12 @@
 
 Coordinates are those of the campaign's frame (the home frame for the paper's data), mm.
 The workspace outline, when given, is (N, 2) [x, z] in that same frame.
+
+A campaign of more points than :data:`kinverify._listing.EACH_POINT_UP_TO` is not drawn point
+by point (one colour, arrow, box or label per point is a black square at 2,000): each
+per-point figure draws an aggregate instead, a density over cells, an envelope over the points
+ranked by their error, with the worst :data:`~kinverify._listing.WORST_NAMED` labelled, in a
+number of artists that does not grow with the campaign (:func:`caption_of_many` words it).
 """
 
 from __future__ import annotations
@@ -11,14 +17,18 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from ..._listing import each_point, worst
 from ..._sampling import evenly_spaced
 from ...campaign.records import AXES
 from ...verification.analysis import Analysis
 from ...verification.stats.factorial import Factorial
 from ...verification.stats.normality import Normality
+from ._aggregate import aggregated, cell_means, group_quantiles
 from .statistics import RASTER_ABOVE
+from .uncertainty import ELLIPSE_CELLS
 
 __all__ = [
+    "caption_of_many",
     "effects_figure",
     "error_map_figure",
     "error_order_figure",
@@ -49,6 +59,8 @@ def error_order_figure(a: Analysis, *, tolerance: float | None = None,
     and the observations coloured by their ``decisions`` instead."""
     if tolerance is not None and decisions is not None:
         return _judged_order_figure(a, tolerance, U, decisions)
+    if not each_point(len(a.measurements.points)):
+        return _order_of_many(a)
     m = a.measurements
     order = m.order
     idx = np.argsort(order)
@@ -70,6 +82,34 @@ def error_order_figure(a: Analysis, *, tolerance: float | None = None,
     ax.set_title("Position error by observation order")
     ax.legend(fontsize=8, ncol=3)
     ax.grid(alpha=0.3)
+    return fig
+
+
+def _order_of_many(a: Analysis) -> Figure:
+    """The errors by observation order in one colour (a colour and a legend entry per point
+    are not read at many points), the worst observations ringed and named."""
+    m = a.measurements
+    order = m.order
+    fig = Figure(figsize=(8, 4), layout="constrained")
+    ax = fig.subplots()
+    many = len(m) > RASTER_ABOVE
+    ax.plot(order, a.error, ".", ms=1.5 if many else 4, color="tab:blue", zorder=2,
+            label=f"{len(m):,} observations of {len(m.points):,} points", rasterized=many)
+    w = worst(a.error)
+    ax.plot(order[w], a.error[w], "o", mfc="none", mec="tab:red", ms=7, zorder=3,
+            label=f"the {w.size} largest errors (their points named)")
+    for r, k in enumerate(w[np.argsort(order[w], kind="stable")]):   # neighbours alternate
+        ax.annotate(m.point[k], (order[k], a.error[k]), textcoords="offset points",
+                    xytext=(3, 5 if r % 2 == 0 else -11), fontsize=7, color="tab:red")
+    ax.axhline(a.error.mean(), color="k", ls="--", lw=1,
+               label=f"mean {a.error.mean():.3f} mm")
+    ax.set_xlabel("observation order" + ("" if m.run_order is not None else
+                                         " (file order: no run order recorded)"))
+    ax.set_ylabel("position error |measured - nominal| (mm)")
+    ax.set_title("Position error by observation order")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(alpha=0.3)
+    ax.margins(y=0.12)
     return fig
 
 
@@ -146,17 +186,17 @@ def _outline(ax: Axes, outline: NDArray[np.float64] | None) -> None:
 
 
 def error_vectors_figure(a: Analysis, outline: NDArray[np.float64] | None = None) -> Figure:
-    """Error vectors nominal -> measured of every observation, in the plane, scaled."""
+    """Error vectors nominal -> measured of every observation, in the plane, scaled (of
+    many points: their mean over the cells of a grid, the worst points' own)."""
+    if not each_point(len(a.measurements.points)):
+        return _vectors_of_many(a, outline)
     m = a.measurements
     i, j = _plane_axes(a)
     d = m.errors
     span = np.ptp(m.nominal[:, [i, j]], axis=0).max() if len(m) > 1 else 1.0
     span = span if span > 0 else 1.0
-    biggest = float(np.hypot(d[:, i], d[:, j]).max())
-    biggest = biggest if biggest > 0 else 1.0   # no error at all: any scale draws nothing
-    want = 0.25 * span / biggest  # the longest arrow a quarter of the points' span
-    decade = 10 ** np.floor(np.log10(want))
-    scale = float(max(k * decade for k in (1, 2, 5) if k * decade <= want))
+    # the longest arrow a quarter of the points' span
+    scale = _arrow_scale(float(np.hypot(d[:, i], d[:, j]).max()), 0.25 * span)
     fig = Figure(figsize=(7, 6), layout="constrained")
     ax = fig.subplots()
     _outline(ax, outline)
@@ -184,8 +224,103 @@ def error_vectors_figure(a: Analysis, outline: NDArray[np.float64] | None = None
     return fig
 
 
+def _arrow_scale(longest: float, room: float) -> float:
+    """The arrows' magnification: 1, 2 or 5 times a power of ten, the longest arrow
+    (``longest`` mm) drawn at most ``room`` mm long."""
+    longest = longest if longest > 0 else 1.0   # no error at all: any scale draws nothing
+    want = room / longest
+    decade = 10 ** np.floor(np.log10(want))
+    return float(max(k * decade for k in (1, 2, 5) if k * decade <= want))
+
+
+def _cells(points: int) -> int:
+    """The grid's cells per side for a density of ``points`` points: about four points a
+    cell, 4 to 16 a side."""
+    return int(np.clip(round(np.sqrt(points / 4.0)), 4, 16))
+
+
+def _vectors_of_many(a: Analysis, outline: NDArray[np.float64] | None) -> Figure:
+    """Many points' error vectors: each point's mean vector averaged over the cells of a
+    grid (arrows; colour: the mean out-of-plane error), the worst points' own vectors in red
+    and named."""
+    m = a.measurements
+    i, j = _plane_axes(a)
+    o = 3 - i - j
+    g = m.grouping
+    nominal = m.nominal[g.order[g.bounds[:-1]]]                 # (k, 3): each point's
+    mean_d = g.means(m.errors)                                  # (k, 3), mm
+    mean_e = g.means(a.error)                                   # (k,)
+    bins = _cells(len(g.names))
+    xe, ye, cm, count = cell_means(nominal[:, [i, j]], mean_d, bins)
+    full = count > 0
+    cx, cy = np.meshgrid(0.5 * (xe[1:] + xe[:-1]), 0.5 * (ye[1:] + ye[:-1]), indexing="ij")
+    w = worst(mean_e)
+    cell = float(min(np.diff(xe)[0], np.diff(ye)[0]))
+    # the longest mean arrow fits its cell (a worst point's may reach beyond)
+    scale = _arrow_scale(float(np.hypot(cm[..., i], cm[..., j])[full].max(initial=0.0)),
+                         cell)
+    fig = Figure(figsize=(7.5, 6), layout="constrained")
+    ax = fig.subplots()
+    _outline(ax, outline)
+    out_of_plane = np.ma.masked_invalid(cm[..., o].T)
+    top = float(np.nanmax(np.abs(cm[..., o]))) if full.any() else 1.0
+    top = top if top > 0 else 1.0
+    mesh = ax.pcolormesh(xe, ye, out_of_plane, cmap="RdBu_r", vmin=-top, vmax=top,
+                         alpha=0.5, rasterized=True)
+    fig.colorbar(mesh, ax=ax, label=f"mean out-of-plane error Δ{AXES[o]} per cell (mm)")
+    ax.quiver(cx[full], cy[full], cm[..., i][full], cm[..., j][full], angles="xy",
+              scale_units="xy", scale=1.0 / scale, color="k", width=0.004, zorder=3)
+    ax.quiver(nominal[w, i], nominal[w, j], mean_d[w, i], mean_d[w, j], angles="xy",
+              scale_units="xy", scale=1.0 / scale, color="tab:red", width=0.004, zorder=4)
+    for r, k in enumerate(w):
+        ax.annotate(g.names[k], (nominal[k, i], nominal[k, j]), textcoords="offset points",
+                    xytext=(4, 4 if r % 2 == 0 else -10), fontsize=7, color="darkred",
+                    zorder=5, bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none",
+                                    "alpha": 0.7})
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"nominal {AXES[i]} ({m.frame} frame, mm)")
+    ax.set_ylabel(f"nominal {AXES[j]} ({m.frame} frame, mm)")
+    ax.set_title(f"Error vectors in the {AXES[i]}-{AXES[j]} plane, the mean of each of "
+                 f"{bins} x {bins} cells (arrows x{scale:g})", fontsize=10)
+    ax.plot([], [], color="k", label=f"arrow = error x{scale:g}: 1 mm drawn as {scale:g} mm")
+    ax.plot([], [], color="tab:red", label=f"the {w.size} points of largest mean error")
+    ax.legend(fontsize=8, loc="lower left")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def caption_of_many(name: str, points: int) -> str | None:
+    """What the figure ``name`` shows of a campaign of ``points`` points when it does not
+    draw them one by one (None when it does, or when it draws no point by point)."""
+    if each_point(points):
+        return None
+    shows = {
+        "error_order": "the observations in one colour (no colour per point), the {worst} "
+                       "largest errors ringed and their points named",
+        "error_vectors": "each point's mean error vector averaged over the cells of a grid "
+                         "(arrows; colour: the mean out-of-plane error), the {worst} points "
+                         "of largest mean error drawn in red and named",
+        "point_spread": "each point's errors from the smallest to the largest, their middle "
+                        "half and median, over the points ranked by their largest error "
+                        "(left); the {worst} points of largest error as box plots, named "
+                        "(right)",
+        "error_map": "the campaign's points as dots, the {worst} of largest mean error "
+                     "labelled",
+        "uncertainty_ellipses": f"every point's centre (+); in each of {ELLIPSE_CELLS} x "
+                                f"{ELLIPSE_CELLS} cells over them, the ellipse of the point "
+                                "where the device is least certain, labelled",
+        "calibration_points": "each point's rms error over the points ranked by it (left); "
+                              "the {worst} of largest rms error before the calibration as "
+                              "bars, named (right)",
+    }.get(name)
+    return None if shows is None else aggregated(points, shows)
+
+
 def point_spread_figure(a: Analysis) -> Figure:
-    """Per-point spread of the error, with ISO 9283 AP and RP when computed."""
+    """Per-point spread of the error, with ISO 9283 AP and RP when computed (of many points:
+    the envelope of their quantiles, the worst points' box plots)."""
+    if not each_point(len(a.measurements.points)):
+        return _spread_of_many(a)
     m = a.measurements
     fig = Figure(figsize=(7, 4), layout="constrained")
     ax = fig.subplots()
@@ -207,6 +342,43 @@ def point_spread_figure(a: Analysis) -> Figure:
                                                     if a.iso is not None else ""))
     ax.grid(alpha=0.3, axis="y")
     ax.margins(y=0.2)
+    return fig
+
+
+def _spread_of_many(a: Analysis) -> Figure:
+    """Many points' spread: over the points ranked by their largest error, the band from each
+    one's smallest to its largest error, its middle half and its median (left); the worst
+    points' box plots, named (right)."""
+    m = a.measurements
+    g = m.grouping
+    k = len(g.names)
+    qs = group_quantiles(g, a.error, (0.0, 0.25, 0.5, 0.75, 1.0))
+    rank = np.argsort(qs[:, 4], kind="stable")
+    place = np.empty(k, dtype=np.intp)
+    place[rank] = np.arange(1, k + 1)
+    x = np.arange(1, k + 1)
+    fig = Figure(figsize=(10, 4.5), layout="constrained")
+    ax, ax_w = fig.subplots(1, 2, width_ratios=(3, 2), sharey=True)
+    ax.fill_between(x, qs[rank, 0], qs[rank, 4], color="tab:blue", alpha=0.2, lw=0,
+                    label="smallest to largest error")
+    ax.fill_between(x, qs[rank, 1], qs[rank, 3], color="tab:blue", alpha=0.45, lw=0,
+                    label="middle half (25 % to 75 %)")
+    ax.plot(x, qs[rank, 2], color="tab:blue", lw=1, label="median")
+    w = worst(qs[:, 4])
+    ax.plot(place[w], qs[w, 4], "o", mfc="none", mec="tab:red", ms=6,
+            label=f"the {w.size} of largest error (right)")
+    ax.set_xlabel(f"points ranked by their largest error (1 to {k:,})")
+    ax.set_ylabel("position error (mm)")
+    ax.set_title(f"Spread of the error over {k:,} points", fontsize=10)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.grid(alpha=0.3, axis="y")
+    many = len(m) > RASTER_ABOVE
+    data = [a.error[g.order[g.bounds[p]:g.bounds[p + 1]]] for p in w]
+    ax_w.boxplot(data, tick_labels=[g.names[p] for p in w], widths=0.5, showfliers=not many)
+    ax_w.tick_params(axis="x", labelrotation=90, labelsize=7)
+    ax_w.set_title(f"The {w.size} points of largest error", fontsize=10)
+    ax_w.grid(alpha=0.3, axis="y")
+    ax.margins(y=0.15)
     return fig
 
 
@@ -288,15 +460,34 @@ def error_map_figure(a: Analysis, outline: NDArray[np.float64] | None = None) ->
     lines.set_clip_path(region)
     fig.colorbar(cs, ax=ax, label="predicted position error (mm, floored at 0)")
     _outline(ax, outline)
-    for p in m.points:
-        k = m.indices(p)
-        ax.plot(m.nominal[k[0], i], m.nominal[k[0], j], "wo", mec="k")
-        ax.annotate(f"{p}: {a.error[k].mean():.2f}", (m.nominal[k[0], i], m.nominal[k[0], j]),
-                    textcoords="offset points", xytext=(6, 6), fontsize=8, color="white",
-                    bbox={"boxstyle": "round", "fc": "0.2", "alpha": 0.6})
+    if each_point(len(m.points)):
+        for p in m.points:
+            k = m.indices(p)
+            ax.plot(m.nominal[k[0], i], m.nominal[k[0], j], "wo", mec="k")
+            ax.annotate(f"{p}: {a.error[k].mean():.2f}",
+                        (m.nominal[k[0], i], m.nominal[k[0], j]), textcoords="offset points",
+                        xytext=(6, 6), fontsize=8, color="white",
+                        bbox={"boxstyle": "round", "fc": "0.2", "alpha": 0.6})
+        title = "Regression's predicted error (labels: measured mean error, mm)"
+    else:
+        g = m.grouping
+        first = m.nominal[g.order[g.bounds[:-1]]]
+        mean_e = g.means(a.error)
+        ax.plot(first[:, i], first[:, j], ".", color="white", mec="k", mew=0.3, ms=3,
+                rasterized=len(first) > RASTER_ABOVE)
+        w = worst(mean_e)
+        for k in w:
+            ax.annotate(f"{g.names[k]}: {mean_e[k]:.2f}", (first[k, i], first[k, j]),
+                        textcoords="offset points", xytext=(6, 6), fontsize=7, color="white",
+                        bbox={"boxstyle": "round", "fc": "0.2", "alpha": 0.6})
+        title = (f"Regression's predicted error (labels: the {w.size} largest measured mean "
+                 "errors, mm)")
     ax.set_aspect("equal")
     ax.set_xlabel(f"{AXES[i]} ({m.frame} frame, mm)")
     ax.set_ylabel(f"{AXES[j]} ({m.frame} frame, mm)")
-    ax.set_title("Regression's predicted error (labels: measured mean error, mm)")
+    if each_point(len(m.points)):
+        ax.set_title(title)
+    else:
+        ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8, loc="lower left")
     return fig

@@ -13,6 +13,7 @@ from matplotlib.patches import PathPatch
 from matplotlib.path import Path as MplPath
 from numpy.typing import ArrayLike, NDArray
 
+from ..._listing import each_point
 from ...mechanism import PlanarMechanism, PlanarWorkspace
 
 __all__ = ["workspace_figure"]
@@ -74,7 +75,11 @@ def workspace_figure(ws: PlanarWorkspace, mech: PlanarMechanism, *,
                      label=f"{name} frame origin ({ox - origin[0]:g}, {oy - origin[1]:g})")
     if points is not None:
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        ax1.plot(pts[:, 0], pts[:, 1], "s", color="tab:red", ms=5, label=points_label)
+        if each_point(len(pts)):
+            ax1.plot(pts[:, 0], pts[:, 1], "s", color="tab:red", ms=5, label=points_label)
+        else:   # many: small squares, drawn as an image in the SVG
+            ax1.plot(pts[:, 0], pts[:, 1], "s", color="tab:red", ms=1.5, mew=0,
+                     label=points_label, rasterized=True)
     ax1.autoscale_view()
     for ax in (ax1, ax2):
         ax.set_aspect("equal")

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from statsmodels.regression.linear_model import OLS
 from statsmodels.tools.tools import add_constant
 
+from ..._listing import named
 from ...campaign.records import MeasurementSet
 from ...errors import NotFactorialError
 from .anova import AnovaRow, anova_row, lack_of_fit
@@ -71,10 +72,12 @@ def design_from_data(m: MeasurementSet, factors: tuple[str, str] = ("x", "z")) -
     axis = {"x": 0, "y": 1, "z": 2}
     cols = [axis[f] for f in factors]
     roles = np.asarray(m.role)
-    corners = [p for p in m.points if m.role_of(p) == "corner"]
+    g = m.grouping
+    corners = [p for p, k in zip(g.names, g.order[g.bounds[:-1]].tolist(), strict=True)
+               if m.role[k] == "corner"]           # each point's role: its first observation's
     if len(corners) != 4:
         raise NotFactorialError(f"a 2^2 design needs 4 corner points, the data have "
-                                  f"{len(corners)} ({', '.join(corners) or 'none'})",
+                                  f"{len(corners)} ({named(corners) or 'none'})",
                                   path=m.source, column="role")
     nominal = {p: m.nominal[m.indices(p)[0]] for p in corners}
     coded: dict[str, tuple[int, int]] = {}
