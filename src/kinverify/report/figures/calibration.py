@@ -125,7 +125,7 @@ def _point_errors_of_many(cal: Calibration, points: list[str],
     ax.set_xlabel(f"points ranked by their rms error with the nominal parameters (1 to "
                   f"{len(points):,})")
     ax.set_ylabel("rms error (mm)")
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="upper left", markerscale=4)
     ax.grid(alpha=0.3, axis="y")
     w = worst(series[0][1])
     width = 0.8 / len(series)

@@ -100,7 +100,7 @@ def _order_of_many(a: Analysis) -> Figure:
             label=f"the {w.size} largest errors (their points named)")
     for r, k in enumerate(w[np.argsort(order[w], kind="stable")]):   # neighbours alternate
         ax.annotate(m.point[k], (order[k], a.error[k]), textcoords="offset points",
-                    xytext=(3, 5 if r % 2 == 0 else -11), fontsize=7, color="tab:red")
+                    xytext=(3, (5, -11, 14)[r % 3]), fontsize=7, color="tab:red")
     ax.axhline(a.error.mean(), color="k", ls="--", lw=1,
                label=f"mean {a.error.mean():.3f} mm")
     ax.set_xlabel("observation order" + ("" if m.run_order is not None else
@@ -281,7 +281,8 @@ def _vectors_of_many(a: Analysis, outline: NDArray[np.float64] | None) -> Figure
     ax.set_xlabel(f"nominal {AXES[i]} ({m.frame} frame, mm)")
     ax.set_ylabel(f"nominal {AXES[j]} ({m.frame} frame, mm)")
     ax.set_title(f"Error vectors in the {AXES[i]}-{AXES[j]} plane, the mean of each of "
-                 f"{bins} x {bins} cells (arrows x{scale:g})", fontsize=10)
+                 f"{bins} \N{MULTIPLICATION SIGN} {bins} cells (arrows x{scale:g})",
+                 fontsize=10)
     ax.plot([], [], color="k", label=f"arrow = error x{scale:g}: 1 mm drawn as {scale:g} mm")
     ax.plot([], [], color="tab:red", label=f"the {w.size} points of largest mean error")
     ax.legend(fontsize=8, loc="lower left")
@@ -301,13 +302,15 @@ def caption_of_many(name: str, points: int) -> str | None:
                          "(arrows; colour: the mean out-of-plane error), the {worst} points "
                          "of largest mean error drawn in red and named",
         "point_spread": "each point's errors from the smallest to the largest, their middle "
-                        "half and median, over the points ranked by their largest error "
-                        "(left); the {worst} points of largest error as box plots, named "
-                        "(right)",
+                        "half and median, over the points ranked by their median error "
+                        f"(past {SPREAD_BINS} points the bands are means over neighbouring "
+                        "ranks; left); the {worst} points of largest error ringed, and as "
+                        "box plots, named (right)",
         "error_map": "the campaign's points as dots, the {worst} of largest mean error "
                      "labelled",
-        "uncertainty_ellipses": f"every point's centre (+); in each of {ELLIPSE_CELLS} x "
-                                f"{ELLIPSE_CELLS} cells over them, the ellipse of the point "
+        "uncertainty_ellipses": "every point's centre (+); in each of "
+                                f"{ELLIPSE_CELLS} \N{MULTIPLICATION SIGN} {ELLIPSE_CELLS} "
+                                "cells over them, the ellipse of the point "
                                 "where the device is least certain, labelled",
         "calibration_points": "each point's rms error over the points ranked by it (left); "
                               "the {worst} of largest rms error before the calibration as "
@@ -345,36 +348,49 @@ def point_spread_figure(a: Analysis) -> Figure:
     return fig
 
 
+#: Of many points, the spread figure's bands are each point's up to this many points, else
+#: means over this many runs of neighbouring ranks.
+SPREAD_BINS = 400
+
+
 def _spread_of_many(a: Analysis) -> Figure:
-    """Many points' spread: over the points ranked by their largest error, the band from each
-    one's smallest to its largest error, its middle half and its median (left); the worst
-    points' box plots, named (right)."""
+    """Many points' spread: over the points ranked by their median error, the band from each
+    one's smallest to its largest error, its middle half and its median (left), the worst
+    points' largest errors ringed; their box plots, named (right)."""
     m = a.measurements
     g = m.grouping
     k = len(g.names)
     qs = group_quantiles(g, a.error, (0.0, 0.25, 0.5, 0.75, 1.0))
-    rank = np.argsort(qs[:, 4], kind="stable")
+    rank = np.argsort(qs[:, 2], kind="stable")      # by the median: one smooth curve
     place = np.empty(k, dtype=np.intp)
     place[rank] = np.arange(1, k + 1)
     x = np.arange(1, k + 1)
+    # the bands: each point's own up to SPREAD_BINS points, else the mean over runs of
+    # neighbouring ranks (one point's extremes jitter from its neighbour's: a faint comb)
+    cuts = np.unique(np.linspace(0, k, min(k, SPREAD_BINS) + 1).astype(np.intp))
+    sizes = np.diff(cuts)
+    bands = np.add.reduceat(qs[rank], cuts[:-1], axis=0) / sizes[:, None]
+    xb = x[cuts[:-1]] + 0.5 * (sizes - 1)
+    runs = "" if sizes.max() == 1 else f" (mean of {int(np.median(sizes))} neighbouring points)"
     fig = Figure(figsize=(10, 4.5), layout="constrained")
     ax, ax_w = fig.subplots(1, 2, width_ratios=(3, 2), sharey=True)
-    ax.fill_between(x, qs[rank, 0], qs[rank, 4], color="tab:blue", alpha=0.2, lw=0,
-                    label="smallest to largest error")
-    ax.fill_between(x, qs[rank, 1], qs[rank, 3], color="tab:blue", alpha=0.45, lw=0,
+    ax.fill_between(xb, bands[:, 0], bands[:, 4], color="tab:blue", alpha=0.2, lw=0,
+                    label=f"smallest to largest error{runs}")
+    ax.fill_between(xb, bands[:, 1], bands[:, 3], color="tab:blue", alpha=0.45, lw=0,
                     label="middle half (25 % to 75 %)")
     ax.plot(x, qs[rank, 2], color="tab:blue", lw=1, label="median")
     w = worst(qs[:, 4])
     ax.plot(place[w], qs[w, 4], "o", mfc="none", mec="tab:red", ms=6,
             label=f"the {w.size} of largest error (right)")
-    ax.set_xlabel(f"points ranked by their largest error (1 to {k:,})")
+    ax.set_xlabel(f"points ranked by their median error (1 to {k:,})")
     ax.set_ylabel("position error (mm)")
     ax.set_title(f"Spread of the error over {k:,} points", fontsize=10)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="lower right")
     ax.grid(alpha=0.3, axis="y")
     many = len(m) > RASTER_ABOVE
     data = [a.error[g.order[g.bounds[p]:g.bounds[p + 1]]] for p in w]
-    ax_w.boxplot(data, tick_labels=[g.names[p] for p in w], widths=0.5, showfliers=not many)
+    ax_w.boxplot(data, tick_labels=[g.names[p] for p in w], widths=0.5,
+                 flierprops={"rasterized": many, "markersize": 3})
     ax_w.tick_params(axis="x", labelrotation=90, labelsize=7)
     ax_w.set_title(f"The {w.size} points of largest error", fontsize=10)
     ax_w.grid(alpha=0.3, axis="y")
