@@ -286,6 +286,8 @@ def test_verify_of_many_points_names_the_worst_and_keeps_every_one(verified, cap
     # the page's tables of points: the worst 20 each, the rest counted
     rest = "… and 180 more points: results.json lists every one"
     assert page.count(rest) == 6   # verdict, commands, per point, ISO 9283, deviations, U
+    assert "Each point's verdict: the 20 of 200 points of largest error, largest first" in page
+    assert "per point: the 20 of 200 points of largest AP, largest first" in page
     assert page.count("<tr") < 400
     doc = json.loads((out / "results.json").read_text())
     a = doc["analysis"]
