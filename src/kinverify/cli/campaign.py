@@ -137,18 +137,12 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
         plan = dataclasses.replace(design_calibration(
             mech, postures, rng=np.random.default_rng(seed)).plan, seed=seed)
         source = f"kinverify campaign new --design optimal --postures {postures}"
-    fresh = store.new_sqlite_file(db)
-    try:
-        with store.connect(db, create=True) as engine:
-            cid = store.new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
-                                     device_text=text, plan_source=source,
-                                     temperature_c=temperature, notes=notes)
-            info = store.campaign_info(engine, cid)
-    except BaseException:
-        if fresh is not None:   # a store this command created and could not fill: gone again
-            for suffix in ("", "-wal", "-shm", "-journal"):
-                Path(f"{fresh}{suffix}").unlink(missing_ok=True)
-        raise
+    # a new SQLite store appears whole, with this campaign, or not at all (store.connect)
+    with store.connect(db, create=True) as engine:
+        cid = store.new_campaign(engine, plan, device_name=mech.name, device_kind=mech.kind,
+                                 device_text=text, plan_source=source,
+                                 temperature_c=temperature, notes=notes)
+        info = store.campaign_info(engine, cid)
     if as_json:
         emit_json({"db": str(db)} | info.as_dict())
         return
@@ -200,7 +194,10 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
     from ..errors import StoreError
     from .campaign_io import readings
 
-    with store.connect(db) as engine:
+    # the campaign's lock first, before the session reads or writes anything: of two
+    # sessions started at once, one runs and the other is refused having changed nothing
+    with store.connect(db) as engine, store.campaign_lock(engine, campaign_id,
+                                                          operator=who["operator"]):
         info = store.campaign_info(engine, campaign_id)
         if device_file is not None:
             given = store.ledger.device_sha256(device_source_text(device_file))
@@ -213,60 +210,59 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
         with engine.begin() as conn:   # the instrument's record, once, before the first reading
             store.ledger.instrument_id(conn, who["instrument"], serial=who["serial"],
                                        certificate=who["certificate"], u=who["instrument_u"])
-        with store.campaign_lock(engine, campaign_id):
-            session = store.MeasuringSession(engine, campaign_id, operator=who["operator"],
-                                             instrument=who["instrument"], gross_mm=gross,
-                                             repeat_mm=repeat, serial=who["serial"] or "")
-            if session.current is None:
-                console.print(f"campaign {campaign_id}: all {info.planned} planned "
-                              "observations are measured; nothing to do")
-                return
-            done = info.measured
-            if resuming or done:
-                console.print(f"campaign {campaign_id}: resuming at observation "
-                              f"{session.current.run_order} ({done} of {info.planned} "
-                              "measured)")
-            committed = 0
-            try:
-                for text in readings(stream, interactive,
-                                     lambda: _prompt(session, mech, info.planned, info.frame)):
-                    out = session.offer(text)
-                    if out.kind == "committed":
-                        committed += 1
-                        done += 1
-                        grid = Table.grid(padding=(0, 1))
-                        grid.add_row(f"  {out.message}", ProgressBar(
-                            total=info.planned, completed=done, width=20),
-                            f"{done}/{info.planned}")
-                        console.print(grid)
-                        if session.current is None:
-                            break
-                    elif out.kind == "gross":
-                        console.print(styled("  ", ("not committed", "yellow"),
-                                             f": {out.message}"))
-                    else:
-                        if not interactive:
-                            raise StoreError(f"{out.message}; the session stops here "
-                                             f"({committed} committed)")
-                        console.print(styled("  ", ("not a reading", "red"),
-                                             f": {out.message}"))
-            except KeyboardInterrupt:
-                # the store, not the loop's counter, says what is committed: Ctrl-C may land
-                # between a commit and the counter's increment
-                now = store.campaign_info(engine, campaign_id).measured
-                committed = now - info.measured
-                done = now
-                console.print(f"\nsession ended: {committed} observation(s) committed this "
-                              "session, nothing half-written")
-            if session.current is None:
-                console.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
-                              f" Verify it: kinverify verify --db {db} --campaign "
-                              f"{campaign_id}", markup=False)
-            else:
-                left = info.planned - done
-                console.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
-                              f"kinverify campaign resume --db {db} --campaign {campaign_id}",
-                              markup=False)
+        session = store.MeasuringSession(engine, campaign_id, operator=who["operator"],
+                                         instrument=who["instrument"], gross_mm=gross,
+                                         repeat_mm=repeat, serial=who["serial"] or "")
+        if session.current is None:
+            console.print(f"campaign {campaign_id}: all {info.planned} planned "
+                          "observations are measured; nothing to do")
+            return
+        done = info.measured
+        if resuming or done:
+            console.print(f"campaign {campaign_id}: resuming at observation "
+                          f"{session.current.run_order} ({done} of {info.planned} "
+                          "measured)")
+        committed = 0
+        try:
+            for text in readings(stream, interactive,
+                                 lambda: _prompt(session, mech, info.planned, info.frame)):
+                out = session.offer(text)
+                if out.kind == "committed":
+                    committed += 1
+                    done += 1
+                    grid = Table.grid(padding=(0, 1))
+                    grid.add_row(f"  {out.message}", ProgressBar(
+                        total=info.planned, completed=done, width=20),
+                        f"{done}/{info.planned}")
+                    console.print(grid)
+                    if session.current is None:
+                        break
+                elif out.kind == "gross":
+                    console.print(styled("  ", ("not committed", "yellow"),
+                                         f": {out.message}"))
+                else:
+                    if not interactive:
+                        raise StoreError(f"{out.message}; the session stops here "
+                                         f"({committed} committed)")
+                    console.print(styled("  ", ("not a reading", "red"),
+                                         f": {out.message}"))
+        except KeyboardInterrupt:
+            # the store, not the loop's counter, says what is committed: Ctrl-C may land
+            # between a commit and the counter's increment
+            now = store.campaign_info(engine, campaign_id).measured
+            committed = now - info.measured
+            done = now
+            console.print(f"\nsession ended: {committed} observation(s) committed this "
+                          "session, nothing half-written")
+        if session.current is None:
+            console.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
+                          f" Verify it: kinverify verify --db {db} --campaign "
+                          f"{campaign_id}", markup=False)
+        else:
+            left = info.planned - done
+            console.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
+                          f"kinverify campaign resume --db {db} --campaign {campaign_id}",
+                          markup=False)
 
 
 def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
@@ -477,18 +473,23 @@ def export(db: str, campaign_id: int, out: Path, force: bool) -> None:
 @click.option("--out-dir", "out", type=click.Path(file_okay=False),
               default="kinverify-history", show_default=True,
               callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
-              help="Folder for the control chart (history_ewma.png).")
+              help="Folder for the page and its charts (history.html, history_imr.png, "
+                   "history_ewma.png).")
+@click.option("--tolerance", type=FloatRange(0, 1e4, min_open=True), default=None,
+              metavar="MM", help="The tolerance on the position error to draw (default: the "
+                                 "newest device file's [acceptance]).")
 @click.option("--lambda", "lam", type=FloatRange(0, 1, min_open=True), default=0.2,
               show_default=True, help="The EWMA's weight of the newest campaign.")
 @click.option("--limit", "width", type=FloatRange(0, 10, min_open=True), default=3.0,
               show_default=True, metavar="L", help="The control limits' width, in sigmas.")
 @click.option("--baseline", type=click.IntRange(min=2), default=3, show_default=True,
-              help="Campaigns that set the centre line and sigma (the first ones).")
+              help="Campaigns that set the EWMA's centre line and sigma (the first ones).")
 @json_option
-def history(db: str, device_name: str, out: Path, lam: float, width: float, baseline: int,
-            as_json: bool) -> None:
-    """A device's campaigns over time: mean and largest error, AP/RP, calibrated parameters,
-    and an EWMA control chart that says when it drifted.
+def history(db: str, device_name: str, out: Path, tolerance: float | None, lam: float,
+            width: float, baseline: int, as_json: bool) -> None:
+    """A device's campaigns over time: mean and largest error, AP/RP, calibrated parameters;
+    an I-MR chart with the run rules and an EWMA chart that says when it drifted, on a page
+    (history.html).
 
     Example: kinverify history --db line3.db --device-name "line 3 cutter"
     """
@@ -496,33 +497,40 @@ def history(db: str, device_name: str, out: Path, lam: float, width: float, base
 
     from ..campaign import store
     from ..campaign.store.history import device_history
-    from ..report.figures import save_figure
-    from ..report.figures.history import ewma_figure
+    from ..report.history_page import write_history
 
     with store.connect(db) as engine:
-        h = device_history(engine, device_name, lam=lam, width=width, baseline=baseline)
-    out.mkdir(parents=True, exist_ok=True)
-    chart = save_figure(ewma_figure(h), out / "history_ewma.png")
+        h = device_history(engine, device_name, lam=lam, width=width, baseline=baseline,
+                           tolerance=tolerance, tolerance_from="--tolerance")
+    files = write_history(h, out, store=db)
+    written = [files.page, *files.figures.values()]
     if as_json:
-        emit_json(h.as_dict() | {"figure": str(chart)})
+        emit_json(h.as_dict() | {"page": str(files.page),
+                                 "figures": {k: str(v) for k, v in files.figures.items()}})
         return
     t = Table(title=f"{device_name}: campaigns", title_justify="left")
-    for col in ("campaign", "started", "version", "measured", "mean mm", "max mm", "AP mm",
-                "RP mm", "EWMA mm", "limits mm", "calibrated"):
-        t.add_column(col, justify="left" if col in ("started", "version", "calibrated")
+    for col in ("id", "date", "version", "obs.", "mean mm", "max mm", "AP mm", "RP mm",
+                "EWMA mm", "limits mm", "rules", "calibrated"):
+        t.add_column(col, justify="left" if col in ("date", "version", "rules", "calibrated")
                      else "right")
     z = dict(zip([c.campaign for c in h.charted], zip(h.ewma, h.lower, h.upper, strict=True),
                  strict=False))
+    rules = {c.campaign: ", ".join(sorted({part.split(":")[0].removeprefix("rule ")
+                                           if part.startswith("rule") else "MR"
+                                           for part in text.split("; ")}))
+             for c, text in h.flagged}
 
     def f(v: float | None) -> str:
         return "-" if v is None else f"{v:.3f}"
 
     for c in h.campaigns:
         e = z.get(c.campaign)
-        t.add_row(str(c.campaign), c.started[:10], c.device_sha256[:8],
+        t.add_row(str(c.campaign), c.date, c.device_sha256[:8],
                   f"{c.observations}/{c.planned}", f(c.mean_error), f(c.max_error), f(c.ap),
                   f(c.rp), f(e[0]) if e else "-", f"{e[1]:.3f}-{e[2]:.3f}" if e else "-",
+                  rules.get(c.campaign, ""),
                   ", ".join(f"{k} {v:.6g}" for k, v in c.calibrated.items()))
     console.print(t)
     console.print(f"  {h.conclusion}", highlight=False, markup=False)
-    console.print(f"  wrote {chart}", markup=False, highlight=False)
+    console.print(f"  {h.imr_conclusion}", highlight=False, markup=False)
+    console.print(f"  wrote {', '.join(map(str, written))}", markup=False, highlight=False)
