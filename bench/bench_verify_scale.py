@@ -16,14 +16,13 @@ from __future__ import annotations
 import os
 import platform
 import shutil
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from _peak import run
 from bench_report import write_campaign
 
 #: (points, replicates, seconds, GB or None): the goals.
@@ -38,19 +37,6 @@ def campaign(path: Path, points: int, reps: int, rng: np.random.Generator) -> No
     write_campaign(path, [f"P{k}" for k in range(points)], ["other"] * points, nominal, reps,
                    rng)
 
-
-def run(args: list[str]) -> tuple[float, float]:
-    """Wall time (s) and peak memory (GB) of a kinverify command in a fresh process."""
-    with tempfile.NamedTemporaryFile("r", suffix=".peak") as peak:
-        t = time.perf_counter()
-        proc = subprocess.run([sys.executable, str(Path(__file__).with_name("_peak.py")), *args],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                              env={**os.environ, "KINVERIFY_PEAK_FILE": peak.name},
-                              check=False)
-        wall = time.perf_counter() - t
-        if proc.returncode != 0:
-            sys.exit(f"kinverify {' '.join(args)} failed: {proc.stderr.strip()}")
-        return wall, int(peak.read().split()[-1]) / 1024**2
 
 
 def main() -> None:

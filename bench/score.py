@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 import kinverify as kv
+from _peak import run as _run
 from bench_report import write_campaign
 from kinverify import backend
 from kinverify.joint_cutter import scalar
@@ -169,20 +170,6 @@ def uncertainty_rows() -> None:
         f"{trials:.0e} trials", f"{trials / t / 1e6:.1f} M trials/s: 10^9 in "
         f"{1e9 / (trials / t) / 60:.0f} min", "-", "-", "-", "-", None)
 
-
-def _run(args: list[str]) -> tuple[float, float]:
-    """Wall time (s) and peak memory (GB: the process's own high-water mark, bench/_peak.py)
-    of a kinverify command in a fresh process."""
-    with tempfile.NamedTemporaryFile("r", suffix=".peak") as peak:
-        t = time.perf_counter()
-        proc = subprocess.run([sys.executable, str(Path(__file__).with_name("_peak.py")), *args],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                              env={**os.environ, "KINVERIFY_PEAK_FILE": peak.name},
-                              check=False)
-        wall = time.perf_counter() - t
-        if proc.returncode != 0:
-            sys.exit(f"kinverify {' '.join(args)} failed: {proc.stderr.strip()}")
-        return wall, int(peak.read().split()[-1]) / 1024**2
 
 
 def analysis_rows(folder: Path) -> None:

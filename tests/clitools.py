@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from typing import Any
 
+import click
+
 from kinverify.cli import main
+from kinverify.cli.app import cli
 
 
 def run(capsys: Any, *args: object) -> tuple[int, str, str]:
@@ -20,3 +24,13 @@ def run_json(capsys: Any, *args: object) -> Any:
     code, out, err = run(capsys, *args, "--json")
     assert code == 0, err
     return json.loads(out)
+
+
+def commands(group: click.Group = cli,
+             prefix: tuple[str, ...] = ()) -> Iterator[tuple[tuple[str, ...], click.Command]]:
+    """Every command under ``group`` with its path of names (``("campaign", "measure")``)."""
+    for name, cmd in group.commands.items():
+        if isinstance(cmd, click.Group):
+            yield from commands(cmd, (*prefix, name))
+        else:
+            yield (*prefix, name), cmd

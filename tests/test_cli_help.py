@@ -13,20 +13,10 @@ import sys
 import click
 import pytest
 
-from clitools import run
-from kinverify.cli.app import cli
+from clitools import commands, run
 from kinverify.examples import COORDINATES_FILE, example_path
 
-
-def _commands(group: click.Group = cli, prefix: tuple[str, ...] = ()):
-    for name, cmd in group.commands.items():
-        if isinstance(cmd, click.Group):
-            yield from _commands(cmd, (*prefix, name))
-        else:
-            yield (*prefix, name), cmd
-
-
-COMMANDS = dict(_commands())
+COMMANDS = dict(commands())
 
 
 @pytest.mark.parametrize("args", [[], ["campaign"]])

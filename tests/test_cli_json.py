@@ -10,24 +10,15 @@ import json
 import click
 import pytest
 
-from clitools import run, run_json
+from clitools import commands, run, run_json
 from kinverify import backend
 from kinverify.campaign.store import connect, planned_observations
 from kinverify.cli import main
-from kinverify.cli.app import cli
 
 PREFIX = "kinverify: error: "
 
 
-def _commands(group: click.Group = cli, prefix: tuple[str, ...] = ()):
-    for name, cmd in group.commands.items():
-        if isinstance(cmd, click.Group):
-            yield from _commands(cmd, (*prefix, name))
-        else:
-            yield (*prefix, name), cmd
-
-
-COMMANDS = dict(_commands())
+COMMANDS = dict(commands())
 
 
 def test_the_command_list_is_read():

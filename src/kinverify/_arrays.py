@@ -85,3 +85,20 @@ def real_array(value: object, name: str) -> NDArray[np.float64]:
     got = (f"{type(value).__name__} {described(value)}" if a.ndim == 0 else
            f"an array of {what}, {described(value)}")
     raise _refuse(name, got)
+
+
+def real_arrays(**named: object) -> list[NDArray[np.float64]]:
+    """Each ``name=value`` as :func:`real_array` reads it, broadcast to one shape.
+
+    Raises
+    ------
+    InvalidInputError
+        As :func:`real_array`, naming the argument; shapes that do not broadcast, all named.
+    """
+    arrays = [real_array(value, name) for name, value in named.items()]
+    try:
+        return list(np.broadcast_arrays(*arrays))
+    except ValueError:
+        shapes = ", ".join(f"{n} {a.shape}" for n, a in zip(named, arrays, strict=True))
+        raise InvalidInputError(f"shapes do not broadcast: {shapes}",
+                                name=next(iter(named))) from None

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._arrays import real_array
+from .._arrays import real_arrays
 from ..errors import InvalidInputError
 from .geometry import DeviceGeometry, require_geometry
 
@@ -44,12 +44,7 @@ def home_from_device(g: DeviceGeometry, x: ArrayLike,
 
 def _checked(x: ArrayLike, z: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """x and z as float arrays of one broadcast shape, finite."""
-    ax, az = real_array(x, "x"), real_array(z, "z")
-    try:
-        ax, az = np.broadcast_arrays(ax, az)
-    except ValueError:
-        raise InvalidInputError(f"shapes do not broadcast: x {ax.shape}, z {az.shape}",
-                                name="x") from None
+    ax, az = real_arrays(x=x, z=z)
     for name, a in (("x", ax), ("z", az)):
         bad = ~np.isfinite(a)
         if bad.any():

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import backend
-from .._arrays import real_array
+from .._arrays import real_arrays
 from ..errors import InvalidInputError
 from . import _kernels as kernels
 from . import _validity as validity
@@ -80,13 +80,7 @@ def _as_arrays(**named: ArrayLike) -> list[Array]:
     """Float arrays broadcast to one shape (finiteness is checked later, on the slow path):
     texts, bools, masked arrays, objects and None refused (:func:`kinverify._arrays.real_array`).
     """
-    arrays = [real_array(value, name) for name, value in named.items()]
-    try:
-        return list(np.broadcast_arrays(*arrays))
-    except ValueError:
-        shapes = ", ".join(f"{n} {a.shape}" for n, a in zip(named, arrays, strict=True))
-        raise InvalidInputError(f"shapes do not broadcast: {shapes}",
-                                name=next(iter(named))) from None
+    return real_arrays(**named)
 
 
 def _evaluate(kernel: Callable[..., tuple[Any, ...]], arrays: list[Array]) -> tuple[Any, ...]:

@@ -15,7 +15,7 @@ import numbers
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._arrays import real_array
+from .._arrays import real_array, real_arrays
 from ..errors import InvalidInputError, UnreachableError
 from .geometry import STROKE_TOLERANCE, DeviceGeometry, require_geometry
 from .kinematics import angles_from_lengths, centre_from_angles
@@ -80,12 +80,7 @@ class Workspace:
         """
         from matplotlib.path import Path
 
-        ax, az = real_array(x, "x"), real_array(z, "z")
-        try:
-            ax, az = np.broadcast_arrays(ax, az)
-        except ValueError:
-            raise InvalidInputError(f"shapes do not broadcast: x {ax.shape}, z {az.shape}",
-                                    name="x") from None
+        ax, az = real_arrays(x=x, z=z)
         pts = np.stack([ax, az], axis=-1)
         inside = Path(self.boundary).contains_points(pts.reshape(-1, 2))
         return inside.reshape(pts.shape[:-1])

@@ -74,15 +74,20 @@ def error_order_figure(a: Analysis, *, tolerance: float | None = None,
         i = m.indices(p)
         ax.plot(order[i], a.error[i], "." if many else "o", ms=1.5 if many else 6,
                 color=colors[p], label=f"point {p}", zorder=2, rasterized=many)
+    _order_axes(ax, a)
+    ax.legend(fontsize=8, ncol=3)
+    return fig
+
+
+def _order_axes(ax: Axes, a: Analysis) -> None:
+    """The error-by-order axes' mean line, labels, title and grid."""
     ax.axhline(a.error.mean(), color="k", ls="--", lw=1,
                label=f"mean {a.error.mean():.3f} mm")
-    ax.set_xlabel("observation order" + ("" if m.run_order is not None else
+    ax.set_xlabel("observation order" + ("" if a.measurements.run_order is not None else
                                          " (file order: no run order recorded)"))
     ax.set_ylabel("position error |measured - nominal| (mm)")
     ax.set_title("Position error by observation order")
-    ax.legend(fontsize=8, ncol=3)
     ax.grid(alpha=0.3)
-    return fig
 
 
 def _order_of_many(a: Analysis) -> Figure:
@@ -101,14 +106,8 @@ def _order_of_many(a: Analysis) -> Figure:
     for r, k in enumerate(w[np.argsort(order[w], kind="stable")]):   # neighbours alternate
         ax.annotate(m.point[k], (order[k], a.error[k]), textcoords="offset points",
                     xytext=(3, (5, -11, 14)[r % 3]), fontsize=7, color="tab:red")
-    ax.axhline(a.error.mean(), color="k", ls="--", lw=1,
-               label=f"mean {a.error.mean():.3f} mm")
-    ax.set_xlabel("observation order" + ("" if m.run_order is not None else
-                                         " (file order: no run order recorded)"))
-    ax.set_ylabel("position error |measured - nominal| (mm)")
-    ax.set_title("Position error by observation order")
+    _order_axes(ax, a)
     ax.legend(fontsize=8, loc="lower right")
-    ax.grid(alpha=0.3)
     ax.margins(y=0.12)
     return fig
 
