@@ -15,6 +15,8 @@ from kinverify import errors
 
 # one representative instance of every class, built with every attribute it carries
 EXAMPLES = {
+    "ResultFailedError": lambda: errors.ResultFailedError("FAIL: 2 of 25 observations beyond the "
+                                                  "tolerance", command="kinverify verify"),
     "KinverifyError": lambda: errors.KinverifyError("something is wrong"),
     "InvalidInputError": lambda: errors.InvalidInputError("x must be finite, got nan at index (3,)",
                                                           name="x", index=(3,)),

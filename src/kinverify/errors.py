@@ -32,6 +32,7 @@ __all__ = [
     "PdfError",
     "RapidSyntaxError",
     "ReportBusyError",
+    "ResultFailedError",
     "SchemaVersionError",
     "SingularPostureError",
     "StoreError",
@@ -326,6 +327,28 @@ class WriteError(KinverifyError, OSError):
         super().__init__(f"cannot write {path}: {reason}")
         self.path = path
         self.reason = reason
+
+
+# ------------------------------------------------------------------ results
+class ResultFailedError(KinverifyError, RuntimeError):
+    """A result that fails, not a bad input: a FAIL verdict under ``--fail-on-reject``, a
+    corrected device file not written. The command line exits 1 with one line on stderr,
+    ``kinverify COMMAND: MESSAGE`` (under ``--json`` the command's document with ``error``
+    and ``exit_code``).
+
+    Attributes
+    ----------
+    command : str
+        The command whose result it is (``kinverify verify``).
+    exit_code : int
+        1.
+    """
+
+    exit_code = 1
+
+    def __init__(self, message: str, *, command: str = "kinverify") -> None:
+        super().__init__(message)
+        self.command = command
 
 
 # ------------------------------------------------------------------ the report

@@ -27,6 +27,7 @@ from rich.text import Text
 
 from .._io import not_a_regular_file
 from ..csvfile import MAX_COORDINATE, collector_paused
+from ..errors import ResultFailedError
 from ..formatting import typeset
 
 if TYPE_CHECKING:
@@ -40,7 +41,6 @@ __all__ = [
     "InputFile",
     "Pair",
     "ProgressBar",
-    "ResultFailure",
     "Triple",
     "TypesetConsole",
     "analysis_options",
@@ -58,6 +58,7 @@ __all__ = [
     "print_document",
     "progress_bar",
     "refuse_existing",
+    "result_failure",
     "shown_path",
     "split_locks",
     "split_names",
@@ -122,7 +123,7 @@ class Run:
     """What one run of the command line has said it wants: ``json``, errors as one JSON object
     on stdout (from ``--json`` on the command line, then from the parsed option);
     ``deferred``, :func:`emit_json` keeps its document for the end of the run (set by the
-    entry point, which prints it, or merges it with a result's failure: :class:`ResultFailure`);
+    entry point, which prints it, or merges it with a result's failure: :func:`result_failure`);
     ``document``, the document kept, as its JSON text."""
 
     json: bool = False
@@ -262,17 +263,10 @@ def print_document() -> None:
         click.echo(text)
 
 
-class ResultFailure(click.ClickException):
-    """A result that fails (a FAIL verdict with --fail-on-reject, a corrected file not
-    written): not a bad input. Exit code 1; one line on stderr, ``kinverify COMMAND:
-    MESSAGE``; under --json the command's document with ``error`` and ``exit_code``."""
-
-    exit_code = 1
-
-    def __init__(self, message: str) -> None:
-        super().__init__(message)
-        ctx = click.get_current_context(silent=True)
-        self.command = ctx.command_path if ctx is not None else "kinverify"
+def result_failure(message: str) -> ResultFailedError:
+    """A :class:`~kinverify.errors.ResultFailedError` of the command running now."""
+    ctx = click.get_current_context(silent=True)
+    return ResultFailedError(message, command=ctx.command_path if ctx is not None else "kinverify")
 
 
 def device_note(mech: PlanarMechanism, device_file: Path | None) -> str:

@@ -1,12 +1,12 @@
 """The ``kinverify`` group: every command registered here, explicitly, and the entry point.
 
 Exit codes mean one thing each: 0 the job done (and ``--help``), 1 a result that fails
-(:class:`~._common.ResultFailure`), 2 a bad input (and a bare ``kinverify`` or ``kinverify
-campaign``: its help on stderr, as click does), 3 a bug of kinverify's. Bad input of any kind
-ends in one line on stderr, ``kinverify: error: ...``, never a traceback; a bug of kinverify's
-own in one ``kinverify: internal error: ...`` line. Under ``--json`` each of them is one JSON
-object on stdout instead, ``{"error": "<the same line's message>", "exit_code": N}``, and
-stderr stays empty (:func:`~._common.fail`).
+(:class:`~kinverify.errors.ResultFailedError`), 2 a bad input (and a bare ``kinverify`` or
+``kinverify campaign``: its help on stderr, as click does), 3 a bug of kinverify's. Bad input of
+any kind ends in one line on stderr, ``kinverify: error: ...``, never a traceback; a bug of
+kinverify's own in one ``kinverify: internal error: ...`` line. Under ``--json`` each of them is
+one JSON object on stdout instead, ``{"error": "<the same line's message>", "exit_code": N}``,
+and stderr stays empty (:func:`~._common.fail`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import click
 
 from .. import backend
 from .._version import __version__
-from ..errors import KinverifyError
+from ..errors import KinverifyError, ResultFailedError
 from . import (
     calibration,
     campaign,
@@ -34,7 +34,7 @@ from . import (
     uncertainty,
     verify,
 )
-from ._common import RUN, ResultFailure, fail, print_document
+from ._common import RUN, fail, print_document
 
 __all__ = ["cli", "main"]
 
@@ -138,8 +138,8 @@ def _run(args: list[str]) -> int:
         # own no_args_is_help: a help-only call is a usage error; --help exits 0)
         click.echo(e.format_message(), err=True)
         return 2
-    except ResultFailure as e:
-        return fail(e.format_message(), e.exit_code, prefix=f"{e.command}: ")
+    except ResultFailedError as e:
+        return fail(str(e), e.exit_code, prefix=f"{e.command}: ")
     except click.exceptions.Abort:
         return fail("aborted")
     except click.UsageError as e:

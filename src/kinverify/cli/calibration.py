@@ -13,7 +13,6 @@ from ..formatting import with_uncertainty
 from ._common import (
     INSTRUMENT_SIGMA,
     InputFile,
-    ResultFailure,
     console,
     device_note,
     device_option,
@@ -22,6 +21,7 @@ from ._common import (
     names_option,
     nonempty_path,
     progress_bar,
+    result_failure,
     split_names,
     styled,
 )
@@ -124,7 +124,7 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
         # a result, not a bad input: one line (the verdict is above, or in the JSON), exit 1
         why = ("the calibration did not converge" if refused.reason == "not converged" else
                "no held-out gain (the verdict says why); --force writes it anyway")
-        raise ResultFailure(f"{out} not written: {why}")
+        raise result_failure(f"{out} not written: {why}")
     if export is not None and out is not None:
         export.write(out)
         if not as_json:

@@ -12,7 +12,6 @@ from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
     InputFile,
-    ResultFailure,
     analysis_options,
     command_bar,
     console,
@@ -22,6 +21,7 @@ from ._common import (
     json_option,
     names_option,
     nonempty_path,
+    result_failure,
     shown_path,
     split_locks,
     split_names,
@@ -198,7 +198,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                                      "estimated": list(cal.estimated)} if cal else None),
                     "instrument": report.document["instrument"], "verdict": verdict})
         if rejected:
-            raise ResultFailure(_REJECTED)
+            raise result_failure(_REJECTED)
         return
     from ..formatting import plus_minus
 
@@ -241,7 +241,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     console.print(f"  wrote {report.html}, {report.results}, {len(report.figures)} figures in "
                f"{out / 'figures'}" + (f", {pdf_path}" if pdf_path else ""))
     if rejected:
-        raise ResultFailure(_REJECTED)
+        raise result_failure(_REJECTED)
 
 
 #: --fail-on-reject's line when the verdict is FAIL (exit 1: a result, not a bad input).
