@@ -21,6 +21,8 @@ EXAMPLES = {
     "DeviceFileError": lambda: errors.DeviceFileError("must be a positive length in mm",
                                                       key="geometry.R", value=-1.0,
                                                       source="d.toml"),
+    "FrozenMechanismError": lambda: errors.FrozenMechanismError(
+        "FiveBar is immutable: a1 cannot be assigned", mechanism="FiveBar", attribute="a1"),
     "UnreachableError": lambda: errors.UnreachableError(
         "out of reach", point=(400.0, 0.0), limit="|OC| <= 350 mm", excess=50.0, index=(2,),
         count=3),

@@ -22,6 +22,7 @@ __all__ = [
     "DegenerateFrameError",
     "DegenerateRegistrationError",
     "DeviceFileError",
+    "FrozenMechanismError",
     "IllConditionedPosesError",
     "InvalidInputError",
     "KinverifyError",
@@ -74,6 +75,26 @@ class InvalidInputError(KinverifyError, ValueError):
         super().__init__(message)
         self.name = name
         self.index = index
+
+
+class FrozenMechanismError(KinverifyError, AttributeError):
+    """An attribute of a built mechanism assigned or deleted: mechanisms are immutable values
+    (their derived constants are computed once), so a changed mechanism is a new one, built
+    by ``with_parameters`` and its siblings. The message names the attribute and the method
+    to use instead.
+
+    Attributes
+    ----------
+    mechanism : str
+        The mechanism's class (``FiveBar``).
+    attribute : str
+        The attribute that was assigned or deleted.
+    """
+
+    def __init__(self, message: str, *, mechanism: str, attribute: str) -> None:
+        super().__init__(message)
+        self.mechanism = mechanism
+        self.attribute = attribute
 
 
 class DeviceFileError(KinverifyError, ValueError):

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._arrays import real_array
-from .errors import InvalidInputError, UnreachableError
+from .errors import FrozenMechanismError, InvalidInputError, UnreachableError
 from .measuring_frame import FRAME_TABLE, MeasuringFrame
 
 __all__ = [
@@ -613,7 +613,17 @@ def frame_name(name: object) -> str:
     return name
 
 
-class PlanarMechanism(abc.ABC):
+class _FrozenOnceBuilt(abc.ABCMeta):
+    """The metaclass of :class:`PlanarMechanism`: it freezes an instance once the whole
+    construction (the class's ``__init__``, and any ``super().__init__`` it calls) has run."""
+
+    def __call__(cls, *args: Any, **kwargs: Any) -> Any:
+        instance = super().__call__(*args, **kwargs)
+        instance._freeze()
+        return instance
+
+
+class PlanarMechanism(abc.ABC, metaclass=_FrozenOnceBuilt):
     """A mechanism with two inputs placing a point in a plane (the base of both built-in ones).
 
     Besides the :class:`Mechanism` protocol it knows: its kind (the device file's
@@ -622,7 +632,67 @@ class PlanarMechanism(abc.ABC):
     home frame), its workspace, a sketch of the linkage, and the inputs a controller can
     command. Frames are fixed when the mechanism is built and never move with ``params``: the
     frame a campaign is expressed in does not follow estimated parameters.
+
+    A mechanism is an **immutable value**: once built, assigning or deleting any attribute
+    raises :class:`~kinverify.errors.FrozenMechanismError` (it caches constants derived from
+    its parameters, which an assignment would leave stale); its arrays are read-only and its
+    mappings read-only views. A changed mechanism is a new one: :meth:`with_parameters`,
+    :meth:`with_provenance`, :meth:`with_uncertainty_table`, :meth:`with_acceptance_table`.
+    Copies (``copy``, ``deepcopy``, ``pickle``) are frozen too.
     """
+
+    #: Set once construction is over (by the metaclass); from then on nothing is assigned.
+    _frozen: bool = False
+    #: Attributes that hold parameters: the parameters to change instead (for the message).
+    _parameter_attributes: Mapping[str, tuple[str, ...]] = MappingProxyType({})
+    #: The methods that build a changed copy (named by the message).
+    _builders: tuple[str, ...] = ("with_parameters", "with_provenance",
+                                  "with_uncertainty_table", "with_acceptance_table")
+
+    # -------------------------------------------------------------- an immutable value
+    def _freeze(self) -> None:
+        """Make the stored arrays read-only and refuse every later assignment."""
+        for value in vars(self).values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+        object.__setattr__(self, "_frozen", True)
+
+    def _refusal(self, name: str, verb: str) -> FrozenMechanismError:
+        kind = type(self).__name__
+        parameters = self._parameter_attributes.get(name)
+        if parameters:
+            values = ", ".join(f"{p}=..." for p in parameters)
+            hint = (f"use mech.with_parameters(mech.parameters.with_values({values})) for a new "
+                    "mechanism")
+        elif name in ("_parameters", "parameters"):
+            hint = "use mech.with_parameters(...) for a new mechanism"
+        else:
+            hint = f"build a new mechanism with {', '.join(self._builders)}"
+        return FrozenMechanismError(f"{kind} is immutable: {name} cannot be {verb}; {hint}",
+                                    mechanism=kind, attribute=name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if self._frozen:
+            raise self._refusal(name, "assigned")
+        object.__setattr__(self, name, value)
+
+    def __delattr__(self, name: str) -> None:
+        if self._frozen:
+            raise self._refusal(name, "deleted")
+        object.__delattr__(self, name)
+
+    def __getstate__(self) -> tuple[dict[str, Any], tuple[str, ...]]:
+        """The attributes, read-only mappings as plain dicts (``pickle`` cannot take a
+        mapping proxy), and the names of those mappings."""
+        proxies = tuple(k for k, v in vars(self).items() if isinstance(v, MappingProxyType))
+        return ({k: dict(v) if k in proxies else v for k, v in vars(self).items()}, proxies)
+
+    def __setstate__(self, state: tuple[dict[str, Any], tuple[str, ...]]) -> None:
+        """Restore a copy or an unpickled mechanism, as frozen as the original."""
+        attributes, proxies = state
+        for k, v in attributes.items():
+            object.__setattr__(self, k, MappingProxyType(v) if k in proxies else v)
+        self._freeze()
 
     #: The device file's ``[mechanism] kind``.
     kind: str = ""
@@ -791,12 +861,12 @@ class PlanarMechanism(abc.ABC):
         """The device file's ``[calibration]`` table: where its parameter values come from
         (``{}`` for a file no calibration wrote). A new parameter vector
         (:meth:`with_parameters`) drops it: it described the old values."""
-        return dict(self._provenance)
+        return copy.deepcopy(dict(self._provenance))
 
     def with_provenance(self, record: Mapping[str, Any]) -> Self:
         """A copy carrying ``record`` as its :attr:`provenance`."""
         twin = copy.copy(self)
-        twin._provenance = MappingProxyType(dict(record))
+        object.__setattr__(twin, "_provenance", MappingProxyType(copy.deepcopy(dict(record))))
         return twin
 
     @property
@@ -823,12 +893,13 @@ class PlanarMechanism(abc.ABC):
         """The device file's ``[uncertainty]`` table: the inputs of its uncertainty budget it
         declares beyond its tolerances ({} when none; see
         :mod:`kinverify.uncertainty.table`). Kept by :meth:`with_parameters`."""
-        return {k: dict(v) for k, v in self._uncertainty.items()}
+        return {k: copy.deepcopy(dict(v)) for k, v in self._uncertainty.items()}
 
     def with_uncertainty_table(self, table: Mapping[str, Mapping[str, Any]]) -> Self:
         """A copy carrying ``table`` as its :attr:`uncertainty_table`."""
         twin = copy.copy(self)
-        twin._uncertainty = MappingProxyType({k: dict(v) for k, v in table.items()})
+        object.__setattr__(twin, "_uncertainty", MappingProxyType(
+            {k: copy.deepcopy(dict(v)) for k, v in table.items()}))
         return twin
 
     _acceptance: Mapping[str, Any] = MappingProxyType({})
@@ -838,12 +909,12 @@ class PlanarMechanism(abc.ABC):
         """The device file's ``[acceptance]`` table: the limits its verification is judged by
         ({} when none; see :mod:`kinverify.verification.acceptance`). Kept by
         :meth:`with_parameters`."""
-        return dict(self._acceptance)
+        return copy.deepcopy(dict(self._acceptance))
 
     def with_acceptance_table(self, table: Mapping[str, Any]) -> Self:
         """A copy carrying ``table`` as its :attr:`acceptance_table`."""
         twin = copy.copy(self)
-        twin._acceptance = MappingProxyType(dict(table))
+        object.__setattr__(twin, "_acceptance", MappingProxyType(copy.deepcopy(dict(table))))
         return twin
 
     def _keeping_tables(self, twin: Self) -> Self:

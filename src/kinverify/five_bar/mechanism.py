@@ -14,6 +14,7 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from functools import cached_property
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -149,6 +150,9 @@ class FiveBar(PlanarMechanism):
 
     kind = "five_bar"
     kind_label = "five-bar"
+    _parameter_attributes = MappingProxyType({
+        "a1": ("a1x", "a1y"), "a2": ("a2x", "a2y"), "proximal": ("l11", "l12"),
+        "distal": ("l21", "l22"), "offsets": ("q1_offset", "q2_offset")})
 
     def __init__(self, *, a1: Sequence[float], a2: Sequence[float],
                  proximal: Sequence[float], distal: Sequence[float], working_mode: int = 1,
@@ -203,8 +207,8 @@ class FiveBar(PlanarMechanism):
                                     f"{resolution!r}", name="resolution")
         self.resolution = resolution
         self.limits = limits
-        self._frames = {"device": (0.0, 0.0)} | {
-            frame_name(k): _pair(v, f"frame {k}") for k, v in (frames or {}).items()}
+        self._frames = MappingProxyType({"device": (0.0, 0.0)} | {
+            frame_name(k): _pair(v, f"frame {k}") for k, v in (frames or {}).items()})
         self._name, self.description, self.source = name, description, source
         nominal = (*self.a1, *self.a2, *self.proximal, *self.distal, *self.offsets)
         self._parameters = parameter_set(
@@ -344,12 +348,13 @@ class FiveBar(PlanarMechanism):
     # -------------------------------------------------------------- a device
     @property
     def frames(self) -> Mapping[str, tuple[float, float]]:
-        """``device`` (0, 0) and any frame the device file names."""
-        return dict(self._frames)
+        """``device`` (0, 0) and any frame the device file names, read-only."""
+        return self._frames
 
     @property
     def home_inputs(self) -> Array:
-        """Inputs of the best-conditioned posture of the workspace grid (drawn in sketches)."""
+        """Inputs of the best-conditioned posture of the workspace grid (drawn in sketches),
+        read-only."""
         return self._reference
 
     @cached_property
@@ -357,6 +362,7 @@ class FiveBar(PlanarMechanism):
         ws = self.workspace()
         best = np.unravel_index(np.nanargmin(ws.condition), ws.condition.shape)
         q, _ = self.inverse(ws.grid[best])
+        q.flags.writeable = False   # cached on an immutable mechanism
         return q
 
     def workspace(self, samples: int = 201) -> PlanarWorkspace:

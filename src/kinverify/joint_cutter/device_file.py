@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -255,7 +256,7 @@ def default_geometry() -> DeviceGeometry:
 
 # ------------------------------------------------------------------ writing
 def _servo_table(servo: tuple[ServoParameters, ServoParameters],
-                 shared: dict[str, float] | None) -> dict[str, Any]:
+                 shared: Mapping[str, float] | None) -> dict[str, Any]:
     """The ``[servo]`` table: the shared keys as the file had them (else the keys both
     actuators agree on, and the first actuator's value for the others), then each actuator's
     overrides of them."""

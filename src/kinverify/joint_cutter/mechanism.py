@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -106,9 +107,10 @@ class JointCutter(PlanarMechanism):
         Speed (mm/s) and acceleration (mm/s^2) limits of r1 and r2 (the ``[limits]`` section).
     servo : (ServoParameters, ServoParameters), optional
         The ``[servo]`` section.
-    servo_shared : dict, optional
+    servo_shared : mapping, optional
         The keys the device file's ``[servo]`` table set for both actuators, and their values
-        (so that writing the file back keeps its layout; None: any layout that gives ``servo``).
+        (so that writing the file back keeps its layout; None: any layout that gives ``servo``);
+        kept as a read-only mapping.
     parameters : ParameterSet, optional
         Tolerances and fixed flags of the parameters (names as :data:`PARAMETER_NAMES`); their
         nominal values are taken from ``geometry``. By default no tolerance is stated and
@@ -121,16 +123,22 @@ class JointCutter(PlanarMechanism):
 
     kind = "joint_cutter"
     kind_label = "joint cutter"
+    _parameter_attributes = MappingProxyType({"geometry": PARAMETER_NAMES})
+    _builders = ("with_parameters", "replace", "with_provenance", "with_uncertainty_table",
+                 "with_acceptance_table")
 
     def __init__(self, geometry: DeviceGeometry, *,
                  limits: tuple[ActuatorLimits, ActuatorLimits] | None = None,
                  servo: tuple[ServoParameters, ServoParameters] | None = None,
                  parameters: ParameterSet | None = None, description: str = "",
-                 source: str = "<memory>", servo_shared: dict[str, float] | None = None) -> None:
+                 source: str = "<memory>",
+                 servo_shared: Mapping[str, float] | None = None) -> None:
         self.geometry = require_geometry(geometry)
         self.limits = limits
         self.servo = servo
-        self.servo_shared = servo_shared if servo is not None else None
+        self.servo_shared: Mapping[str, float] | None = (
+            MappingProxyType(dict(servo_shared)) if servo is not None and servo_shared is not None
+            else None)
         self.description = description
         self.source = source
         self._parameters = parameter_set(
@@ -284,8 +292,9 @@ class JointCutter(PlanarMechanism):
     # -------------------------------------------------------------- a device
     @property
     def frames(self) -> Mapping[str, tuple[float, float]]:
-        """``device`` (0, 0) and ``home`` (C in the home posture, or the file's ``[frames]``)."""
-        return {"device": (0.0, 0.0), "home": self.geometry.home_origin}
+        """``device`` (0, 0) and ``home`` (C in the home posture, or the file's ``[frames]``),
+        read-only."""
+        return MappingProxyType({"device": (0.0, 0.0), "home": self.geometry.home_origin})
 
     @property
     def home_inputs(self) -> Array:
