@@ -1,5 +1,6 @@
 """The house: no module imports another that imports it back (every import statement, at any
-depth), and every command the CLI modules define is registered on the group."""
+depth), the campaign imports nothing above it, and every command the CLI modules define is
+registered on the group."""
 
 from __future__ import annotations
 
@@ -106,6 +107,34 @@ def test_no_import_cycles():
 
 def test_a_cycle_would_be_found():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+#: Packages that must not import the ones named after them: the campaign (its records, files
+#: and store) lies below its verification and its report (issue 23 asks for the whole table).
+BELOW = {"kinverify.campaign": ("kinverify.verification", "kinverify.report",
+                                "kinverify.cli")}
+
+
+def test_the_campaign_imports_nothing_above_it():
+    upward = sorted(f"{module} -> {target}" for module, targets in _graph().items()
+                    for low, high in BELOW.items() if module.startswith(low)
+                    for target in targets if target.startswith(high))
+    assert upward == []
+
+
+def test_an_upward_import_would_be_found(tmp_path):
+    fake = tmp_path / "kinverify" / "campaign"
+    fake.mkdir(parents=True)
+    (fake / "bad.py").write_text("from ..verification.stats import iso9283\n")
+    modules = {"kinverify.campaign.bad", "kinverify.verification.stats",
+               "kinverify.verification.stats.iso9283"}
+    global ROOT
+    saved, ROOT = ROOT, tmp_path / "kinverify"
+    try:
+        found = _imports(fake / "bad.py", modules)
+    finally:
+        ROOT = saved
+    assert found == {"kinverify.verification.stats.iso9283"}
 
 
 def test_every_command_is_registered_explicitly():

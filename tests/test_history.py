@@ -18,9 +18,9 @@ import kinverify as kv
 from clitools import run, run_json
 from kinverify.campaign.design import design_campaign
 from kinverify.campaign.store import MeasuringSession, campaign_info, connect, ledger, new_campaign
-from kinverify.campaign.store.history import device_history
 from kinverify.device_file import device_source_text
 from kinverify.errors import InvalidInputError
+from kinverify.verification.history import device_history
 from kinverify.verification.stats.control import individuals_chart, run_rules
 
 NAME = kv.load_mechanism(None).name

@@ -449,7 +449,7 @@ def _measured_campaign(db, seed, offset, noise=0.02):
 def test_history_finds_the_drift_where_it_is(db):
     """Five campaigns of a device 0.3 mm off, then one 0.6 mm off: in control through the
     fifth, drifted at the sixth; the EWMA and its limits as Montgomery writes them."""
-    from kinverify.campaign.store.history import device_history
+    from kinverify.verification.history import device_history
 
     ids = [_measured_campaign(db, seed, 0.3) for seed in range(1, 6)]
     with connect(db) as engine:
@@ -587,7 +587,7 @@ def test_a_session_leaves_no_lock_file(tmp_path, capsys):
 
 
 def test_identical_baselines_draw_no_limits(tmp_path):
-    from kinverify.campaign.store.history import DeviceHistory
+    from kinverify.verification.history import DeviceHistory
 
     h = DeviceHistory("d", (), 0.2, 3.0, 3, 0.3, None, (), (), ())
     assert "no spread" in h.conclusion

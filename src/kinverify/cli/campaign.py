@@ -573,8 +573,8 @@ def history(db: str, device_name: str, out: Path, tolerance: float | None, lam: 
     from rich.table import Table
 
     from ..campaign import store
-    from ..campaign.store.history import device_history
     from ..report.history_page import write_history
+    from ..verification.history import device_history
 
     bar = command_bar("history", "steps")
     bar.step("history: reading the store", 0, 2)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .._io import atomic_write_bytes, atomic_write_text
 from .._version import __version__
-from ..campaign.store.history import DeviceHistory
+from ..verification.history import DeviceHistory
 from ..verification.stats.control import RULES
 from .html import environment
 

@@ -3,9 +3,12 @@
 - :mod:`.stats`: descriptive, gauge, regression, factorial, normality, ISO 9283, tolerance;
   numbers in, result records out;
 - :mod:`.registration`: best-fit rigid or similarity transform with lockable DOFs;
-- :mod:`.analysis`: every statistic on a campaign, and the conclusions worded from them.
+- :mod:`.analysis`: every statistic on a campaign, and the conclusions worded from them;
+- :mod:`.history`: a device's stored campaigns over time (mean and largest error, AP/RP, the
+  EWMA and I-MR charts' data, the run rules), read from a campaign store.
 
-Nothing here knows a mechanism: it works on nominal vs measured points.
+Apart from :mod:`.history`, which predicts each stored campaign through the device file it
+was measured with, nothing here knows a mechanism: it works on nominal vs measured points.
 """
 
 from __future__ import annotations

@@ -11,7 +11,6 @@ traceable).
 - :mod:`.lock`: one session per campaign at a time;
 - :mod:`.export`: the measurement CSV of a stored campaign;
 - :mod:`.records`: a campaign's whole record (who, with what, when, corrections), for a report;
-- :mod:`.history`: a device's campaigns over time and its drift (EWMA control chart).
 """
 
 from __future__ import annotations

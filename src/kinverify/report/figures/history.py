@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ...campaign.store.history import CampaignSummary, DeviceHistory
+from ...verification.history import CampaignSummary, DeviceHistory
 
 __all__ = ["ewma_figure", "imr_figure"]
 

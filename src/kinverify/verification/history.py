@@ -41,12 +41,12 @@ from typing import Any
 import numpy as np
 from sqlalchemy import Engine, select
 
-from ...device_file import mechanism_from_text
-from ...errors import StoreError
-from ...verification.stats.control import IndividualsChart, individuals_chart
-from ..prediction import predicted_campaign
-from .ledger import campaign_info, current_observations, measurement_set
-from .schema import campaigns, device_versions
+from ..campaign.prediction import predicted_campaign
+from ..campaign.store.ledger import campaign_info, current_observations, measurement_set
+from ..campaign.store.schema import campaigns, device_versions
+from ..device_file import mechanism_from_text
+from ..errors import StoreError
+from .stats.control import IndividualsChart, individuals_chart
 
 __all__ = ["CampaignSummary", "DeviceHistory", "device_history"]
 
@@ -202,7 +202,7 @@ def _repeatability(points: tuple[str, ...], e: np.ndarray) -> tuple[float | None
 
 
 def _summary(engine: Engine, cid: int) -> _Measured:
-    from ...verification.stats.iso9283 import iso9283
+    from .stats.iso9283 import iso9283
 
     info = campaign_info(engine, cid)
     mech = mechanism_from_text(info.device_text, f"campaign {cid}'s device")
