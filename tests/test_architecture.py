@@ -115,26 +115,23 @@ BELOW = {"kinverify.campaign": ("kinverify.verification", "kinverify.report",
                                 "kinverify.cli")}
 
 
+def _upward(graph: dict[str, set[str]]) -> list[str]:
+    """Each import of a package of :data:`BELOW` into one it must not import."""
+    return sorted(f"{module} -> {target}" for module, targets in graph.items()
+                  for low, high in BELOW.items() if module.startswith(low)
+                  for target in targets if target.startswith(high))
+
+
 def test_the_campaign_imports_nothing_above_it():
-    upward = sorted(f"{module} -> {target}" for module, targets in _graph().items()
-                    for low, high in BELOW.items() if module.startswith(low)
-                    for target in targets if target.startswith(high))
-    assert upward == []
+    assert _upward(_graph()) == []
 
 
-def test_an_upward_import_would_be_found(tmp_path):
-    fake = tmp_path / "kinverify" / "campaign"
-    fake.mkdir(parents=True)
-    (fake / "bad.py").write_text("from ..verification.stats import iso9283\n")
-    modules = {"kinverify.campaign.bad", "kinverify.verification.stats",
-               "kinverify.verification.stats.iso9283"}
-    global ROOT
-    saved, ROOT = ROOT, tmp_path / "kinverify"
-    try:
-        found = _imports(fake / "bad.py", modules)
-    finally:
-        ROOT = saved
-    assert found == {"kinverify.verification.stats.iso9283"}
+def test_an_upward_import_would_be_found():
+    graph = {"kinverify.campaign.store.bad": {"kinverify.verification.stats.iso9283",
+                                              "kinverify.campaign.records"},
+             "kinverify.verification.analysis": {"kinverify.campaign.records"}}
+    assert _upward(graph) == ["kinverify.campaign.store.bad -> "
+                              "kinverify.verification.stats.iso9283"]
 
 
 def test_every_command_is_registered_explicitly():
