@@ -40,6 +40,7 @@ from ..mechanism import (
     one_parameter_vector,
     parameter_set,
     resolve_parameters,
+    seam_description,
 )
 from . import kinematics as kin
 from .kinematics import PARAMETER_NAMES
@@ -252,6 +253,16 @@ class FiveBar(PlanarMechanism):
         return tuple(v[..., i] for i in range(10)), True
 
     @property
+    def input_bounds(self) -> Array:
+        """Each input's stroke, rad, shape (2, 2) (+/-inf without strokes: the angles wrap)."""
+        if self.stroke is None:
+            out = np.full((2, 2), np.inf) * np.array([-1.0, 1.0])
+        else:
+            out = np.array(self.stroke, dtype=np.float64)
+        out.flags.writeable = False
+        return out
+
+    @property
     def _bounds(self) -> tuple[float, float, float, float]:
         """The strokes widened by STROKE_TOLERANCE, rad (infinite without strokes)."""
         if self.stroke is None:
@@ -462,8 +473,7 @@ class FiveBar(PlanarMechanism):
 
     def describe(self) -> dict[str, Any]:
         """Pivots, lengths, modes, offsets (deg), strokes (deg), parameters and frames."""
-        return {
-            "kind": self.kind, "kind_label": self.kind_label, "name": self.name,
+        return seam_description(self) | {
             "a1": list(self.a1), "a2": list(self.a2),
             "proximal": list(self.proximal), "distal": list(self.distal),
             "working_mode": self.working_mode, "leg_modes": list(self.leg_modes),

@@ -49,6 +49,7 @@ from ..mechanism import (
     one_posture,
     parameter_set,
     resolve_parameters,
+    seam_description,
 )
 from . import _kernels as kernels
 from . import kinematics, scalar
@@ -400,9 +401,23 @@ class JointCutter(PlanarMechanism):
     def describe(self) -> dict[str, Any]:
         """The geometry's fields and derived values (lengths mm, angles deg), the parameters,
         the frames and the kind."""
-        return {"kind": self.kind, "kind_label": self.kind_label} | self.geometry.as_dict() | {
+        return seam_description(self) | self.geometry.as_dict() | {
             "parameters": self._parameters.as_dict(),
             "frames": {k: list(v) for k, v in self.frames.items()}}
+
+    @property
+    def input_bounds(self) -> Array:
+        """The counts that keep both actuator lengths in their strokes, shape (2, 2)."""
+        g = self.geometry
+        bounds = []
+        for (lo, hi), home, kappa, offset in zip(g.stroke, (g.r1_home, g.r2_home),
+                                                 (g.kappa1, g.kappa2),
+                                                 (g.e1_offset, g.e2_offset), strict=True):
+            ends = sorted(((lo - home) / kappa - offset, (hi - home) / kappa - offset))
+            bounds.append(ends)
+        out = np.array(bounds)
+        out.flags.writeable = False
+        return out
 
     def summary_rows(self) -> list[tuple[str, str, str]]:
         """Strokes, the derived lengths and angles, C at home and the home frame."""

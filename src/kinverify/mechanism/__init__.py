@@ -40,7 +40,14 @@ from .parameters import (
     resolve_parameters,
 )
 from .planar import ActuatorLimits, PlanarMechanism, PlanarWorkspace, Polyline, frame_name
-from .protocol import AXES, FrozenMechanism, Mechanism
+from .protocol import (
+    AXES,
+    DESCRIBE_KEYS,
+    FrozenMechanism,
+    Mechanism,
+    has_inverse,
+    seam_description,
+)
 from .shapes import (
     Array,
     Mask,
@@ -53,6 +60,7 @@ from .shapes import (
 
 __all__ = [
     "AXES",
+    "DESCRIBE_KEYS",
     "ActuatorLimits",
     "Array",
     "Coordinate",
@@ -71,9 +79,11 @@ __all__ = [
     "check_broadcast",
     "display_unit",
     "frame_name",
+    "has_inverse",
     "one_number",
     "one_parameter_vector",
     "one_posture",
     "parameter_set",
     "resolve_parameters",
+    "seam_description",
 ]

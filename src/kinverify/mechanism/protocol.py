@@ -25,9 +25,31 @@ from .shapes import Array, Mask
 AXES = ("x", "y", "z")
 
 
+#: The keys every mechanism's :meth:`Mechanism.describe` gives (the report and ``kinverify
+#: device --json`` show them; a mechanism adds its own geometry's keys beside them).
+DESCRIBE_KEYS = ("kind", "kind_label", "name", "inputs", "outputs", "parameters")
+
+
 @runtime_checkable
 class Mechanism(Protocol):
-    """A mechanism's forward model with named parameters (see the module's conventions)."""
+    """A mechanism's forward model with named parameters (see the package's conventions).
+
+    What every analysis needs: the names (``kind``, ``kind_label``, ``name``), the parameters,
+    the inputs and their box (``input_bounds``), the outputs (a point in a plane, in space, or
+    several points per posture), ``forward`` and the two analytic Jacobians, and ``describe``.
+    ``inverse`` is optional: a mechanism without an analytic inverse leaves it out, and the
+    analyses that need one say so or fall back on :func:`numeric_inverse`.
+    """
+
+    @property
+    def kind(self) -> str:
+        """The device file's ``[mechanism] kind`` (``joint_cutter``, ``five_bar``, ...)."""
+        ...
+
+    @property
+    def kind_label(self) -> str:
+        """The kind as people write it (``joint cutter``, ``five-bar``)."""
+        ...
 
     @property
     def name(self) -> str:
@@ -46,15 +68,18 @@ class Mechanism(Protocol):
 
     @property
     def outputs(self) -> tuple[Coordinate, ...]:
-        """The coordinates of the placed point, in order (``x, z`` for the joint cutter)."""
+        """The coordinates of the placed points, in order (``x, z`` for the joint cutter; a
+        point in space is ``x, y, z``; several points are ``A.x, A.y, A.z, B.x, ...``)."""
+        ...
+
+    @property
+    def input_bounds(self) -> Array:
+        """The box of the inputs, shape (n_in, 2): each input's (lower, upper) limit in its
+        unit, +/-inf where unbounded. Inputs outside are invalid (masked by ``forward``)."""
         ...
 
     def forward(self, q: ArrayLike, params: Params = None) -> tuple[Array, Mask]:
         """Points (..., n_out), mm, device frame, and ``valid`` (...) from inputs (..., n_in)."""
-        ...
-
-    def inverse(self, points: ArrayLike, params: Params = None) -> tuple[Array, Mask]:
-        """Inputs (..., n_in) and ``valid`` (...) that place the point at ``points``."""
         ...
 
     def jacobian_params(self, q: ArrayLike, params: Params = None) -> Array:
@@ -64,6 +89,16 @@ class Mechanism(Protocol):
     def jacobian_inputs(self, q: ArrayLike, params: Params = None) -> Array:
         """d(point)/d(inputs), shape (..., n_out, n_in), analytic."""
         ...
+
+    def describe(self) -> dict[str, Any]:
+        """The geometry and its derived values, JSON-ready, with at least
+        :data:`DESCRIBE_KEYS`."""
+        ...
+
+
+def has_inverse(mech: object) -> bool:
+    """Whether ``mech`` gives an analytic ``inverse(points, params) -> (inputs, valid)``."""
+    return callable(getattr(mech, "inverse", None))
 
 
 class _FrozenOnceBuilt(abc.ABCMeta):
@@ -136,3 +171,20 @@ class FrozenMechanism(abc.ABC, metaclass=_FrozenOnceBuilt):
             object.__setattr__(self, k, MappingProxyType(v) if k in proxies else v)
         self._freeze()
 
+
+
+def seam_description(mech: Mechanism) -> dict[str, Any]:
+    """The :data:`DESCRIBE_KEYS` of a mechanism, JSON-ready: what a ``describe`` starts from
+    (inputs with their unit and bounds in that unit, null where unbounded; outputs with their
+    unit; the parameters as :meth:`ParameterSet.as_dict`)."""
+    bounds = np.asarray(mech.input_bounds, dtype=np.float64)
+
+    def finite(v: float) -> float | None:
+        return float(v) if np.isfinite(v) else None
+
+    return {"kind": mech.kind, "kind_label": mech.kind_label, "name": mech.name,
+            "inputs": [{"name": c.name, "unit": c.unit, "lower": finite(lo),
+                        "upper": finite(hi)} for c, (lo, hi) in zip(mech.inputs, bounds,
+                                                                    strict=True)],
+            "outputs": [{"name": c.name, "unit": c.unit} for c in mech.outputs],
+            "parameters": mech.parameters.as_dict()}
