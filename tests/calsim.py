@@ -18,6 +18,7 @@ TRANSLATION = (0.4, -0.3, 0.2)
 def plan_of(mech: kv.PlanarMechanism, q: np.ndarray, frame: str = "device",
             replicates: int = 1) -> Plan:
     """A plan commanding inputs q (n, 2), each ``replicates`` times, in ``frame``."""
+    mech = kv.as_mechanism(mech)
     q = np.repeat(np.asarray(q, dtype=float), replicates, axis=0)
     placed, ok = mech.forward(q)
     assert ok.all()
@@ -35,6 +36,7 @@ def campaign(mech: kv.PlanarMechanism, true: kv.PlanarMechanism, q: np.ndarray, 
              rotation_deg=ROTATION_DEG, translation=TRANSLATION,
              with_inputs: bool = True) -> MeasurementSet:
     """The campaign a plan of inputs q gives on the true device, through a misaligned frame."""
+    mech, true = kv.as_mechanism(mech), kv.as_mechanism(true)
     plan = plan_of(mech, q, frame, replicates)
     measured = simulate_measurements(plan, true, np.random.default_rng(seed),
                                      rotation_deg=rotation_deg, translation=translation,

@@ -59,7 +59,15 @@ if _TYPE_CHECKING:
         lengths_from_counts,
     )
     from .loaders import example_path, load_gauge_study, load_measurements
-    from .mechanism import Coordinate, Mechanism, Parameter, ParameterSet, PlanarMechanism
+    from .mechanism import (
+        Coordinate,
+        Mechanism,
+        MechanismBase,
+        Parameter,
+        ParameterSet,
+        PlanarMechanism,
+        as_mechanism,
+    )
 
 #: The names imported when first asked for, and the module of each (``uncertainty``: the
 #: package itself, callable): every name that needs numpy, so that the command line's start
@@ -75,8 +83,8 @@ _LAZY = {
                      "centre_from_angles", "centre_from_counts", "counts_from_centre",
                      "counts_from_lengths", "edge_from_angles", "forward", "inverse",
                      "lengths_from_angles", "lengths_from_counts"), ".joint_cutter.kinematics"),
-    **dict.fromkeys(("Coordinate", "Mechanism", "Parameter", "ParameterSet",
-                     "PlanarMechanism"), ".mechanism"),
+    **dict.fromkeys(("Coordinate", "Mechanism", "MechanismBase", "Parameter", "ParameterSet",
+                     "PlanarMechanism", "as_mechanism"), ".mechanism"),
     "analyze": ".jobs", "calibrate": ".jobs", "verify": ".jobs",
     "example_path": ".loaders", "load_gauge_study": ".loaders",
     "load_measurements": ".loaders", "uncertainty": None,
@@ -91,6 +99,7 @@ __all__ = [
     "JointCutter",
     "KinverifyError",
     "Mechanism",
+    "MechanismBase",
     "Parameter",
     "ParameterSet",
     "PlanarMechanism",
@@ -103,6 +112,7 @@ __all__ = [
     "angles_from_centre",
     "angles_from_edge",
     "angles_from_lengths",
+    "as_mechanism",
     "calibrate",
     "centre_from_angles",
     "centre_from_counts",

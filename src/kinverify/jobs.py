@@ -56,7 +56,7 @@ def analyze(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     ----------
     data : path or MeasurementSet, optional
         The campaign (mm, in its frame); None: the embedded example (the paper's Table 3).
-    device : path or PlanarMechanism, optional
+    device : path or Mechanism, optional
         A device file or a mechanism; None: the built-in joint cutter.
     alpha : float
         Significance level of the tests.
@@ -103,7 +103,7 @@ def verify(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     data : path or MeasurementSet, optional
         The campaign; None: the embedded example (the paper's Table 3, with its gauge study,
         Table 1, unless ``gauge`` says otherwise).
-    device : path or PlanarMechanism, optional
+    device : path or Mechanism, optional
         A device file or a mechanism; None: the built-in joint cutter.
     gauge : path or GaugeStudy, optional
         The instrument's gauge study.
@@ -152,7 +152,7 @@ def verify(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     m = campaign_of(data, mech)
     gauge_given = _default_gauge(data, gauge)
     gauge_study = gauge_of(gauge_given)
-    acceptance = acceptance_for(mech.acceptance_table, tolerance,
+    acceptance = acceptance_for(getattr(mech, "acceptance_table", {}), tolerance,
                                 f"{device} [acceptance]" if isinstance(device, str | PathLike)
                                 else "the device's [acceptance] table",
                                 "the tolerance argument")
@@ -209,7 +209,7 @@ def calibrate(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
         The campaign (mm, in any frame of the instrument's: the calibration fits it); None:
         the embedded example (the paper's 5 points, with its gauge study unless ``gauge``
         says otherwise: little can be identified, and the result says so).
-    device : path or PlanarMechanism, optional
+    device : path or Mechanism, optional
         A device file or a mechanism; None: the built-in joint cutter.
     gauge : path or GaugeStudy, optional
         The instrument's gauge study: its standard uncertainty.

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 from .errors import InvalidInputError
 from .examples import COORDINATES_FILE, GAUGE_FILE, example_path
-from .mechanism import PlanarMechanism
+from .mechanism import Mechanism, MechanismBase, as_mechanism
 
 if TYPE_CHECKING:
     from .campaign.records import GaugeStudy, MeasurementSet
@@ -28,10 +28,10 @@ __all__ = ["DeviceLike", "campaign_of", "example_path", "gauge_of", "load_gauge_
 
 #: A device as the jobs take it: a device file's path, a mechanism, or None (the built-in
 #: joint cutter).
-DeviceLike = str | PathLike[str] | PlanarMechanism | None
+DeviceLike = str | PathLike[str] | Mechanism | None
 
 
-def mechanism_of(device: DeviceLike) -> PlanarMechanism:
+def mechanism_of(device: DeviceLike) -> MechanismBase:
     """The mechanism of a device file's path, a mechanism itself, or the built-in joint
     cutter (None).
 
@@ -44,10 +44,10 @@ def mechanism_of(device: DeviceLike) -> PlanarMechanism:
     """
     from .device_file import load_mechanism
 
-    if isinstance(device, PlanarMechanism):
-        return device
     if device is None or isinstance(device, str | PathLike):
         return load_mechanism(None if device is None else Path(device))
+    if isinstance(device, Mechanism):
+        return as_mechanism(device)
     raise InvalidInputError(f"device must be a device file's path, a mechanism or None, got "
                             f"{type(device).__name__}", name="device")
 
@@ -62,7 +62,7 @@ def load_measurements(path: str | PathLike[str] | None = None,
         The CSV (one row per observation; schema in :mod:`kinverify.campaign.files`). None:
         the embedded example, the seed paper's Table 3 (25 observations of 5 points, home
         frame).
-    device : path or PlanarMechanism, optional
+    device : path or Mechanism, optional
         The device whose commanded inputs the file may carry (the joint cutter's counts
         ``e1, e2`` by default; a five-bar's angles ``q1, q2`` in degrees).
 
@@ -101,7 +101,7 @@ def load_gauge_study(path: str | PathLike[str] | None = None) -> GaugeStudy:
 
 
 def campaign_of(data: str | PathLike[str] | MeasurementSet | None,
-                mech: PlanarMechanism) -> MeasurementSet:
+                mech: MechanismBase) -> MeasurementSet:
     """A campaign from its CSV's path (read with ``mech``'s inputs), itself, or the embedded
     example (None).
 

@@ -40,7 +40,14 @@ from numpy.typing import NDArray
 
 from ..campaign.records import Plan
 from ..errors import InvalidInputError
-from ..mechanism import Parameter, PlanarMechanism, display_unit
+from ..mechanism import (
+    Mechanism,
+    MechanismBase,
+    Parameter,
+    PlanarMechanism,
+    as_mechanism,
+    display_unit,
+)
 from ..progress import Progress, Tally
 from .identifiability import analyse
 from .problem import (
@@ -122,7 +129,7 @@ class CalibrationDesign:
                 "poorly_determined": list(self.poorly_determined)}
 
 
-def _robust(mech: PlanarMechanism, q: Array) -> NDArray[np.bool_]:
+def _robust(mech: MechanismBase, q: Array) -> NDArray[np.bool_]:
     """Whether each posture stays valid when the parameters are off by up to
     :data:`ROBUST_BANDS` half-bands of their tolerances: one at a time each way, and in
     :data:`_ROBUST_DRAWS` random combinations (a fixed seed: the candidates do not depend on
@@ -144,7 +151,39 @@ def _robust(mech: PlanarMechanism, q: Array) -> NDArray[np.bool_]:
     return ok
 
 
-def candidate_postures(mech: PlanarMechanism, count: int = 2000, *, margin: float = 5.0
+def _planar_grid(mech: PlanarMechanism, count: int, margin: float) -> Array:
+    """About ``count`` points (m, 2), device frame, on a square grid over the admissible
+    region's bounding box (the planar capability)."""
+    outline = mech.admissible_region(margin)
+    lo, hi = outline.min(axis=0), outline.max(axis=0)
+    # the region fills part of its bounding box: grid the box finely enough for ``count``
+    box = float(np.prod(hi - lo))
+    x, y = outline[:, 0], outline[:, 1]
+    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    step = math.sqrt(max(area, 1e-12) / count) if area > 0 else math.sqrt(box / count)
+    gx = np.arange(lo[0] + step / 2, hi[0], step)
+    gy = np.arange(lo[1] + step / 2, hi[1], step)
+    return np.stack(np.meshgrid(gx, gy, indexing="ij"), axis=-1).reshape(-1, 2)
+
+
+def _input_grid(mech: MechanismBase, count: int, margin: float) -> Array:
+    """The points (m, n_out), device frame, of about ``count`` postures on a grid over the input
+    box shrunk by ``margin`` (input units) at each end (a mechanism without the planar
+    capability; an unbounded input spans +/-1000 of its unit about 0)."""
+    b = np.asarray(mech.input_bounds, dtype=np.float64)
+    lo = np.where(np.isfinite(b[:, 0]), b[:, 0], -1e3) + margin
+    hi = np.where(np.isfinite(b[:, 1]), b[:, 1], 1e3) - margin
+    if not (lo < hi).all():
+        raise InvalidInputError(f"a margin of {margin:g} {mech.margin_unit} leaves no range of "
+                                "the inputs", name="margin")
+    per = max(2, math.ceil(count ** (1 / len(lo))))
+    axes = [np.linspace(a, c, per) for a, c in zip(lo, hi, strict=True)]
+    q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(lo))
+    placed, ok = mech.forward(mech.command(q))
+    return placed[ok]
+
+
+def candidate_postures(mech: Mechanism, count: int = 2000, *, margin: float = 5.0
                        ) -> tuple[Array, Array]:
     """About ``count`` postures on a grid over the admissible workspace, each one the device
     can take even with its parameters off by up to :data:`ROBUST_BANDS` tolerances (an
@@ -158,16 +197,9 @@ def candidate_postures(mech: PlanarMechanism, count: int = 2000, *, margin: floa
     points : ndarray, shape (m, 2)
         Where they put the point, mm, device frame (nominal parameters).
     """
-    outline = mech.admissible_region(margin)
-    lo, hi = outline.min(axis=0), outline.max(axis=0)
-    # the region fills part of its bounding box: grid the box finely enough for ``count``
-    box = float(np.prod(hi - lo))
-    x, y = outline[:, 0], outline[:, 1]
-    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-    step = math.sqrt(max(area, 1e-12) / count) if area > 0 else math.sqrt(box / count)
-    gx = np.arange(lo[0] + step / 2, hi[0], step)
-    gy = np.arange(lo[1] + step / 2, hi[1], step)
-    grid = np.stack(np.meshgrid(gx, gy, indexing="ij"), axis=-1).reshape(-1, 2)
+    mech = as_mechanism(mech)
+    grid = (_planar_grid(mech, count, margin) if isinstance(mech, PlanarMechanism) else
+            _input_grid(mech, count, margin))
     inside = mech.admissible(grid, margin)
     q, placed, ok = mech.commands_for(grid[inside])
     q, placed = q[ok], placed[ok]
@@ -289,7 +321,7 @@ def _choose(blocks: Array, n: int, criterion: Criterion, *, exchange: bool = Tru
     return chosen
 
 
-def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = "D",
+def design_calibration(mech: Mechanism, n: int, *, criterion: Criterion = "D",
                        instrument_sigma: float = 0.01, candidates: int = 2000,
                        margin: float = 5.0, frame: str | None = None,
                        fix: tuple[str, ...] = (), free: tuple[str, ...] = (),
@@ -299,7 +331,7 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
 
     Parameters
     ----------
-    mech : PlanarMechanism
+    mech : Mechanism
         The device, its tolerances (the parameters' scales) and fixed flags.
     n : int
         Postures to measure (one replicate each: replicates add no new posture).
@@ -328,6 +360,7 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
         An unknown criterion, n too small to determine the base set, fewer candidates than n,
         a non-positive sigma.
     """
+    mech = as_mechanism(mech)
     if criterion not in CRITERIA:
         raise InvalidInputError(f"criterion must be one of {', '.join(CRITERIA)}, got "
                                 f"{criterion!r}", name="criterion")

@@ -293,7 +293,9 @@ def corrected_device(cal: Calibration, *, campaign: str | Path, date: str | None
     frame = measuring_frame(cal, campaign_frame)
     record = _provenance(cal, str(campaign), sha256_of(campaign), calibration_date(date),
                          cal.mechanism.source, frame)
-    return cal.mechanism.with_parameters(rounded_parameters(cal)).with_provenance(record)
+    corrected = cal.mechanism.with_parameters(rounded_parameters(cal))
+    assert isinstance(corrected, PlanarMechanism)  # until every kind has a device file
+    return corrected.with_provenance(record)
 
 
 def _comments(cal: Calibration) -> dict[str, str]:
@@ -334,6 +336,7 @@ class Export:
                   f"(the [calibration] table at the end says how; comments give each "
                   "estimate's standard uncertainty)")
         self.text = _text(self.device, header, _comments(cal))
+        assert isinstance(cal.mechanism, PlanarMechanism)  # until every kind has a device file
         before = device_file_text(cal.mechanism)
         self.diff = "".join(difflib.unified_diff(
             before.splitlines(keepends=True), self.text.splitlines(keepends=True),

@@ -1,6 +1,6 @@
 """Calibrating a mechanism's parameters and the measuring frame from a campaign.
 
-:func:`calibrate` runs, for any :class:`~kinverify.mechanism.PlanarMechanism`:
+:func:`calibrate` runs, for any :class:`~kinverify.mechanism.MechanismBase`:
 
 1. the commanded inputs (the campaign's columns, else the inverse kinematics of its nominal
    points with the nominal parameters, said so: :func:`.problem.observations`);
@@ -58,7 +58,7 @@ from .._version import __version__
 from ..campaign.records import GaugeStudy, MeasurementSet
 from ..errors import DatasetError, InvalidInputError
 from ..formatting import p_clause
-from ..mechanism import PlanarMechanism, display_unit
+from ..mechanism import Mechanism, MechanismBase, as_mechanism, display_unit
 from ..progress import Progress
 from .identifiability import CORRELATION_LIMIT, Identifiability, analyse
 from .problem import (
@@ -165,9 +165,9 @@ class Calibration(Tabular):
 
     Attributes
     ----------
-    mechanism : PlanarMechanism
+    mechanism : Mechanism
         The device as it was given (its nominal parameters).
-    calibrated : PlanarMechanism
+    calibrated : Mechanism
         The device with the estimates (frames pinned where they were).
     parameters : dict
         ``{name: ParameterEstimate}`` of every parameter, in order.
@@ -228,8 +228,8 @@ class Calibration(Tabular):
         its change the noise does not explain added, sqrt(u^2 + max(change^2 - se^2, 0))).
     """
 
-    mechanism: PlanarMechanism
-    calibrated: PlanarMechanism
+    mechanism: MechanismBase
+    calibrated: MechanismBase
     parameters: dict[str, ParameterEstimate]
     frame: dict[str, Any]
     identifiability: Identifiability
@@ -560,7 +560,7 @@ def _weighted_ss(result: FitResult, weights: Array) -> float:
     return float(np.sum(weights * result.residuals ** 2))
 
 
-def _solve(mech: PlanarMechanism, obs: Observations, candidates: list[int], frame0: Array,
+def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0: Array,
            exempt: set[str], loss: Loss, sigma: float | None
            ) -> tuple[FitResult, Identifiability, dict[str, str], dict[str, str],
                       dict[str, float], float, float]:
@@ -690,7 +690,7 @@ def _in_unit(value: float, unit: str) -> str:
 _PURE_GAUGE = 1e-6
 
 
-def _consider_covariance(result: FitResult, mech: PlanarMechanism, obs: Observations,
+def _consider_covariance(result: FitResult, mech: MechanismBase, obs: Observations,
                          held: Sequence[int], u_held: Mapping[str, float] | None = None
                          ) -> tuple[Array, Array, tuple[str, ...]]:
     """The estimates' covariance from the held parameters' own uncertainty: G Sigma_h G^T, G
@@ -733,7 +733,7 @@ def _consider_covariance(result: FitResult, mech: PlanarMechanism, obs: Observat
 
 
 @one_blas_thread
-def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
+def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
               gauge: GaugeStudy | None = None, instrument_sigma: float | None = None,
               loss: Loss = "soft_l1", fix: Sequence[str] = (), free: Sequence[str] = (),
               folds: int = 5, rng: np.random.Generator | None = None,
@@ -742,7 +742,7 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
 
     Parameters
     ----------
-    mech : PlanarMechanism
+    mech : Mechanism
         The device, with its nominal parameters, tolerances and fixed flags.
     campaign : MeasurementSet
         Measured points (mm, in a frame of the device), with commanded inputs or nominal
@@ -776,6 +776,7 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
         Campaign inputs the device cannot take, nominal points it cannot reach, a frame it
         lacks, or postures that do not determine the measuring frame.
     """
+    mech = as_mechanism(mech)
     if loss not in LOSSES:
         raise InvalidInputError(f"loss must be one of {', '.join(LOSSES)}, got {loss!r}",
                                 name="loss")

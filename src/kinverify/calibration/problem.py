@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from ..campaign.records import MeasurementSet
 from ..errors import DatasetError, InvalidInputError, KinverifyError, UnreachableError
-from ..mechanism import Parameter, PlanarMechanism
+from ..mechanism import Mechanism, MechanismBase, Parameter, as_mechanism
 
 __all__ = [
     "FRAME_DOF",
@@ -93,7 +93,7 @@ class Observations:
                                    point=tuple(self.point[i] for i in index))
 
 
-def observations(m: MeasurementSet, mech: PlanarMechanism) -> Observations:
+def observations(m: MeasurementSet, mech: Mechanism) -> Observations:
     """The commanded inputs and measured points of a campaign, for a mechanism.
 
     The inputs come from the campaign's input columns when it has them; else from the inverse
@@ -106,6 +106,7 @@ def observations(m: MeasurementSet, mech: PlanarMechanism) -> Observations:
         A frame the mechanism does not know, an empty input cell, commanded inputs the
         mechanism cannot take (out of stroke), or nominal points it cannot reach.
     """
+    mech = as_mechanism(mech)
     if m.frame not in mech.frames:
         raise DatasetError(f"the campaign's frame {m.frame!r} is not one of the "
                            f"{mech.kind_label}'s ({', '.join(mech.frames)}): is --device the "
@@ -148,7 +149,7 @@ def observations(m: MeasurementSet, mech: PlanarMechanism) -> Observations:
                         commanded=commanded)
 
 
-def candidate_parameters(mech: PlanarMechanism, fix: Sequence[str], free: Sequence[str]
+def candidate_parameters(mech: Mechanism, fix: Sequence[str], free: Sequence[str]
                 ) -> tuple[list[int], dict[str, str]]:
     """The parameters a calibration may estimate (indices into ``mech.parameters``), and the
     reason each other one is held: ``fix``, the device file's ``fixed``, the mechanism's gauge,
@@ -159,6 +160,7 @@ def candidate_parameters(mech: PlanarMechanism, fix: Sequence[str], free: Sequen
     InvalidInputError
         An unknown name, a name both fixed and freed, a freed parameter of tolerance 0.
     """
+    mech = as_mechanism(mech)
     params = mech.parameters
     for name in (*fix, *free):
         params.index(name)  # refuses an unknown name, listing the known ones
@@ -213,7 +215,7 @@ class Problem:
 
     Parameters
     ----------
-    mech : PlanarMechanism
+    mech : Mechanism
     obs : Observations
     free : sequence of int
         Indices (into ``mech.parameters``) of the mechanism parameters to estimate; the others
@@ -225,14 +227,14 @@ class Problem:
     units).
     """
 
-    def __init__(self, mech: PlanarMechanism, obs: Observations,
+    def __init__(self, mech: MechanismBase, obs: Observations,
                  free: Sequence[int] | NDArray[np.intp],
                  theta: Array | None = None) -> None:
         self.mech = mech
         self.obs = obs
         self.free = np.asarray(free, dtype=np.intp)
         self.theta = mech.parameters.to_vector() if theta is None else np.array(theta)
-        self.embedding = mech.embed(np.eye(2)).T  # (3, 2): the plane's axes in 3-D
+        self.embedding = mech.embed(np.eye(len(mech.outputs))).T  # (3, n_out): the axes in 3-D
         self.names = FRAME_DOF + tuple(mech.parameters.names[i] for i in self.free)
         #: each unknown's unit (the frame's angles rad, its translation mm)
         self.units = ("rad",) * 3 + ("mm",) * 3 + tuple(mech.parameters[int(i)].unit

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..mechanism import PlanarMechanism
+from ..mechanism import Mechanism, MechanismBase, as_mechanism
 from ..progress import Progress, Tally
 from .problem import Observations, Problem
 from .solver import Loss, fit
@@ -197,7 +197,7 @@ def planned_folds(points: int, folds: int) -> int:
     return lopo + (0 if (k >= points and lopo) or k < 2 else min(k, points))
 
 
-def _scheme(mech: PlanarMechanism, obs: Observations, free: Sequence[int] | NDArray[np.intp],
+def _scheme(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDArray[np.intp],
             x_full: Array,
             frame0: Array, fold_of: NDArray[np.intp], folds: int, method: str, *,
             loss: Loss, f_scale: float, exclude: Sequence[int] = (),
@@ -238,7 +238,7 @@ def _errors(problem: Problem, x: Array, obs: Observations) -> Array:
     return np.asarray(np.where(np.isfinite(e), e, np.inf))
 
 
-def validate_calibration(mech: PlanarMechanism, obs: Observations,
+def validate_calibration(mech: Mechanism, obs: Observations,
                          free: Sequence[int] | NDArray[np.intp],
                          x_full: Array, frame0: Array, *, loss: Loss, f_scale: float,
                          folds: int = 5, rng: np.random.Generator | None = None,
@@ -248,7 +248,7 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
 
     Parameters
     ----------
-    mech : PlanarMechanism
+    mech : Mechanism
         The device with its nominal parameters.
     obs : Observations
     free : sequence of int
@@ -269,6 +269,7 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
         Told ``(folds fitted, folds planned)`` after each fold (:func:`planned_folds`; the
         last call has done == total: :mod:`kinverify.progress`).
     """
+    mech = as_mechanism(mech)
     names, group = _groups(obs.point)
     m = len(names)
     tally = Tally(progress, planned_folds(m, folds))
@@ -278,7 +279,7 @@ def validate_calibration(mech: PlanarMechanism, obs: Observations,
     return result
 
 
-def _validate(mech: PlanarMechanism, obs: Observations, free: Sequence[int] | NDArray[np.intp],
+def _validate(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDArray[np.intp],
               x_full: Array, frame0: Array, names: list[str], group: NDArray[np.intp], *,
               loss: Loss, f_scale: float, folds: int, rng: np.random.Generator | None,
               exclude: Sequence[int], tally: Tally) -> Validation:

@@ -1,13 +1,15 @@
-"""The measurement plan: a randomized 2^2 factorial campaign with centre points, for any planar
-mechanism.
+"""The measurement plan: a randomized 2^k factorial campaign with centre points, for any
+mechanism placing one point (k = 2 in a plane, 3 in space).
 
-Factors are the two coordinates of the mechanism's plane (x and z for the joint cutter, as in
-the paper; x and y for the five-bar), in the plan's frame (the home frame when the mechanism
-has one). The levels are chosen inside the workspace at a margin
-(:attr:`~kinverify.mechanism.PlanarMechanism.margin_unit`: mm of actuator stroke for the joint
-cutter, degrees from the strokes and singular alignments for the five-bar): the largest
-rectangle, centred on the centroid of the admissible region and with its bounding box's
-aspect ratio, whose sampled edges and centre stay admissible. Or they are given. Each design
+Factors are the coordinates of the mechanism's point (x and z for the joint cutter, as in the
+paper; x and y for the five-bar; x, y, z in space), in the plan's frame (the home frame when
+the mechanism has one). The levels are chosen inside the workspace at a margin
+(:attr:`~kinverify.mechanism.MechanismBase.margin_unit`: mm of actuator stroke for the joint
+cutter, degrees from the strokes and singular alignments for the five-bar, each input's unit
+otherwise): the largest box, centred on the centroid of the admissible region and with its
+bounding box's aspect ratio, whose sampled edges and centre stay admissible. The admissible
+region is the planar capability's polygon where the mechanism has one, else the image of a
+grid of postures inside the input box shrunk by the margin. Or the levels are given. Each design
 point is commanded in what the controller can command (whole counts; the five-bar's
 resolution); its nominal position is the forward kinematics of those inputs, so the plan
 states exactly what is commanded. Runs are in a random order drawn from ``rng``.
@@ -19,13 +21,14 @@ columns with the commanded inputs and empty measured cells: fill them in and
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism
+from ..mechanism import Mechanism, MechanismBase, PlanarMechanism, as_mechanism
 from .records import Plan
 
 __all__ = ["design_campaign"]
@@ -43,32 +46,65 @@ def _centroid(poly: Array) -> Array:
                      np.sum((z + np.roll(z, -1)) * cross)]) / (6.0 * area)
 
 
-def _rectangle_fits(mech: PlanarMechanism, centre: Array, half: Array, margin: float,
-                    origin: Array) -> bool:
-    """Whether the rectangle's sampled edges and its centre are admissible, in the frame whose
-    origin (device frame) is ``origin``."""
+def _box_edges(k: int) -> Array:
+    """Samples of the edges of the box [-1, 1]^k and its centre, shape (m, k)."""
     s = np.linspace(-1.0, 1.0, 41)
-    edges = np.concatenate([np.column_stack([s, np.full_like(s, v)]) for v in (-1.0, 1.0)]
-                           + [np.column_stack([np.full_like(s, v), s]) for v in (-1.0, 1.0)]
-                           + [np.zeros((1, 2))])
+    pieces = [np.zeros((1, k))]
+    for axis in range(k):
+        for signs in itertools.product((-1.0, 1.0), repeat=k - 1):
+            line = np.empty((len(s), k))
+            line[:, axis] = s
+            line[:, [a for a in range(k) if a != axis]] = signs
+            pieces.append(line)
+    return np.concatenate(pieces)
+
+
+def _box_fits(mech: MechanismBase, centre: Array, half: Array, margin: float,
+              origin: Array) -> bool:
+    """Whether the box's sampled edges and its centre are admissible, in the frame whose
+    origin (device frame) is ``origin``."""
+    edges = _box_edges(len(centre))
     return bool(mech.admissible(centre + edges * half + origin, margin).all())
 
 
-def _auto_levels(mech: PlanarMechanism, margin: float, origin: Array
+def _admissible_cloud(mech: MechanismBase, margin: float) -> Array:
+    """Points (m, k), device frame, of postures on a grid inside the input box shrunk by
+    ``margin`` (the region of a mechanism without the planar capability)."""
+    b = np.asarray(mech.input_bounds, dtype=np.float64)
+    lo = np.where(np.isfinite(b[:, 0]), b[:, 0], -1e3) + margin
+    hi = np.where(np.isfinite(b[:, 1]), b[:, 1], 1e3) - margin
+    if not (lo < hi).all():
+        raise InvalidInputError(f"a margin of {margin:g} {mech.margin_unit} leaves no range of "
+                                "the inputs", name="margin")
+    per = max(3, round(20000 ** (1 / len(lo))))
+    grid = np.stack(np.meshgrid(*(np.linspace(a, c, per) for a, c in zip(lo, hi, strict=True)),
+                                indexing="ij"), axis=-1).reshape(-1, len(lo))
+    placed, ok = mech.forward(grid)
+    return placed[ok]
+
+
+def _auto_levels(mech: MechanismBase, margin: float, origin: Array
                  ) -> dict[str, tuple[float, float]]:
-    poly = mech.admissible_region(margin) - origin
-    centre = _centroid(poly)
+    if isinstance(mech, PlanarMechanism):
+        poly = mech.admissible_region(margin) - origin
+        centre = _centroid(poly)
+    else:
+        poly = _admissible_cloud(mech, margin) - origin
+        if not len(poly):
+            raise InvalidInputError(f"no posture is admissible at a margin of {margin:g} "
+                                    f"{mech.margin_unit}", name="margin")
+        centre = 0.5 * (poly.min(axis=0) + poly.max(axis=0))
     aspect = np.ptp(poly, axis=0) / 2
     lo, hi = 0.0, 1.0
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        if _rectangle_fits(mech, centre, mid * aspect, margin, origin):
+        if _box_fits(mech, centre, mid * aspect, margin, origin):
             lo = mid
         else:
             hi = mid
     half = lo * aspect
     if not half.min() > 0:
-        raise InvalidInputError(f"no rectangle of levels fits inside the workspace at a margin "
+        raise InvalidInputError(f"no box of levels fits inside the workspace at a margin "
                                 f"of {margin:g} {mech.margin_unit}", name="margin")
     return {axis: (round(float(centre[k] - half[k]), 2), round(float(centre[k] + half[k]), 2))
             for k, axis in enumerate(mech.output_names)}
@@ -78,15 +114,24 @@ def _auto_levels(mech: PlanarMechanism, margin: float, origin: Array
 MAX_RUNS_PER_POINT = 10_000
 
 
-def design_campaign(mech: PlanarMechanism, *, replicates: int = 5, center: int | None = None,
+def _corners(k: int) -> list[tuple[int, ...]]:
+    """The 2^k corners: the paper's cycle P1-P4 in a plane, Yates' order (the first factor
+    changing fastest) beyond."""
+    if k == 2:
+        return list(_CORNERS)
+    return [tuple(reversed(c)) for c in itertools.product((-1, 1), repeat=k)]
+
+
+def design_campaign(mech: Mechanism, *, replicates: int = 5, center: int | None = None,
                     rng: np.random.Generator | None = None, margin: float = 5.0,
                     levels: Mapping[str, tuple[float, float]] | None = None,
                     frame: str | None = None) -> Plan:
-    """Design a randomized 2^2 campaign with centre points over a mechanism's workspace.
+    """Design a randomized 2^k campaign with centre points over a mechanism's workspace (k the
+    coordinates of its point: 2 in a plane, 3 in space).
 
     Parameters
     ----------
-    mech : PlanarMechanism
+    mech : Mechanism
     replicates : int
         Runs per corner (the paper: 5).
     center : int, optional
@@ -97,7 +142,7 @@ def design_campaign(mech: PlanarMechanism, *, replicates: int = 5, center: int |
     margin : float
         Kept free at every limit when levels are chosen, in ``mech.margin_unit``.
     levels : mapping, optional
-        ``{axis: (low, high)}`` for both axes of the mechanism's plane, mm in ``frame``;
+        ``{axis: (low, high)}`` for every coordinate of the mechanism's point, mm in ``frame``;
         chosen automatically when not given.
     frame : str, optional
         The plan's frame: ``home`` when the mechanism has one, else ``device``, by default.
@@ -117,35 +162,40 @@ def design_campaign(mech: PlanarMechanism, *, replicates: int = 5, center: int |
     if not 0 <= n_center <= MAX_RUNS_PER_POINT:
         raise InvalidInputError(f"centre runs must be 0 to {MAX_RUNS_PER_POINT:,}, got "
                                 f"{n_center}", name="center")
+    mech = as_mechanism(mech)
+    mech.space_axes  # noqa: B018 -- refuses a mechanism placing several points
     frame = frame or ("home" if "home" in mech.frames else "device")
     origin = mech.frame_origin(frame)
     axes = mech.output_names
     if levels is None:
         levels = _auto_levels(mech, margin, origin)
     elif set(levels) != set(axes):
-        raise InvalidInputError(f"give the levels of both {axes[0]} and {axes[1]} (the "
-                                f"{mech.kind_label}'s plane), or neither; got "
+        raise InvalidInputError(f"give the levels of every coordinate {', '.join(axes)} (the "
+                                f"{mech.kind_label}'s point), or none; got "
                                 f"{', '.join(levels) or 'none'}", name=f"{axes[0]}_levels")
     ordered = {axis: (float(levels[axis][0]), float(levels[axis][1])) for axis in axes}
     for axis, (lo, hi) in ordered.items():
         if not lo < hi:
             raise InvalidInputError(f"{axis} levels must be low < high, got {lo:g}, {hi:g}",
                                     name=f"{axis}_levels")
-    (a_lo, a_hi), (b_lo, b_hi) = ordered.values()
-    ca, cb = 0.5 * (a_lo + a_hi), 0.5 * (b_lo + b_hi)
-    design = [(str(k + 1), "corner", a, b) for k, (a, b) in enumerate(_CORNERS)]
+    bounds = list(ordered.values())
+    corners = _corners(len(axes))
+    design: list[tuple[str, str, tuple[int, ...]]] = [
+        (str(k + 1), "corner", c) for k, c in enumerate(corners)]
     if n_center:
-        design.append(("5", "center", 0, 0))
-    targets = np.array([[(a_lo, a_hi)[(a + 1) // 2] if a else ca,
-                         (b_lo, b_hi)[(b + 1) // 2] if b else cb] for _, _, a, b in design])
+        design.append((str(len(corners) + 1), "center", (0,) * len(axes)))
+    targets = np.array([[(lo, hi)[(s + 1) // 2] if s else 0.5 * (lo + hi)
+                         for s, (lo, hi) in zip(signs, bounds, strict=True)]
+                        for _, _, signs in design])
     q = mech.checked_inverse(targets, frame)  # raises for an unreachable level
     commanded = mech.command(q)
     placed = mech.checked_forward(commanded)
     nominal = mech.embed(placed - origin)
     rows = []
-    for k, (pid, role, a, b) in enumerate(design):
+    for k, (pid, role, signs) in enumerate(design):
         label = ("centre" if role == "center" else
-                 f"{axes[0]} {'low' if a < 0 else 'high'}, {axes[1]} {'low' if b < 0 else 'high'}")
+                 ", ".join(f"{axis} {'low' if s < 0 else 'high'}"
+                           for axis, s in zip(axes, signs, strict=True)))
         for rep in range(1, (n_center if role == "center" else replicates) + 1):
             rows.append((pid, role, label, rep, k))
     order = (rng if rng is not None else np.random.default_rng()).permutation(len(rows))

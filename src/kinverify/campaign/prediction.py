@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 
 from ..errors import DatasetError, UnreachableError
-from ..mechanism import PlanarMechanism
+from ..mechanism import Mechanism, as_mechanism
 from .records import MeasurementSet
 
 __all__ = ["Prediction", "predicted_campaign"]
@@ -48,7 +48,7 @@ class Prediction:
                 "planned_difference_mm": self.planned_difference}
 
 
-def predicted_campaign(m: MeasurementSet, mech: PlanarMechanism) -> Prediction:
+def predicted_campaign(m: MeasurementSet, mech: Mechanism) -> Prediction:
     """The campaign with its nominal points predicted by ``mech`` from the commanded inputs.
 
     The file's nominal columns stay when the campaign has no commanded inputs (or not this
@@ -59,6 +59,7 @@ def predicted_campaign(m: MeasurementSet, mech: PlanarMechanism) -> Prediction:
     DatasetError
         Commanded inputs the device cannot take, naming the line.
     """
+    mech = as_mechanism(mech)
     names = ", ".join(mech.input_names)
     if m.inputs is None or m.input_names != mech.input_names:
         return Prediction(m, "file", f"nominal points: the file's nominal columns (the campaign "

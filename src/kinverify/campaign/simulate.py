@@ -11,13 +11,13 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism
+from ..mechanism import Mechanism, as_mechanism
 from .records import Plan
 
 __all__ = ["simulate_measurements"]
 
 
-def simulate_measurements(plan: Plan, true: PlanarMechanism, rng: np.random.Generator, *,
+def simulate_measurements(plan: Plan, true: Mechanism, rng: np.random.Generator, *,
                           rotation_deg: Sequence[float] = (0.0, 0.0, 0.0),
                           translation: Sequence[float] = (0.0, 0.0, 0.0),
                           noise: float = 0.0) -> NDArray[np.float64]:
@@ -33,7 +33,7 @@ def simulate_measurements(plan: Plan, true: PlanarMechanism, rng: np.random.Gene
     ----------
     plan : Plan
         Commanded inputs and the frame of the nominal points.
-    true : PlanarMechanism
+    true : Mechanism
         The device as it really is (e.g. ``nominal.with_parameters(...)``).
     rng : numpy.random.Generator
         Draws the noise, (n, 3) normal deviates in one call.
@@ -51,6 +51,7 @@ def simulate_measurements(plan: Plan, true: PlanarMechanism, rng: np.random.Gene
     InvalidInputError
         A negative noise, or a posture the true device cannot take.
     """
+    true = as_mechanism(true)
     if not noise >= 0:
         raise InvalidInputError(f"noise must be a standard deviation >= 0 mm, got {noise!r}",
                                 name="noise")

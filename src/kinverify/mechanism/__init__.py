@@ -28,6 +28,7 @@ named frames, the workspace, a sketch, the inputs a controller can command). Con
 ``docs/conventions.md``.
 """
 
+from .base import MechanismBase, as_mechanism, numeric_inverse
 from .parameters import (
     Coordinate,
     Parameter,
@@ -67,6 +68,7 @@ __all__ = [
     "FrozenMechanism",
     "Mask",
     "Mechanism",
+    "MechanismBase",
     "Parameter",
     "ParameterSet",
     "Params",
@@ -75,11 +77,13 @@ __all__ = [
     "Polyline",
     "ToleranceKind",
     "as_inputs",
+    "as_mechanism",
     "as_points",
     "check_broadcast",
     "display_unit",
     "frame_name",
     "has_inverse",
+    "numeric_inverse",
     "one_number",
     "one_parameter_vector",
     "one_posture",

@@ -20,8 +20,9 @@ from numpy.typing import ArrayLike
 from .._arrays import real_array
 from ..errors import InvalidInputError, UnreachableError
 from ..measuring_frame import FRAME_TABLE, MeasuringFrame
+from .base import MechanismBase
 from .parameters import Coordinate, ParameterSet, Params, _require_number
-from .protocol import AXES, FrozenMechanism
+from .protocol import AXES
 from .shapes import Array, Mask, as_points, one_posture
 
 
@@ -129,7 +130,7 @@ def frame_name(name: object) -> str:
     return name
 
 
-class PlanarMechanism(FrozenMechanism):
+class PlanarMechanism(MechanismBase):
     """A mechanism with two inputs placing a point in a plane (the base of both built-in ones).
 
     Besides the :class:`Mechanism` protocol it knows: its kind (the device file's

@@ -33,7 +33,7 @@ from .._listing import each_point
 from ..campaign.prediction import predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..formatting import plus_minus
-from ..mechanism import PlanarMechanism, PlanarWorkspace
+from ..mechanism import Mechanism, MechanismBase, PlanarMechanism, PlanarWorkspace, as_mechanism
 from ..uncertainty.campaign import (
     CampaignUncertainty,
     PointBudgets,
@@ -138,25 +138,28 @@ class Report(Tabular):
                      notes=doc["data_notes"] + doc["device_notes"])
 
 
-def _outline_in_frame(ws: PlanarWorkspace, mech: PlanarMechanism, a: Analysis
+def _outline_in_frame(ws: PlanarWorkspace | None, mech: MechanismBase, a: Analysis
                       ) -> np.ndarray | None:
-    """The workspace outline in the campaign's frame, when the campaign's plane is the
-    mechanism's and its frame one the mechanism knows."""
+    """The workspace outline in the campaign's frame, when the mechanism is planar, the
+    campaign's plane is the mechanism's and its frame one the mechanism knows."""
     m = a.measurements
+    if ws is None or not isinstance(mech, PlanarMechanism):
+        return None
     plane = tuple(AXES.index(p) for p in a.predictors[:2])
     if m.frame not in mech.frames or plane != mech.plane_axes:
         return None
     return ws.boundary - mech.frame_origin(m.frame)
 
 
-def figure_frame(m: MeasurementSet, mech: PlanarMechanism) -> str:
+def figure_frame(m: MeasurementSet, mech: Mechanism) -> str:
     """The one frame every figure and table of a report is drawn in: the campaign's (the
     frame its coordinates were measured in), else, when the device does not know it, the
     device frame (then the device's figures cannot show the campaign's points)."""
+    mech = as_mechanism(mech)
     return m.frame if m.frame in mech.frames else "device"
 
 
-def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
+def _figures(a: Analysis, mech: MechanismBase, ws: PlanarWorkspace | None,
              judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None
              ) -> dict[str, tuple[str, Any]]:
     """name -> (caption, function drawing the Figure) for every figure that applies
@@ -171,11 +174,13 @@ def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
     pts = None
     if m.frame in mech.frames:
         pts = mech.project(m.nominal[first_observations(m)])     # the campaign's frame
-    out: dict[str, tuple[str, Any]] = {
+    out: dict[str, tuple[str, Any]] = {} if ws is None or not isinstance(
+        mech, PlanarMechanism) else {
         "workspace": ("The device (at its reference posture), its workspace, and the condition "
                       "number of d(point)/d(inputs) over it. Squares: the campaign's points.",
                       partial(fg.workspace_figure, ws, mech, points=pts,
-                              points_label="campaign points", frame=frame)),
+                              points_label="campaign points", frame=frame))}
+    out |= {
         "error_order": ("Position error against observation order (the paper's Fig. 12)"
                         + ("" if judged is None else
                            ", with the tolerance and each error's U (bars), coloured by its "
@@ -248,12 +253,14 @@ def _calibration_figures(cal: Calibration) -> dict[str, tuple[str, Any]]:
     }
 
 
-def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: PlanarWorkspace,
-                         m: MeasurementSet) -> dict[str, tuple[str, Any]]:
+def _uncertainty_figures(unc: CampaignUncertainty, mech: MechanismBase,
+                         ws: PlanarWorkspace | None, m: MeasurementSet
+                         ) -> dict[str, tuple[str, Any]]:
+    """The uncertainty's figures: its map over the workspace and the coverage ellipses (where
+    the mechanism is planar), the budget of the least certain point."""
     from ..uncertainty import gum_map
     from .figures import uncertainty as fu
 
-    grid, result = gum_map(mech, unc.budget, 101)          # device frame
     frame = figure_frame(m, mech)
     g = m.grouping
     reached = [k for k, p in enumerate(g.names) if p in unc.position]   # when frame is m.frame
@@ -261,12 +268,15 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
     pts = None
     if names:
         pts = mech.project(m.nominal[g.order[g.bounds[:-1]][reached]])   # the campaign's frame
-    out: dict[str, tuple[str, Any]] = {
-        "uncertainty_map": ("The device's expanded uncertainty (k = 2) in its least certain "
-                            "direction over the workspace, from its position budget "
-                            "(tolerances, quantisation). Squares: the campaign's points.",
-                            partial(fu.uncertainty_map_figure, mech, ws, grid, result, pts,
-                                    frame=frame))}
+    out: dict[str, tuple[str, Any]] = {}
+    planar = ws if isinstance(mech, PlanarMechanism) else None
+    if planar is not None and isinstance(mech, PlanarMechanism):
+        grid, result = gum_map(mech, unc.budget, 101)          # device frame
+        out["uncertainty_map"] = (
+            "The device's expanded uncertainty (k = 2) in its least certain direction over the "
+            "workspace, from its position budget (tolerances, quantisation). Squares: the "
+            "campaign's points.",
+            partial(fu.uncertainty_map_figure, mech, planar, grid, result, pts, frame=frame))
     if names and pts is not None:
         results: list[GumResult] | GumResult
         batch = unc.position.batch if isinstance(unc.position, PointBudgets) else None
@@ -281,12 +291,14 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
                                      "input's share of the variance.",
                                      partial(fu.budget_figure, unc.position[names[worst]],
                                              names[worst]))
+        if planar is None or not isinstance(mech, PlanarMechanism):
+            return out
         out["uncertainty_ellipses"] = (("The 95 % coverage ellipse of the device's point at "
                                         "each of the campaign's points, magnified."
                                         if each_point(len(names)) else
                                         "The 95 % coverage ellipses of the device's point, "
                                         "magnified."),
-                                       partial(fu.ellipses_figure, mech, ws, pts, results,
+                                       partial(fu.ellipses_figure, mech, planar, pts, results,
                                                names, frame=frame))
     return out
 
@@ -300,7 +312,7 @@ def verdict_of(m: MeasurementSet, a: Analysis, unc: CampaignUncertainty,
     return decide(m.point, a.error, U, acceptance, ap=ap, rp=rp)
 
 
-def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
+def build_report(m: MeasurementSet, mech: Mechanism, out: str | Path, *,
                  gauge: GaugeStudy | None = None, data_label: str, gauge_label: str | None,
                  device_label: str, alpha: float = 0.01, coverage: float = 0.99,
                  confidence: float = 0.95, lock: tuple[str, ...] = (), scale: bool = False,
@@ -317,7 +329,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     Parameters
     ----------
     m : MeasurementSet
-    mech : PlanarMechanism
+    mech : Mechanism
         The device the campaign verifies.
     out : path
         The report's folder: replaced whole when the run ends, untouched if it fails
@@ -360,6 +372,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         campaign's size (results.json lists them only up to
         :data:`~kinverify.verification.analysis.OBSERVATIONS_LISTED`).
     """
+    mech = as_mechanism(mech)
     step = progress or (lambda _s: None)
     out = Path(out)
     if pdf:
@@ -371,7 +384,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     a = analyze(prediction.campaign, alpha=alpha, coverage=coverage, confidence=confidence,
                 lock=lock, scale=scale)
     step("workspace")
-    ws = mech.workspace()
+    ws = mech.workspace() if isinstance(mech, PlanarMechanism) else None
     step("uncertainty")
     unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge,
                                instrument_sigma=instrument_sigma,

@@ -15,7 +15,14 @@ from numpy.typing import NDArray
 from .._version import __version__
 from ..campaign.prediction import Prediction
 from ..campaign.records import MeasurementSet
-from ..mechanism import Coordinate, PlanarMechanism, PlanarWorkspace, display_unit
+from ..mechanism import (
+    Coordinate,
+    Mechanism,
+    PlanarMechanism,
+    PlanarWorkspace,
+    as_mechanism,
+    display_unit,
+)
 from ..uncertainty.campaign import CampaignUncertainty
 from ..verification.analysis import Analysis
 from ..verification.stats.gauge import GaugeResult
@@ -59,10 +66,11 @@ def _shown(c: Coordinate, shown: float) -> float | int | None:
     return round(shown) if c.unit == "count" and shown == round(shown) else shown
 
 
-def commands_document(m: MeasurementSet, mech: PlanarMechanism) -> dict[str, Any]:
+def commands_document(m: MeasurementSet, mech: Mechanism) -> dict[str, Any]:
     """What to command to reach each nominal point (the inverse kinematics, then what the
     controller can command): inputs in their units at the user's edge (whole counts, degrees),
     and the mechanism's other coordinates of each posture."""
+    mech = as_mechanism(mech)
     if m.frame not in mech.frames:  # said in device_notes
         return {"frame": m.frame, "inputs": [], "details": [], "points": []}
     nominal = mech.project(m.nominal[first_observations(m)])
@@ -87,13 +95,16 @@ def commands_document(m: MeasurementSet, mech: PlanarMechanism) -> dict[str, Any
             "points": rows}
 
 
-def device_notes(m: MeasurementSet, mech: PlanarMechanism) -> list[str]:
+def device_notes(m: MeasurementSet, mech: Mechanism) -> list[str]:
     """What does not fit between a campaign and the device it is verified against: a frame the
     device lacks, points off its plane, points it cannot reach."""
+    mech = as_mechanism(mech)
     notes = []
     if m.frame not in mech.frames:
         notes.append(f"the campaign's frame {m.frame!r} is not one of this device's "
                      f"({', '.join(mech.frames)}): its points are not commanded")
+    if not isinstance(mech, PlanarMechanism):
+        return notes
     normal = "xyz"[mech.normal_axis]
     spread = float(np.ptp(m.nominal[:, mech.normal_axis])) if len(m) else 0.0
     if spread > 1e-6:
@@ -117,7 +128,7 @@ def analysis_document(a: Analysis, prediction: Prediction | None,
                           "calibrated_frame": calibrated_frame}
 
 
-def results_document(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
+def results_document(a: Analysis, mech: Mechanism, ws: PlanarWorkspace | None,
                      gauge: GaugeResult | None, *, data_label: str, gauge_label: str | None,
                      device_label: str, prediction: Prediction | None = None,
                      calibration: Calibration | None = None,
@@ -127,6 +138,7 @@ def results_document(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
     analysis used come from; ``calibrated_frame``: the errors in the device's calibrated
     frame, also in the summary without the per-observation list; see
     :func:`analysis_document`)."""
+    mech = as_mechanism(mech)
     analysis = analysis_document(a, prediction, calibrated_frame)
     wp, wr, we = a.worst
     summary = {
@@ -148,7 +160,7 @@ def results_document(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
         "inputs": {"data": data_label, "gauge": gauge_label, "device": device_label},
         "summary": summary,
         "device": mech.describe(),
-        "workspace": ws.as_dict(),
+        "workspace": ws.as_dict() if ws is not None else None,
         "gauge": gauge.as_dict() if gauge is not None else None,
         "analysis": analysis,
         "calibration": calibration_document(calibration) if calibration is not None else None,

@@ -9,14 +9,14 @@ from pathlib import Path
 from typing import Any
 
 from .._version import __version__
-from ..mechanism import PlanarMechanism
+from ..mechanism import Mechanism
 
 __all__ = ["traceability"]
 
 
 def traceability(data: str | os.PathLike[str] | Any | None,
                  gauge: str | os.PathLike[str] | None,
-                 device: str | os.PathLike[str] | PlanarMechanism | None,
+                 device: str | os.PathLike[str] | Mechanism | None,
                  date: str | None = None,
                  device_sha256: str | None = None, record: Any = None) -> dict[str, Any]:
     """SHA-256 of every input (full), the kinverify version and the date with whence it came.
@@ -27,7 +27,7 @@ def traceability(data: str | os.PathLike[str] | Any | None,
         The campaign's file; None: the embedded example (its file's hash); anything else (a
         campaign given in memory): no file, no hash, and the document says so.
     gauge : path, optional
-    device : path, PlanarMechanism or None
+    device : path, Mechanism or None
         The device file (its text's hash, as the user gave it), a mechanism given in memory
         (the hash of the device file kinverify writes for it), or None (the built-in one's).
     date : str, optional
@@ -39,8 +39,8 @@ def traceability(data: str | os.PathLike[str] | Any | None,
         A store's campaign: its data's hash is its export's.
     """
     from ..calibration.export import calibration_date, sha256_of
-    from ..device_file import device_file_text, device_source_text
     from ..device_file import device_sha256 as text_sha256
+    from ..device_file import device_source_text
     from ..examples import COORDINATES_FILE, example_path
 
     day: str | None = None
@@ -52,8 +52,9 @@ def traceability(data: str | os.PathLike[str] | Any | None,
         day, day_from = record.last_day, "the last measurement's day (UTC)"
     if device_sha256 is None:
         device_sha256 = text_sha256(
-            device_file_text(device) if isinstance(device, PlanarMechanism) else
-            device_source_text(None if device is None else Path(device)))
+            device_source_text(None if device is None else Path(device))
+            if device is None or isinstance(device, str | os.PathLike) else
+            _mechanism_text(device))
     in_memory = data is not None and not isinstance(data, str | os.PathLike)
     files: dict[str, str | None] = {
         "data": record.data_sha256 if record is not None else None if in_memory else sha256_of(
@@ -66,3 +67,17 @@ def traceability(data: str | os.PathLike[str] | Any | None,
                                "no file: the campaign was given in memory" if in_memory else
                                "the data file"),
             "sha256": files}
+
+
+def _mechanism_text(mech: Mechanism) -> str:
+    """What names a mechanism given as an object: its device file, or, for a kind with no
+    device-file format, its ``describe()`` as sorted JSON."""
+    import json
+
+    from ..device_file import device_file_text
+    from ..errors import DeviceFileError
+
+    try:
+        return device_file_text(mech)  # type: ignore[arg-type]
+    except DeviceFileError:
+        return json.dumps(mech.describe(), sort_keys=True, default=str)

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from .._display import Table, Tabular, result_repr
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism, display_unit
+from ..mechanism import MechanismBase, display_unit
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -363,12 +363,17 @@ def _numbers(rows: object, n: int, m: int) -> bool:
         for row in rows)
 
 
-def _calibrated(mech: PlanarMechanism) -> _Calibrated | None:
+def _provenance(mech: MechanismBase) -> dict[str, Any]:
+    """The device file's ``[calibration]`` table the mechanism carries ({} when none)."""
+    return dict(getattr(mech, "provenance", {}))
+
+
+def _calibrated(mech: MechanismBase) -> _Calibrated | None:
     """The calibrated parameters' names, standard errors (library units) and correlation, and
     their correlation with the held parameters (``held_correlated``, ``held_correlation``,
     when the calibration wrote them), from the device file's ``[calibration]`` table, when a
     calibration wrote them."""
-    prov = mech.provenance
+    prov = _provenance(mech)
     names, se, corr = prov.get("estimated"), prov.get("std_errors"), prov.get("correlation")
     if se is None and corr is None:
         return None         # a calibration that wrote no covariance: the tolerances stand
@@ -436,7 +441,7 @@ def _calibrated(mech: PlanarMechanism) -> _Calibrated | None:
     return _Calibrated(list(names), s, list(held), r, held_lib)
 
 
-def position_budget(mech: PlanarMechanism) -> Budget:
+def position_budget(mech: MechanismBase) -> Budget:
     """The position budget of a device's point: its parameters' uncertainties, its commanded
     inputs' quantisation, and (when stated) the temperature.
 
@@ -459,7 +464,7 @@ def position_budget(mech: PlanarMechanism) -> Budget:
     calibrated_names: list[str] = []
     held: list[str] = []
     if cal is not None:
-        when = mech.provenance.get("date", "?")
+        when = _provenance(mech).get("date", "?")
         for name, s in zip(cal.names, cal.se, strict=True):
             p = params[name]
             inputs.append(Input(name, "parameter", name, p.nominal, float(s), p.unit, "normal",
@@ -474,12 +479,12 @@ def position_budget(mech: PlanarMechanism) -> Budget:
             kind = "tolerance +/-" if p.tolerance_kind == "band" else "standard uncertainty"
             item = dataclasses.replace(item, distribution="normal", source=(
                 f"device file [parameters]: {kind} {_shown(p.tolerance or 0.0, p.unit)}, held by "
-                f"the calibration of {mech.provenance.get('date', '?')}: normal, correlated with "
+                f"the calibration of {_provenance(mech).get('date', '?')}: normal, correlated with "
                 "its estimates"))
             u_hold = cal.held_u.get(p.name) if cal is not None else None
             if u_hold is not None and not math.isclose(u_hold, item.u, rel_tol=1e-5):
                 item = dataclasses.replace(item, u=u_hold, source=(
-                    f"held by the calibration of {mech.provenance.get('date', '?')} with the "
+                    f"held by the calibration of {_provenance(mech).get('date', '?')} with the "
                     f"standard uncertainty {_shown(u_hold, p.unit)}: its tolerance's "
                     "and the part of its change the noise does not explain; normal, "
                     "correlated with its estimates"))
@@ -499,7 +504,7 @@ def position_budget(mech: PlanarMechanism) -> Budget:
     return Budget(tuple(inputs), correlation)
 
 
-def instrument_budget(mech: PlanarMechanism, *, gauge: Any = None,
+def instrument_budget(mech: MechanismBase, *, gauge: Any = None,
                       instrument_sigma: float | None = None,
                       measurement_frame: str | None = None) -> Budget:
     """The instrument's inputs: its repeatability on each coordinate and, from a gauge study,
@@ -578,7 +583,7 @@ def frame_covariance_of(registration: Any) -> Array:
     return out
 
 
-def measurement_inputs(mech: PlanarMechanism, *, instrument_sigma: float | None = None,
+def measurement_inputs(mech: MechanismBase, *, instrument_sigma: float | None = None,
                        instrument_dof: float = math.inf, instrument_source: str = "",
                        scale_u: float | None = None, scale_source: str = "",
                        scale_frame: str = "device", frame_covariance: Array | None = None,

@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 from .._listing import each_point, named, worst
 from ..campaign.records import GaugeStudy, MeasurementSet
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism
+from ..mechanism import Mechanism, as_mechanism
 from .budget import Budget, instrument_budget
 from .gum import COVERAGE, GumResult, gum
 from .table import device_budget
@@ -196,7 +196,7 @@ def _replicate_sigma(m: MeasurementSet) -> tuple[float | None, int]:
     return (math.sqrt(ss / dof), dof) if dof else (None, 0)
 
 
-def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
+def campaign_uncertainty(m: MeasurementSet, mech: Mechanism, *,
                          gauge: GaugeStudy | None = None,
                          instrument_sigma: float | None = None,
                          instrument_sigma_from: str = "--instrument-sigma"
@@ -207,7 +207,7 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
     Parameters
     ----------
     m : MeasurementSet
-    mech : PlanarMechanism
+    mech : Mechanism
     gauge : GaugeStudy, optional
         The instrument's gauge study: its repeatability and scale error.
     instrument_sigma : float, optional
@@ -216,6 +216,7 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
     instrument_sigma_from : str
         Where the user stated it (the conclusion names it).
     """
+    mech = as_mechanism(mech)
     if instrument_sigma is not None and not (math.isfinite(instrument_sigma)
                                              and instrument_sigma > 0):
         raise InvalidInputError(f"instrument_sigma must be a positive length in mm, got "
@@ -254,7 +255,7 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
     position: Mapping[str, GumResult] = PointBudgets([], None)
     device_U = np.full(len(names), np.nan)
     if m.frame in mech.frames and names:
-        q, ok = mech.inverse(mech.to_device(mech.project(m.nominal[first]), m.frame))
+        q, ok = mech.solve_inputs(mech.to_device(mech.project(m.nominal[first]), m.frame))
         reach = np.flatnonzero(ok)
         batch = gum(mech, budget, q[reach], frame=m.frame) if reach.size else None
         position = PointBudgets([names[k] for k in reach], batch)

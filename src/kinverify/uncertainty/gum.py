@@ -30,7 +30,7 @@ from scipy import stats
 from .._display import Table, Tabular, result_repr
 from .._linalg import condition_number
 from ..errors import InvalidInputError, UnreachableError
-from ..mechanism import PlanarMechanism, display_unit
+from ..mechanism import Mechanism, MechanismBase, PlanarMechanism, as_mechanism, display_unit
 from .budget import Budget
 from .model import sensitivities
 
@@ -75,8 +75,8 @@ class GumResult(Tabular):
     dof_reason : str
     k, U : ndarray, shape (..., 2)
         Coverage factor and expanded uncertainty (95.45 %), mm.
-    ellipse_axes : ndarray, shape (..., 2)
-        Semi-axes (major, minor) of the 95 % coverage ellipse, mm.
+    ellipse_axes : ndarray, shape (..., n_out)
+        Semi-axes (largest first) of the 95 % coverage ellipse (ellipsoid in space), mm.
     ellipse_angle : ndarray, shape (...)
         Angle of the major axis from the first coordinate's axis, rad.
     valid : ndarray of bool, shape (...)
@@ -87,7 +87,7 @@ class GumResult(Tabular):
     """
 
     budget: Budget
-    axes: tuple[str, str]
+    axes: tuple[str, ...]
     frame: str
     point: Array
     sensitivity: Array
@@ -109,7 +109,7 @@ class GumResult(Tabular):
         """k x the largest standard deviation in any direction of the plane, mm (the expanded
         uncertainty of the point in its least certain direction; k the larger coordinate's)."""
         return np.asarray(np.max(self.k, axis=-1) * self.ellipse_axes[..., 0]
-                          / math.sqrt(_CHI2_95))
+                          / math.sqrt(coverage_chi2(len(self.axes))))
 
     def at(self, index: int) -> GumResult:
         """The result at one posture of a batch of leading shape (n,)."""
@@ -125,11 +125,11 @@ class GumResult(Tabular):
             condition=None if self.condition is None else self.condition[index])
 
     def __repr__(self) -> str:
-        a, b = self.axes
         head = f"{len(self.budget)} inputs, {self.frame} frame, coverage {COVERAGE:.2%}"
         if self.point.ndim == 1:
             return result_repr("GumResult", [
-                f"({a}, {b}) = ({self.point[0]:.4f}, {self.point[1]:.4f}) mm; {head}",
+                f"({', '.join(self.axes)}) = "
+                f"({', '.join(f'{v:.4f}' for v in self.point)}) mm; {head}",
                 ", ".join(f"u({c}) = {self.u[i]:.4g} mm, U({c}) = {self.U[i]:.4g} mm"
                           for i, c in enumerate(self.axes))
                 + f"; U in the least certain direction {float(self.U_max):.4g} mm"])
@@ -142,33 +142,37 @@ class GumResult(Tabular):
             f"{head}", span])
 
     def _table(self) -> Table:
-        a, b = self.axes
+        axes = self.axes
+        n = len(axes)
         title = f"GUM propagation (JCGM 100), mm, {self.frame} frame"
         if self.point.ndim == 1:
             inputs = self.budget.inputs
+            region = ("ellipse" if n == 2 else "ellipsoid") if n > 1 else "interval"
+            semi = " and ".join(f"{v:.6g}" for v in self.ellipse_axes)
+            orient = (f", major axis at {math.degrees(float(self.ellipse_angle)):.2f} deg from "
+                      f"{axes[0]}" if n == 2 else "")
             return Table(
                 f"{title}: each input's sensitivity c (mm per its unit inside the library), "
                 "contribution |c| u and share of the variance",
                 {"input": list(self.budget.names), "u": self.budget.u,
                  "unit": [i.unit for i in inputs],
-                 f"c_{a}": self.sensitivity[0], f"c_{b}": self.sensitivity[1],
-                 f"contribution_{a}": self.contribution[:, 0],
-                 f"contribution_{b}": self.contribution[:, 1],
-                 f"share_{a}": self.share[:, 0], f"share_{b}": self.share[:, 1]},
-                [("point", f"({a}, {b}) = ({self.point[0]:.6g}, {self.point[1]:.6g}) mm"),
+                 **{f"c_{c}": self.sensitivity[i] for i, c in enumerate(axes)},
+                 **{f"contribution_{c}": self.contribution[:, i] for i, c in enumerate(axes)},
+                 **{f"share_{c}": self.share[:, i] for i, c in enumerate(axes)}},
+                [("point", f"({', '.join(axes)}) = "
+                           f"({', '.join(f'{v:.6g}' for v in self.point)}) mm"),
                  *((f"u({c}), k, U({c})", f"{self.u[i]:.6g} mm, {self.k[i]:.4g}, "
                     f"{self.U[i]:.6g} mm") for i, c in enumerate(self.axes)),
                  ("U in the least certain direction", f"{float(self.U_max):.6g} mm"),
-                 ("95 % coverage ellipse", f"semi-axes {self.ellipse_axes[0]:.6g} and "
-                  f"{self.ellipse_axes[1]:.6g} mm, major axis at "
-                  f"{math.degrees(float(self.ellipse_angle)):.2f} deg from {a}")],
+                 (f"95 % coverage {region}", f"semi-axes {semi} mm{orient}")],
                 index="input")
-        p = self.point.reshape(-1, 2)
-        u = self.u.reshape(-1, 2)
-        big_u = self.U.reshape(-1, 2)
+        p = self.point.reshape(-1, n)
+        u = self.u.reshape(-1, n)
+        big_u = self.U.reshape(-1, n)
         return Table(f"{title}: one row per posture (u: standard, U: expanded)",
-                     {a: p[:, 0], b: p[:, 1], f"u_{a}": u[:, 0], f"u_{b}": u[:, 1],
-                      f"U_{a}": big_u[:, 0], f"U_{b}": big_u[:, 1],
+                     {**{c: p[:, i] for i, c in enumerate(axes)},
+                      **{f"u_{c}": u[:, i] for i, c in enumerate(axes)},
+                      **{f"U_{c}": big_u[:, i] for i, c in enumerate(axes)},
                       "U_max": np.asarray(self.U_max).reshape(-1),
                       "valid": self.valid.reshape(-1)},
                      [("postures", f"{self.valid.size:,} (shape {self.valid.shape})"),
@@ -208,17 +212,25 @@ class GumResult(Tabular):
                               else bool(float(self.condition) > ILL_CONDITIONED)),
             "ellipse": {"probability": ELLIPSE_PROBABILITY,
                         "semi_axes": self.ellipse_axes.tolist(),
-                        "angle_deg": math.degrees(float(self.ellipse_angle)),
+                        "angle_deg": (math.degrees(float(self.ellipse_angle))
+                                      if len(self.axes) == 2 else None),
                         "covariance": self.covariance.tolist()}}
 
 
 _CHI2_95 = float(stats.chi2.ppf(ELLIPSE_PROBABILITY, 2))   # 5.991
+
+
+def coverage_chi2(n: int) -> float:
+    """The chi-square quantile of :data:`ELLIPSE_PROBABILITY` at ``n`` degrees of freedom: the
+    squared scale of a coverage ellipse (n = 2, 5.991) or ellipsoid (n = 3, 7.815) of a normal
+    point in ``n`` coordinates."""
+    return _CHI2_95 if n == 2 else float(stats.chi2.ppf(ELLIPSE_PROBABILITY, n))
 #: The inputs' Jacobian's condition number above which a posture counts as near a singularity
 #: (the joint cutter stays below 3 over its whole workspace; the five-bar reaches thousands).
 ILL_CONDITIONED = 100.0
 
 
-def gum(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "device",
+def gum(mech: Mechanism, budget: Budget, q: ArrayLike, *, frame: str = "device",
         check: bool = False) -> GumResult:
     """Propagate a budget to the point at commanded inputs q (..., 2), linearly.
 
@@ -227,6 +239,7 @@ def gum(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "de
     UnreachableError
         With ``check``, a posture the device cannot take (else its results are NaN).
     """
+    mech = as_mechanism(mech)
     y, c, valid = sensitivities(mech, budget, q, frame)
     if check and not np.all(valid):
         first = np.unravel_index(int(np.argmin(valid)), valid.shape) if valid.ndim else ()
@@ -262,9 +275,11 @@ def gum(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "de
                                                              np.where(np.isinf(dof_eff), 1.0,
                                                                       dof_eff)))
         lam, vec = np.linalg.eigh(np.where(np.isfinite(cov), cov, 0.0))
-        axes_ = np.sqrt(np.clip(lam[..., ::-1], 0.0, None) * _CHI2_95)
-        major = vec[..., :, 1]
-        angle = np.arctan2(major[..., 1], major[..., 0])
+        n_out = cov.shape[-1]
+        axes_ = np.sqrt(np.clip(lam[..., ::-1], 0.0, None) * coverage_chi2(n_out))
+        major = vec[..., :, -1]
+        angle = (np.arctan2(major[..., 1], major[..., 0]) if n_out == 2 else
+                 np.full(major.shape[:-1], np.nan))
         angle = np.where(angle > math.pi / 2, angle - math.pi,
                          np.where(angle <= -math.pi / 2, angle + math.pi, angle))
     overflowed = valid & ~np.isfinite(cov).all(axis=(-2, -1))
@@ -278,15 +293,14 @@ def gum(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "de
     if bad.any():
         axes_ = np.where(bad[..., None], np.nan, axes_)
         angle = np.where(bad, np.nan, angle)
-    a, b = mech.output_names
-    return GumResult(budget=budget, axes=(a, b), frame=frame, point=y, sensitivity=c,
+    return GumResult(budget=budget, axes=mech.output_names, frame=frame, point=y, sensitivity=c,
                      covariance=cov, contribution=contribution, share=share, u=u,
                      dof_eff=dof_eff, dof_reason=reason, k=np.asarray(k), U=np.asarray(k * u),
                      ellipse_axes=axes_, ellipse_angle=np.asarray(angle), valid=valid,
                      condition=_condition(mech, q, valid))
 
 
-def _condition(mech: PlanarMechanism, q: ArrayLike, valid: NDArray[np.bool_]) -> Array:
+def _condition(mech: MechanismBase, q: ArrayLike, valid: NDArray[np.bool_]) -> Array:
     """The inputs' Jacobian's condition number at each posture (NaN where invalid)."""
     qa = np.asarray(q, dtype=np.float64)
     with np.errstate(all="ignore"):
@@ -294,9 +308,10 @@ def _condition(mech: PlanarMechanism, q: ArrayLike, valid: NDArray[np.bool_]) ->
     return np.asarray(np.where(valid, cond, np.nan))
 
 
-def gum_map(mech: PlanarMechanism, budget: Budget, samples: int = 101, *,
+def gum_map(mech: Mechanism, budget: Budget, samples: int = 101, *,
             frame: str = "device") -> tuple[Array, GumResult]:
-    """The GUM over a ``samples`` x ``samples`` grid of the workspace's bounding box.
+    """The GUM over a ``samples`` x ``samples`` grid of the workspace's bounding box (a
+    mechanism with the planar capability: its workspace polygon).
 
     Returns
     -------
@@ -305,12 +320,18 @@ def gum_map(mech: PlanarMechanism, budget: Budget, samples: int = 101, *,
     result : GumResult
         Of leading shape (samples, samples); NaN where the point is out of reach.
     """
+    mech = as_mechanism(mech)
     if isinstance(samples, bool) or not isinstance(samples, int) or not 2 <= samples <= 4001:
         raise InvalidInputError(f"samples must be a whole number in [2, 4001], got "
                                 f"{samples!r}", name="samples")
+    if not isinstance(mech, PlanarMechanism):
+        raise InvalidInputError(f"a map of the uncertainty over the workspace is drawn in a "
+                                f"mechanism's plane; the {mech.kind_label} \"{mech.name}\" is "
+                                "not planar (compute the GUM at its postures instead)",
+                                name="mechanism")
     (x0, y0), (x1, y1) = mech.workspace().bbox
     gx, gy = np.linspace(x0, x1, samples), np.linspace(y0, y1, samples)
     grid = np.stack(np.meshgrid(gx, gy, indexing="ij"), axis=-1)
-    q, ok = mech.inverse(grid)
+    q, ok = mech.solve_inputs(grid)
     q = np.where(ok[..., None], q, np.nan)
     return grid, gum(mech, budget, q, frame=frame)

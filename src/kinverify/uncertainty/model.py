@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism, as_inputs
+from ..mechanism import Mechanism, MechanismBase, as_inputs, as_mechanism
 from .budget import Budget
 
 __all__ = ["Plan", "evaluate", "sensitivities"]
@@ -36,7 +36,7 @@ _GENERATORS = (np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=float),   # d 
                np.array([[0, -1, 0], [1, 0, 0], [0, 0, 0]], dtype=float))   # d R / d rz
 
 
-def _targets(mech: PlanarMechanism, budget: Budget
+def _targets(mech: MechanismBase, budget: Budget
              ) -> list[tuple[str, Target]]:
     """Per input, what it moves: (kind, index) with the index into the parameters, the
     inputs, the output coordinates or the frame's DOFs (temperature: the stretched
@@ -79,13 +79,13 @@ def _values(budget: Budget) -> Array:
     return np.array([i.value for i in budget.inputs], dtype=np.float64)
 
 
-def sensitivities(mech: PlanarMechanism, budget: Budget, q: ArrayLike, frame: str = "device"
+def sensitivities(mech: Mechanism, budget: Budget, q: ArrayLike, frame: str = "device"
                   ) -> tuple[Array, Array, Mask]:
     """The point and its sensitivity to every input, at postures q.
 
     Parameters
     ----------
-    mech : PlanarMechanism
+    mech : Mechanism
     budget : Budget
     q : array_like, shape (..., 2)
         Commanded inputs (counts, rad).
@@ -100,7 +100,8 @@ def sensitivities(mech: PlanarMechanism, budget: Budget, q: ArrayLike, frame: st
         dy/dx_i, mm per the input's unit (NaN where invalid).
     valid : ndarray of bool, shape (...)
     """
-    qa = as_inputs(q, 2, mech.input_names)
+    mech = as_mechanism(mech)
+    qa = as_inputs(q, len(mech.inputs), mech.input_names)
     targets = _targets(mech, budget)
     theta = _theta(mech, budget, targets)
     point, valid = mech.forward(qa, theta)
@@ -108,7 +109,7 @@ def sensitivities(mech: PlanarMechanism, budget: Budget, q: ArrayLike, frame: st
     y = point - origin
     jp = mech.jacobian_params(qa, theta)                           # (..., 2, n_params)
     ji = mech.jacobian_inputs(qa, theta)                           # (..., 2, 2)
-    axes = list(mech.plane_axes)
+    axes = list(mech.space_axes)
     y3 = mech.embed(y)                                             # (..., 3)
     stretch = np.ones(len(theta))  # a parameter's input is stretched by the temperature too
     for item, (kind, idx) in zip(budget.inputs, targets, strict=True):
@@ -148,7 +149,7 @@ def sensitivities(mech: PlanarMechanism, budget: Budget, q: ArrayLike, frame: st
     return y, sens, valid
 
 
-def _theta(mech: PlanarMechanism, budget: Budget, targets: list[tuple[str, Target]]) -> Array:
+def _theta(mech: MechanismBase, budget: Budget, targets: list[tuple[str, Target]]) -> Array:
     """The parameter vector at the inputs' values (a calibrated or declared value replaces the
     nominal; a temperature offset stretches the lengths)."""
     theta = mech.parameters.to_vector()
@@ -169,10 +170,10 @@ class Plan:
     Index arrays say which column of a draw goes where; the stages a budget does not use are
     skipped (without frame or scale inputs the point stays in the plane)."""
 
-    def __init__(self, mech: PlanarMechanism, budget: Budget, q: ArrayLike,
+    def __init__(self, mech: MechanismBase, budget: Budget, q: ArrayLike,
                  frame: str = "device") -> None:
         self.mech = mech
-        self.q0 = as_inputs(q, 2, mech.input_names).reshape(2)
+        self.q0 = as_inputs(q, len(mech.inputs), mech.input_names).reshape(len(mech.inputs))
         self.origin = mech.frame_origin(frame)
         self.base = mech.parameters.to_vector()  # each parameter input's draw replaces its value
         self.values = _values(budget)
@@ -193,7 +194,7 @@ class Plan:
         self.frame_cols, self.frame_idx = cols("frame")
         self.temperatures = [(k, np.array(idx, dtype=np.intp), budget.inputs[k].alpha)
                              for k, (kd, idx) in enumerate(targets) if kd == "temperature"]
-        self.axes = list(mech.plane_axes)
+        self.axes = list(mech.space_axes)
 
 
 def evaluate(plan: Plan, draws: Array) -> tuple[Array, Mask]:
@@ -207,7 +208,7 @@ def evaluate(plan: Plan, draws: Array) -> tuple[Array, Mask]:
 
     Returns
     -------
-    y : ndarray, shape (M, 2)
+    y : ndarray, shape (M, n_out)
         mm, in the plan's frame.
     valid : ndarray of bool, shape (M,)
         False where a draw makes the posture invalid (out of stroke, not assembled).
@@ -220,7 +221,7 @@ def evaluate(plan: Plan, draws: Array) -> tuple[Array, Mask]:
     for col, idx, alpha in plan.temperatures:
         assert alpha is not None
         theta[:, idx] *= (1.0 + alpha * draws[:, col])[:, None]
-    qs = np.empty((m, 2))
+    qs = np.empty((m, len(plan.q0)))
     qs[:] = plan.q0
     for col, idx in zip(plan.input_cols, plan.input_idx, strict=True):
         qs[:, idx] += draws[:, col] - plan.values[col]

@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._display import Table, Tabular, result_repr
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism
+from ..mechanism import Mechanism, as_mechanism
 from ..progress import Progress, Tally
 from ..streaming import Moments
 from .budget import Budget
@@ -210,11 +210,11 @@ def _interval(values: Array) -> Array:
     return np.asarray(np.quantile(values, [lo, hi], axis=0).T)   # (2, 2): per coordinate
 
 
-def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: str = "device",
+def monte_carlo(mech: Mechanism, budget: Budget, q: ArrayLike, *, frame: str = "device",
                 seed: int | None = 0, trials: int | None = None, ndig: int = 2,
                 batch_size: int = 50_000, workers: int = 2,
                 keep: bool = False, progress: Progress | None = None) -> MonteCarloResult:
-    """The Monte Carlo of a budget at commanded inputs q (2,).
+    """The Monte Carlo of a budget at commanded inputs q (n_in,).
 
     Parameters
     ----------
@@ -243,6 +243,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
         :func:`~kinverify.uncertainty.streamed.monte_carlo_streamed`), ndig outside 1-4, or no
         valid trial.
     """
+    mech = as_mechanism(mech)
     if trials is not None and (isinstance(trials, bool) or not isinstance(trials, int)
                                or trials < MIN_TRIALS):
         raise InvalidInputError(f"trials must be a whole number >= {MIN_TRIALS:,} (JCGM 101 "
@@ -270,7 +271,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
     target = trials if trials is not None else MAX_TRIALS
     blocks: list[Array] = []
     valid_blocks: list[NDArray[np.bool_]] = []
-    stats: list[Array] = []     # per block: mean (2), std (2), low (2), high (2)
+    stats: list[Array] = []     # per block: mean, std, low, high (n_out each)
     planned = 0
     stopped = False
     tolerance = math.inf
@@ -289,7 +290,8 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
         return y, ok, [Moments.of(y[a:b][ok[a:b]]) for a, b in itertools.pairwise(bounds)]
 
     n_workers = max(1, min(workers, os.cpu_count() or 1))
-    moments = Moments(0, np.zeros(2), np.zeros((2, 2)))
+    n_out = len(mech.outputs)
+    moments = Moments(0, np.zeros(n_out), np.zeros((n_out, n_out)))
     tally = Tally(progress, trials)
     with ThreadPoolExecutor(max_workers=n_workers) as pool:
         while planned < target and not stopped:
@@ -340,7 +342,7 @@ def monte_carlo(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, frame: s
             raise InvalidInputError("the draws put the posture out of reach in every trial: "
                                     "no Monte Carlo result", name="budget")
         # the interval: each coordinate's order statistics, side by side on the workers
-        interval = np.array(list(pool.map(_column_interval, (good[:, 0], good[:, 1]))))
+        interval = np.array(list(pool.map(_column_interval, good.T)))
     mean = moments.mean
     cov = moments.covariance
     std = np.sqrt(np.diag(cov))

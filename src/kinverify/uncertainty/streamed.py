@@ -20,13 +20,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism, as_inputs
+from ..mechanism import Mechanism, as_inputs, as_mechanism
 from ..progress import Progress
 from ..streaming import MAX_WORKERS, Moments, exact_quantiles, run_blocks, whole_number
 from .budget import Budget
 from .gum import COVERAGE
 from .model import Plan, evaluate
-from .montecarlo import BLOCK, MonteCarloResult, _Sampler, numerical_tolerance
+from .montecarlo import BLOCK, MAX_TRIALS, MonteCarloResult, _Sampler, numerical_tolerance
 
 __all__ = ["MAX_STREAMED_TRIALS", "monte_carlo_streamed"]
 
@@ -36,7 +36,7 @@ Array = NDArray[np.float64]
 MAX_STREAMED_TRIALS = 10**12
 
 
-def monte_carlo_streamed(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *, trials: int,
+def monte_carlo_streamed(mech: Mechanism, budget: Budget, q: ArrayLike, *, trials: int,
                          frame: str = "device", seed: int = 0, ndig: int = 2,
                          block_trials: int = 1_000_000, workers: int = 2,
                          dask: bool = False,
@@ -64,6 +64,7 @@ def monte_carlo_streamed(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *,
         A trial count or block size that is not a positive multiple of 10,000, a seed that is
         not a whole number >= 0, or no valid trial.
     """
+    mech = as_mechanism(mech)
     for name, value in (("trials", trials), ("block_trials", block_trials)):
         if (isinstance(value, bool) or not isinstance(value, int) or value < BLOCK
                 or value % BLOCK or value > MAX_STREAMED_TRIALS):
@@ -71,6 +72,11 @@ def monte_carlo_streamed(mech: PlanarMechanism, budget: Budget, q: ArrayLike, *,
                                     f"{MAX_STREAMED_TRIALS:.0e}, got {value!r}", name=name)
     seed = whole_number("seed", seed, 0, 2**63 - 1)
     workers = whole_number("workers", workers, 1, MAX_WORKERS)
+    if len(mech.inputs) != 2 or len(mech.outputs) != 2:
+        raise InvalidInputError(f"the streamed Monte Carlo takes a mechanism of two inputs and "
+                                f"two outputs; the {mech.kind_label} \"{mech.name}\" has "
+                                f"{len(mech.inputs)} and {len(mech.outputs)} (use monte_carlo, "
+                                f"up to {MAX_TRIALS:,} trials)", name="mechanism")
     qa = as_inputs(q, 2, mech.input_names)
     if qa.shape != (2,) or not np.isfinite(qa).all():
         raise InvalidInputError(f"q must be one posture's two finite inputs, got {q!r}",

@@ -23,7 +23,7 @@ from .._display import Table, Tabular, result_repr
 from ..errors import InvalidInputError
 from ..formatting import with_uncertainty
 from ..loaders import DeviceLike, campaign_of, gauge_of, mechanism_of
-from ..mechanism import PlanarMechanism
+from ..mechanism import MechanismBase
 from ..progress import Progress
 from .budget import Budget, instrument_budget
 from .gum import COVERAGE, GumResult, gum
@@ -44,7 +44,7 @@ class UncertaintyStudy(Tabular):
 
     Attributes
     ----------
-    mechanism : PlanarMechanism
+    mechanism : Mechanism
     budget : Budget
         The inputs propagated (the same at every point).
     frame : str
@@ -67,7 +67,7 @@ class UncertaintyStudy(Tabular):
     The budget's own table at a point: ``study.gum[k].to_frame()``.
     """
 
-    mechanism: PlanarMechanism
+    mechanism: MechanismBase
     budget: Budget
     frame: str
     names: tuple[str, ...]
@@ -78,8 +78,8 @@ class UncertaintyStudy(Tabular):
     validation: tuple[Validation, ...] | None = None
 
     @property
-    def axes(self) -> tuple[str, str]:
-        """The point's coordinates (``x, z`` or ``x, y``)."""
+    def axes(self) -> tuple[str, ...]:
+        """The point's coordinates (``x, z`` or ``x, y`` in a plane, ``x, y, z`` in space)."""
         return self.gum[0].axes
 
     @property
@@ -147,7 +147,7 @@ def _two(u: float) -> str:
     return with_uncertainty(0.0, u)[1] or f"{u:.4f}"
 
 
-def _budget(mech: PlanarMechanism, inputs: Sequence[str] | Mapping[str, Mapping[str, Any]],
+def _budget(mech: MechanismBase, inputs: Sequence[str] | Mapping[str, Mapping[str, Any]],
             gauge: GaugeStudy | None, instrument_sigma: float | None,
             m: MeasurementSet | None, frame_fit: bool) -> Budget:
     """The device's budget, the caller's inputs, the instrument's and the frame's."""
@@ -191,7 +191,7 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
 
     Parameters
     ----------
-    device : path or PlanarMechanism, optional
+    device : path or Mechanism, optional
         A device file or a mechanism (default: the built-in joint cutter). Its budget: the
         tolerances (or a calibration's standard errors), the commanded inputs' quantisation,
         its ``[uncertainty]`` table.
@@ -291,7 +291,7 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
                             np.asarray(q, dtype=np.float64), results, mcs, checks)
 
 
-def _monte_carlo(mech: PlanarMechanism, budget: Budget, q: Array, frame: str,
+def _monte_carlo(mech: MechanismBase, budget: Budget, q: Array, frame: str,
                  trials: int | None, ndig: int, seed: int, dask: bool,
                  progress: Progress | None) -> MonteCarloResult:
     if trials is not None and not isinstance(trials, bool) and isinstance(trials, int) \

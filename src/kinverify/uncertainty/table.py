@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism, display_unit
+from ..mechanism import MechanismBase, display_unit
 from .budget import (
     STEEL_ALPHA,
     Budget,
@@ -52,7 +52,7 @@ __all__ = ["FIELDS", "apply_table", "cli_table", "device_budget", "parse_cli_inp
 FIELDS = ("u", "half_width", "distribution", "type", "dof", "source", "value", "alpha")
 
 
-def temperature_targets(mech: PlanarMechanism) -> tuple[str, ...]:
+def temperature_targets(mech: MechanismBase) -> tuple[str, ...]:
     """The parameters a temperature stretches: every length (mm) and lead (mm/count)."""
     return tuple(p.name for p in mech.parameters if p.unit in ("mm", "mm/count"))
 
@@ -121,7 +121,7 @@ def _with_source(common: dict[str, Any], source: str) -> dict[str, Any]:
     return {"source": source, **common}
 
 
-def apply_table(budget: Budget, mech: PlanarMechanism,
+def apply_table(budget: Budget, mech: MechanismBase,
                 table: Mapping[str, Mapping[str, Any]]) -> Budget:
     """The budget with the table's entries applied (see the module).
 
@@ -245,12 +245,13 @@ def cli_table(texts: Sequence[str]) -> dict[str, dict[str, Any]]:
     return table
 
 
-def device_budget(mech: PlanarMechanism,
+def device_budget(mech: MechanismBase,
                   table: Mapping[str, Mapping[str, Any]] | None = None) -> Budget:
     """A device's position budget (:func:`.budget.position_budget`) with its device file's
     ``[uncertainty]`` table applied, then ``table`` (e.g. the command line's inputs)."""
     budget = position_budget(mech)
-    for declared in (mech.uncertainty_table, table or {}):   # the command line has the last word
+    # the command line has the last word
+    for declared in (getattr(mech, "uncertainty_table", {}), table or {}):
         if declared:
             budget = apply_table(budget, mech, declared)
     return budget

@@ -20,13 +20,13 @@ from typing import Any
 import numpy as np
 
 from ..campaign.records import MeasurementSet
-from ..mechanism import PlanarMechanism
+from ..mechanism import MechanismBase, PlanarMechanism
 from .analysis import OBSERVATIONS_LISTED
 
 __all__ = ["calibrated_frame_errors"]
 
 
-def calibrated_frame_errors(m: MeasurementSet, mech: PlanarMechanism,
+def calibrated_frame_errors(m: MeasurementSet, mech: MechanismBase,
                             data_sha256: str | None = None) -> dict[str, Any] | None:
     """The errors of a campaign with its measured points mapped through the device's
     calibrated frame, JSON-ready; None when the device carries no such frame.
@@ -37,7 +37,7 @@ def calibrated_frame_errors(m: MeasurementSet, mech: PlanarMechanism,
         The campaign, its nominal points those the analysis compares with (mm, in the
         campaign's frame ``m.frame``; the device's prediction where the campaign records the
         commanded inputs).
-    mech : PlanarMechanism
+    mech : MechanismBase
         The device (its :attr:`~kinverify.mechanism.PlanarMechanism.calibrated_frame`).
     data_sha256 : str, optional
         The campaign file's SHA-256: whether it is the calibration's own campaign.
@@ -52,6 +52,8 @@ def calibrated_frame_errors(m: MeasurementSet, mech: PlanarMechanism,
         observation, mm, in the campaign's order; empty beyond
         :data:`~kinverify.verification.analysis.OBSERVATIONS_LISTED` observations).
     """
+    if not isinstance(mech, PlanarMechanism):
+        return None
     frame = mech.calibrated_frame
     if frame is None:
         return None
