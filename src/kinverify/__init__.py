@@ -40,23 +40,23 @@ if _TYPE_CHECKING:
     from .five_bar import FiveBar
     from .jobs import analyze, calibrate, verify
     from .joint_cutter import JointCutter
-    from .joint_cutter.device_file import default_geometry, load_geometry
-    from .joint_cutter.frames import device_from_home, home_from_device
-    from .joint_cutter.geometry import DeviceGeometry
-    from .joint_cutter.kinematics import (
-        Posture,
+    from .joint_cutter.blade_points import (
         angles_from_centre,
         angles_from_edge,
-        angles_from_lengths,
         centre_from_angles,
+        edge_from_angles,
+    )
+    from .joint_cutter.device_file import default_geometry, load_geometry
+    from .joint_cutter.encoders import counts_from_lengths, lengths_from_counts
+    from .joint_cutter.frames import device_from_home, home_from_device
+    from .joint_cutter.geometry import DeviceGeometry
+    from .joint_cutter.joint_angles import angles_from_lengths, lengths_from_angles
+    from .joint_cutter.kinematics import (
+        Posture,
         centre_from_counts,
         counts_from_centre,
-        counts_from_lengths,
-        edge_from_angles,
         forward,
         inverse,
-        lengths_from_angles,
-        lengths_from_counts,
     )
     from .loaders import example_path, load_gauge_study, load_measurements
     from .mechanism import Coordinate, Mechanism, Parameter, ParameterSet, PlanarMechanism
@@ -71,10 +71,12 @@ _LAZY = {
     **dict.fromkeys(("default_geometry", "load_geometry"), ".joint_cutter.device_file"),
     **dict.fromkeys(("device_from_home", "home_from_device"), ".joint_cutter.frames"),
     "DeviceGeometry": ".joint_cutter.geometry",
-    **dict.fromkeys(("Posture", "angles_from_centre", "angles_from_edge", "angles_from_lengths",
-                     "centre_from_angles", "centre_from_counts", "counts_from_centre",
-                     "counts_from_lengths", "edge_from_angles", "forward", "inverse",
-                     "lengths_from_angles", "lengths_from_counts"), ".joint_cutter.kinematics"),
+    **dict.fromkeys(("angles_from_centre", "angles_from_edge", "centre_from_angles",
+                     "edge_from_angles"), ".joint_cutter.blade_points"),
+    **dict.fromkeys(("counts_from_lengths", "lengths_from_counts"), ".joint_cutter.encoders"),
+    **dict.fromkeys(("angles_from_lengths", "lengths_from_angles"), ".joint_cutter.joint_angles"),
+    **dict.fromkeys(("Posture", "centre_from_counts", "counts_from_centre", "forward",
+                     "inverse"), ".joint_cutter.kinematics"),
     **dict.fromkeys(("Coordinate", "Mechanism", "Parameter", "ParameterSet",
                      "PlanarMechanism"), ".mechanism"),
     "analyze": ".jobs", "calibrate": ".jobs", "verify": ".jobs",

@@ -5,7 +5,10 @@
 - :mod:`.device_file`: the whole device file (geometry, encoders, strokes, frames, parameters,
   limits, servo), read and written;
 - :mod:`.drive`: the actuators' servo parameters;
-- :mod:`.kinematics`: vectorized FK/IK between counts, lengths, angles and the blade's C and E;
+- :mod:`.kinematics`: vectorized FK/IK between counts, lengths, angles and the blade's C and E
+  (the posture, forward, inverse), over :mod:`.encoders` (counts <-> lengths, the strokes),
+  :mod:`.joint_angles` (lengths <-> angles), :mod:`.blade_points` (angles <-> C, E) and
+  :mod:`._evaluation` (broadcasting, blocks, the invalid elements);
 - :mod:`._kernels`: the trig-free closed forms, one source for arrays and floats;
 - :mod:`._validity`: the slow path that words why a posture is invalid;
 - :mod:`.scalar`: the single-point fast path;

@@ -24,24 +24,43 @@ With ``on_invalid="raise"`` (the default) the first offending element raises
 :class:`~kinverify.errors.StrokeLimitError` naming the point, the limit and the
 excess; with ``on_invalid="nan"`` offending elements come back as NaN, and
 :class:`Posture` carries a ``valid`` mask.
+
+The maps between neighbouring coordinates live in their own modules, all importable from here:
+:mod:`.encoders` (counts <-> lengths, the strokes), :mod:`.joint_angles` (lengths <-> angles),
+:mod:`.blade_points` (angles <-> C, E); this module holds the whole chain: counts <-> C fast,
+and :func:`forward` and :func:`inverse` giving every coordinate of a :class:`Posture`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .. import backend
-from .._arrays import real_arrays
 from ..errors import InvalidInputError
 from . import _kernels as kernels
 from . import _validity as validity
+from ._evaluation import (
+    Array,
+    Mask,
+    OnInvalid,
+    _as_arrays,
+    _check_point,
+    _constants,
+    _evaluate,
+    _evaluate_compiled,
+    _explain_lengths,
+    _explain_target,
+    _finish,
+    _scalarize,
+)
+from .blade_points import angles_from_centre, angles_from_edge, centre_from_angles, edge_from_angles
+from .encoders import _counts, _lengths, counts_from_lengths, in_stroke, lengths_from_counts
 from .frames import device_from_home, home_from_device
-from .geometry import STROKE_TOLERANCE, DeviceGeometry, _Constants, require_geometry
+from .geometry import STROKE_TOLERANCE, DeviceGeometry, _Constants
+from .joint_angles import angles_from_lengths, lengths_from_angles
 
 __all__ = [
     "STROKE_TOLERANCE",
@@ -61,345 +80,6 @@ __all__ = [
     "lengths_from_angles",
     "lengths_from_counts",
 ]
-
-OnInvalid = Literal["raise", "nan"]
-Array = NDArray[np.float64]
-Mask = NDArray[np.bool_]
-
-# Blocks of this many points keep a kernel's temporaries in the CPU's cache.
-_BLOCK = 8192
-
-
-# ------------------------------------------------------------------ evaluation machinery
-def _constants(g: DeviceGeometry) -> _Constants:
-    """The kernels' constants of ``g``, refusing anything but a DeviceGeometry by name."""
-    return require_geometry(g).constants
-
-
-def _as_arrays(**named: ArrayLike) -> list[Array]:
-    """Float arrays broadcast to one shape (finiteness is checked later, on the slow path):
-    texts, bools, masked arrays, objects and None refused (:func:`kinverify._arrays.real_array`).
-    """
-    return real_arrays(**named)
-
-
-def _evaluate(kernel: Callable[..., tuple[Any, ...]], arrays: list[Array]) -> tuple[Any, ...]:
-    """Apply a kernel to equally shaped arrays, in cache-sized blocks for large ones."""
-    shape, n = arrays[0].shape, arrays[0].size
-    with np.errstate(all="ignore"):
-        if n <= _BLOCK:
-            return tuple(np.asarray(r) for r in kernel(*arrays))
-        flat = [np.ascontiguousarray(a).reshape(-1) for a in arrays]
-        first = kernel(*(a[:_BLOCK] for a in flat))
-        outs = [np.empty(n, dtype=np.asarray(r).dtype) for r in first]
-        for o, r in zip(outs, first, strict=True):
-            o[:_BLOCK] = r
-        for start in range(_BLOCK, n, _BLOCK):
-            sl = slice(start, start + _BLOCK)
-            for o, r in zip(outs, kernel(*(a[sl] for a in flat)), strict=True):
-                o[sl] = r
-    return tuple(o.reshape(shape) for o in outs)
-
-
-def _scalarize(arrays: tuple[Array, ...]) -> tuple[Any, ...]:
-    """0-d arrays to numpy scalars, so scalar inputs give scalars back."""
-    return tuple(a[()] if a.ndim == 0 else a for a in arrays)
-
-
-def _finish(outs: tuple[Array, ...], ok: Mask, on_invalid: OnInvalid,
-            explain: Callable[[bool], None], what: str) -> tuple[Array, ...]:
-    """Outputs as they are when every element is valid; else explain, or NaN the invalid ones.
-
-    ``explain(raise_all)`` always raises for non-finite input; with ``raise_all`` it raises
-    for the first element out of stroke, out of reach or not assemblable.
-    """
-    if on_invalid not in ("raise", "nan"):
-        raise InvalidInputError(f"on_invalid must be 'raise' or 'nan', got {on_invalid!r}",
-                                name="on_invalid")
-    if ok.all():
-        return outs
-    explain(on_invalid == "raise")
-    if on_invalid == "raise":
-        validity.raise_unexplained(what, ok)
-    return tuple(np.where(ok, o, np.nan) for o in outs)
-
-
-def in_stroke(g: DeviceGeometry, r1: ArrayLike, r2: ArrayLike) -> Mask:
-    """Whether actuator lengths ``r1, r2`` (mm, broadcasting) lie inside their strokes,
-    widened by :data:`STROKE_TOLERANCE` (a NaN length is outside)."""
-    k = _constants(g)
-    a1, a2 = _as_arrays(r1=r1, r2=r2)
-    return np.asarray(kernels.in_stroke(k, a1, a2))[()]
-
-
-def _evaluate_compiled(name: str, k: _Constants, arrays: list[Array]) -> tuple[Any, ...] | None:
-    """The compiled backend's (u, v, ok) of kernel ``name`` on two equally shaped arrays, or
-    None when the backend's settings choose numpy for a batch of this size."""
-    compiled = backend.compiled("kinverify.joint_cutter._compiled", arrays[0].size)
-    if compiled is None:
-        return None
-    shape = arrays[0].shape
-    a, b = (np.ascontiguousarray(x).reshape(-1) for x in arrays)
-    u, v, ok = np.empty(a.size), np.empty(a.size), np.empty(a.size, dtype=bool)
-    compiled.evaluate(name, k, a, b, u, v, ok)
-    return u.reshape(shape), v.reshape(shape), ok.reshape(shape)
-
-
-def _lengths(k: _Constants, e1: Array, e2: Array) -> tuple[Array, Array]:
-    return k.r1_zero + k.kappa1 * e1, k.r2_zero + k.kappa2 * e2
-
-
-def _counts(k: _Constants, r1: Array, r2: Array) -> tuple[Array, Array]:
-    return (r1 - k.r1_zero) * k.inv_kappa1, (r2 - k.r2_zero) * k.inv_kappa2
-
-
-def _explain_lengths(g: DeviceGeometry, r1: Array, r2: Array, describe: validity.Describe,
-                     raise_all: bool, inputs: dict[str, Array]) -> None:
-    validity.require_finite(**inputs)
-    if raise_all:
-        validity.raise_stroke(g, r1, r2, describe)
-        with np.errstate(all="ignore"):
-            s2 = kernels.trig_from_lengths(g.constants, r1, r2, np.sqrt)[2]
-        validity.raise_assembly(g, r1, r2, ~np.isfinite(s2))
-
-
-def _explain_target(g: DeviceGeometry, x: Array, z: Array, point: str, frame: str,
-                    raise_all: bool, stroke: bool) -> None:
-    validity.require_finite(x=x, z=z)
-    if raise_all:
-        k = g.constants
-        with np.errstate(all="ignore"):
-            trig_from_point = kernels.trig_from_centre if point == "C" else kernels.trig_from_edge
-            trig = trig_from_point(k, x, z, np.sqrt)
-        describe = validity.describe_target(g, point, x, z, frame)
-        validity.raise_reach(g, x, z, point, ~np.isfinite(trig[0]), describe)
-        if stroke:
-            validity.raise_stroke(g, *kernels.lengths_from_trig(k, *trig, np.sqrt), describe)
-
-
-def _check_point(point: str) -> None:
-    if point not in ("C", "E"):
-        raise InvalidInputError(f"point must be 'C' (blade centre) or 'E' (blade edge), "
-                                f"got {point!r}", name="point")
-
-
-# ------------------------------------------------------------------ encoder model
-def lengths_from_counts(g: DeviceGeometry, e1: ArrayLike, e2: ArrayLike, *,
-                        on_invalid: OnInvalid = "raise") -> tuple[Array, Array]:
-    """Actuator lengths from encoder counts: ``r_i = r_i,home + kappa_i (E_i + e_i_offset)``.
-
-    Parameters
-    ----------
-    g : DeviceGeometry
-    e1, e2 : array_like
-        Encoder counts from the homing position (whole or fractional).
-    on_invalid : {"raise", "nan"}
-
-    Returns
-    -------
-    r1, r2 : ndarray
-        Actuator lengths, mm.
-
-    Raises
-    ------
-    StrokeLimitError
-        A length outside its stroke (with ``on_invalid="raise"``).
-    InvalidInputError
-        NaN or infinite counts.
-    """
-    k = _constants(g)
-    a1, a2 = _as_arrays(e1=e1, e2=e2)
-    r1, r2 = _lengths(k, a1, a2)
-
-    def explain(raise_all: bool) -> None:
-        _explain_lengths(g, r1, r2, validity.describe_counts(a1, a2), raise_all,
-                         {"e1": a1, "e2": a2})
-
-    return _scalarize(
-        _finish((r1, r2), kernels.in_stroke(k, r1, r2), on_invalid, explain, "lengths_from_counts"))
-
-
-def counts_from_lengths(g: DeviceGeometry, r1: ArrayLike, r2: ArrayLike, *,
-                        on_invalid: OnInvalid = "raise") -> tuple[Array, Array]:
-    """Float encoder counts from actuator lengths (mm): ``E_i = (r_i - r_i,home) / kappa_i``.
-
-    Raises
-    ------
-    StrokeLimitError
-        A length outside its stroke (with ``on_invalid="raise"``).
-    InvalidInputError
-        NaN or infinite lengths.
-    """
-    k = _constants(g)
-    a1, a2 = _as_arrays(r1=r1, r2=r2)
-
-    def explain(raise_all: bool) -> None:
-        _explain_lengths(g, a1, a2, validity.describe_lengths(a1, a2), raise_all,
-                         {"r1": a1, "r2": a2})
-
-    return _scalarize(
-        _finish(_counts(k, a1, a2), kernels.in_stroke(k, a1, a2), on_invalid, explain,
-                "counts_from_lengths"))
-
-
-# ------------------------------------------------------------------ lengths <-> angles
-def angles_from_lengths(g: DeviceGeometry, r1: ArrayLike, r2: ArrayLike, *,
-                        on_invalid: OnInvalid = "raise") -> tuple[Array, Array]:
-    """Joint angles from actuator lengths: paper eq. 12 and eq. 16.
-
-    Parameters
-    ----------
-    g : DeviceGeometry
-    r1, r2 : array_like
-        Actuator lengths, mm.
-    on_invalid : {"raise", "nan"}
-
-    Returns
-    -------
-    theta1, theta2 : ndarray
-        Yoke angle ZOP and handle angle XPC, rad (conventions: ``docs/conventions.md``).
-
-    Raises
-    ------
-    StrokeLimitError, UnreachableError, InvalidInputError
-    """
-    k = _constants(g)
-    a1, a2 = _as_arrays(r1=r1, r2=r2)
-
-    def kernel(r1: Array, r2: Array) -> tuple[Any, ...]:
-        s1, c1, s2, c2 = kernels.trig_from_lengths(k, r1, r2, np.sqrt)
-        return np.arctan2(s1, c1), np.arctan2(s2, c2), kernels.in_stroke(k, r1, r2) & (s2 == s2)
-
-    def explain(raise_all: bool) -> None:
-        _explain_lengths(g, a1, a2, validity.describe_lengths(a1, a2), raise_all,
-                         {"r1": a1, "r2": a2})
-
-    *outs, ok = _evaluate(kernel, [a1, a2])
-    return _scalarize(
-        _finish(tuple(outs), ok, on_invalid, explain, "angles_from_lengths"))
-
-
-def lengths_from_angles(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike, *,
-                        on_invalid: OnInvalid = "raise") -> tuple[Array, Array]:
-    """Actuator lengths (mm) from joint angles (rad): paper eq. 7 and eq. 9.
-
-    Raises
-    ------
-    StrokeLimitError
-        A length outside its stroke (with ``on_invalid="raise"``).
-    InvalidInputError
-        NaN or infinite angles.
-    """
-    k = _constants(g)
-    t1, t2 = _as_arrays(theta1=theta1, theta2=theta2)
-
-    def kernel(a: Array, b: Array) -> tuple[Any, ...]:
-        r1, r2 = kernels.lengths_from_trig(k, np.sin(a), np.cos(a), np.sin(b), np.cos(b), np.sqrt)
-        return r1, r2, kernels.in_stroke(k, r1, r2)
-
-    r1, r2, ok = _evaluate(kernel, [t1, t2])
-
-    def explain(raise_all: bool) -> None:
-        _explain_lengths(g, r1, r2, validity.describe_angles(t1, t2), raise_all,
-                         {"theta1": t1, "theta2": t2})
-
-    return _scalarize(
-        _finish((r1, r2), ok, on_invalid, explain, "lengths_from_angles"))
-
-
-# ------------------------------------------------------------------ angles <-> points
-def _point_from_angles(g: DeviceGeometry, theta1: ArrayLike, theta2: ArrayLike,
-                       point_from_trig: Callable[..., tuple[Array, Array]]) -> tuple[Array, Array]:
-    k = _constants(g)
-    t1, t2 = _as_arrays(theta1=theta1, theta2=theta2)
-
-    def kernel(a: Array, b: Array) -> tuple[Any, ...]:
-        x, z = point_from_trig(k, np.sin(a), np.cos(a), np.sin(b), np.cos(b))
-        return x, z, np.isfinite(x)
-
-    def explain(raise_all: bool) -> None:
-        validity.require_finite(theta1=t1, theta2=t2)
-
-    x, z, ok = _evaluate(kernel, [t1, t2])
-    return _scalarize(_finish((x, z), ok, "raise", explain, "point_from_angles"))
-
-
-def centre_from_angles(g: DeviceGeometry, theta1: ArrayLike,
-                       theta2: ArrayLike) -> tuple[Array, Array]:
-    """Blade centre C (x, z), mm in the device frame, from joint angles (rad): paper eq. 1.
-
-    Raises
-    ------
-    InvalidInputError
-        NaN or infinite angles.
-    """
-    return _point_from_angles(g, theta1, theta2, kernels.centre_from_trig)
-
-
-def edge_from_angles(g: DeviceGeometry, theta1: ArrayLike,
-                     theta2: ArrayLike) -> tuple[Array, Array]:
-    """Blade edge E (x, z), mm in the device frame, from joint angles (rad): paper eq. 2.
-
-    Raises
-    ------
-    InvalidInputError
-        NaN or infinite angles.
-    """
-    return _point_from_angles(g, theta1, theta2, kernels.edge_from_trig)
-
-
-def _angles_from_point(g: DeviceGeometry, x: ArrayLike, z: ArrayLike, point: str,
-                       on_invalid: OnInvalid) -> tuple[Array, Array]:
-    _check_point(point)
-    k = _constants(g)
-    ax, az = _as_arrays(x=x, z=z)
-    trig_from_point = kernels.trig_from_centre if point == "C" else kernels.trig_from_edge
-
-    def kernel(a: Array, b: Array) -> tuple[Any, ...]:
-        s1, c1, s2, c2 = trig_from_point(k, a, b, np.sqrt)
-        return np.arctan2(s1, c1), np.arctan2(s2, c2), s1 == s1
-
-    def explain(raise_all: bool) -> None:
-        _explain_target(g, ax, az, point, "device", raise_all, stroke=False)
-
-    *outs, ok = _evaluate(kernel, [ax, az])
-    return _scalarize(
-        _finish(tuple(outs), ok, on_invalid, explain, f"angles_from_{point}"))
-
-
-def angles_from_centre(g: DeviceGeometry, x: ArrayLike, z: ArrayLike, *,
-                       on_invalid: OnInvalid = "raise") -> tuple[Array, Array]:
-    """Joint angles (rad) that put the blade centre C at (x, z), mm in the device frame.
-
-    Solves |OP| = R, |PC| = L on the elbow branch of the home posture (the corrected
-    paper eq. 3-4 with Lc -> L, theta3 -> 0). Checks reach only, not the strokes.
-
-    Raises
-    ------
-    UnreachableError
-        A target outside the annulus |R - L| <= |OC| <= R + L.
-    InvalidInputError
-        NaN or infinite coordinates.
-    """
-    return _angles_from_point(g, x, z, "C", on_invalid)
-
-
-def angles_from_edge(g: DeviceGeometry, x: ArrayLike, z: ArrayLike, *,
-                     on_invalid: OnInvalid = "raise") -> tuple[Array, Array]:
-    """Joint angles (rad) that put the blade edge E at (x, z), mm in the device frame.
-
-    The corrected paper eq. 3-4: |OP| = R, |PE| = Lc, then theta2 = angle(E - P) + theta3.
-    Checks reach only, not the strokes.
-
-    Raises
-    ------
-    UnreachableError
-        A target outside the annulus |R - Lc| <= |OE| <= R + Lc.
-    InvalidInputError
-        NaN or infinite coordinates.
-    """
-    return _angles_from_point(g, x, z, "E", on_invalid)
-
 
 # ------------------------------------------------------------------ full chains, fast
 def centre_from_counts(g: DeviceGeometry, e1: ArrayLike, e2: ArrayLike, *,

@@ -52,7 +52,7 @@ from ..mechanism import (
     seam_description,
 )
 from . import _kernels as kernels
-from . import kinematics, scalar
+from . import joint_angles, kinematics, scalar
 from .drive import ServoParameters
 from .geometry import (
     PARAMETER_NAMES,
@@ -315,7 +315,7 @@ class JointCutter(PlanarMechanism):
 
         g = self.geometry
         ws = workspace(g)
-        t1, t2 = kinematics.angles_from_lengths(g, ws.r1_grid, ws.r2_grid)
+        t1, t2 = joint_angles.angles_from_lengths(g, ws.r1_grid, ws.r2_grid)
         return PlanarWorkspace(
             boundary=ws.boundary, outlines=(ws.boundary,), area=ws.area, bbox=ws.bbox,
             grid=ws.c_grid,

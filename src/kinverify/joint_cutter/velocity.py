@@ -28,9 +28,9 @@ from .._linalg import condition_number as _condition
 from .._linalg import inverse as _inverse2
 from .._linalg import matrix as _matrix
 from ..errors import InvalidInputError, SingularPostureError
+from ._evaluation import _as_arrays
 from ._validity import first, require_finite
 from .geometry import DeviceGeometry, require_geometry
-from .kinematics import _as_arrays
 
 __all__ = [
     "DEFAULT_MAX_CONDITION",

@@ -17,8 +17,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._arrays import real_array, real_arrays
 from ..errors import InvalidInputError, UnreachableError
+from .blade_points import centre_from_angles
 from .geometry import STROKE_TOLERANCE, DeviceGeometry, require_geometry
-from .kinematics import angles_from_lengths, centre_from_angles
+from .joint_angles import angles_from_lengths
 from .velocity import lengths_jacobian, singularity
 
 __all__ = ["Workspace", "polygon_area", "workspace"]

@@ -31,7 +31,7 @@ from scipy.linalg import expm
 from .._io import atomic_write_text
 from ..errors import InvalidInputError, KinverifyError
 from ..joint_cutter.drive import ServoParameters
-from ..joint_cutter.kinematics import lengths_from_counts
+from ..joint_cutter.encoders import lengths_from_counts
 from ..joint_cutter.mechanism import JointCutter
 from ..progress import Progress
 from .setpoints import MAX_SAMPLES
