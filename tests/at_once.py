@@ -16,10 +16,12 @@ import sqlalchemy.dialects.sqlite
 import kinverify.campaign.design
 import kinverify.campaign.store
 import kinverify.cli.campaign
+import kinverify.cli.campaign_session
 from kinverify.cli import main
 
 LOADED = (alembic.command, alembic.runtime.migration, sqlalchemy.dialects.sqlite,
-          kinverify.campaign.design, kinverify.campaign.store, kinverify.cli.campaign)
+          kinverify.campaign.design, kinverify.campaign.store, kinverify.cli.campaign,
+          kinverify.cli.campaign_session)
 
 if __name__ == "__main__":
     ready, go = int(sys.argv[1]), int(sys.argv[2])

@@ -27,6 +27,8 @@ from ..errors import KinverifyError, ResultFailedError
 from . import (
     calibration,
     campaign,
+    campaign_session,
+    history,
     kinematics,
     metrology,
     motion,
@@ -55,8 +57,10 @@ for _command in (kinematics.device, kinematics.fk, kinematics.ik, kinematics.wor
                  verify.verify, statistics.gauge, statistics.analyze, metrology.tcp,
                  metrology.frame, metrology.frame_check_cmd, metrology.repeatability_cmd,
                  motion.plan, motion.simulate, motion.design, calibration.calibrate,
-                 uncertainty.uncertainty, campaign.campaign, campaign.history):
+                 uncertainty.uncertainty, campaign.campaign, history.history):
     cli.add_command(_command)
+for _command in (campaign_session.measure, campaign_session.resume):
+    campaign.campaign.add_command(_command)   # the group's other commands: in cli/campaign.py
 
 
 def _tidy_help(command: click.Command) -> None:
