@@ -74,7 +74,7 @@ def _acceptance_table(value: Any, source: str) -> dict[str, Any]:
 def _uncertainty_table(value: Any, mechanism: PlanarMechanism,
                        source: str) -> dict[str, dict[str, Any]]:
     """The ``[uncertainty]`` table, checked by building the budget it declares."""
-    from .uncertainty.budget import position_budget
+    from .uncertainty.position import position_budget
     from .uncertainty.table import apply_table
 
     if not isinstance(value, dict) or not all(isinstance(v, dict) for v in value.values()):

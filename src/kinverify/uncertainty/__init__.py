@@ -3,8 +3,11 @@ JCGM 101 Monte Carlo, at a posture or over the whole workspace, for any mechanis
 seam.
 
 - :mod:`.budget`: the inputs (value, standard uncertainty, distribution, type, degrees of
-  freedom, source) and their correlations; the position budget of a device and the
-  measurement budget of an instrument;
+  freedom, source) and their correlations;
+- :mod:`.position`: the position budget of a device (its parameters, a calibration's
+  covariance, its inputs' quantisation);
+- :mod:`.measurement`: the measurement budget of an instrument (its repeatability and scale,
+  the measuring frame's covariance);
 - :mod:`.table`: the device file's ``[uncertainty]`` table and the command line's inputs;
 - :mod:`.model`: the measurand and its analytic sensitivities;
 - :mod:`.gum`: the linear propagation, vectorised;
@@ -26,9 +29,11 @@ import sys
 import types
 from typing import TYPE_CHECKING, Any
 
-from .budget import Budget, Input, instrument_budget, measurement_inputs, position_budget
+from .budget import Budget, Input
 from .gum import GumResult, gum, gum_map
+from .measurement import instrument_budget, measurement_inputs
 from .montecarlo import MonteCarloResult, Validation, monte_carlo, validate
+from .position import position_budget
 from .table import device_budget
 
 if TYPE_CHECKING:

@@ -24,6 +24,13 @@ gives them at the user's edge (degrees).
 Distributions and their standard uncertainty from a half-width a (GUM 4.3.7, 4.3.9, JCGM 101
 6.4): rectangular a / sqrt(3), triangular a / sqrt(6), U-shaped (arcsine) a / sqrt(2); normal
 takes u itself.
+
+This module holds the budget's data model: the distributions, :class:`Input` and
+:class:`Budget` (its correlations, combining two budgets, changing an input), and the
+registration's covariance in the units of the ``frame`` inputs (:func:`frame_covariance_of`).
+A mechanism's budgets are built in :mod:`.position` (:func:`~.position.position_budget`) and
+:mod:`.measurement` (:func:`~.measurement.instrument_budget`,
+:func:`~.measurement.measurement_inputs`).
 """
 
 from __future__ import annotations
@@ -38,7 +45,7 @@ from numpy.typing import NDArray
 
 from .._display import Table, Tabular, result_repr
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism, display_unit
+from ..mechanism import display_unit
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -48,9 +55,6 @@ __all__ = [
     "Input",
     "frame_covariance_of",
     "half_width_factor",
-    "instrument_budget",
-    "measurement_inputs",
-    "position_budget",
 ]
 
 Array = NDArray[np.float64]
@@ -64,7 +68,6 @@ DISTRIBUTIONS: dict[str, float | None] = {"normal": None, "rectangular": math.sq
 KINDS: tuple[Kind, ...] = ("parameter", "input", "temperature", "instrument", "scale", "frame")
 #: Linear expansion of steel per kelvin, the default ``alpha`` of a temperature input.
 STEEL_ALPHA = 11.5e-6
-_FRAME_UNITS = {"rx": "rad", "ry": "rad", "rz": "rad", "tx": "mm", "ty": "mm", "tz": "mm"}
 
 
 #: The largest |value| or standard uncertainty an input may have, in its unit: beyond it the
@@ -327,239 +330,6 @@ class Budget(Tabular):
                 "correlation": self.correlation.tolist() if self.correlated else None}
 
 
-def _parameter_input(p: Any, source: str) -> Input | None:
-    if p.tolerance is None or not p.tolerance > 0:
-        return None
-    if p.tolerance_kind == "band":
-        return Input(p.name, "parameter", p.name, p.nominal, p.tolerance / math.sqrt(3.0),
-                     p.unit, "rectangular", "B", math.inf,
-                     f"{source}: tolerance +/- {_shown(p.tolerance, p.unit)}, rectangular")
-    return Input(p.name, "parameter", p.name, p.nominal, p.tolerance, p.unit, "normal", "B",
-                 math.inf, f"{source}: standard uncertainty {_shown(p.tolerance, p.unit)}")
-
-
-def _shown(value: float, unit: str) -> str:
-    name, factor = display_unit(unit)
-    return f"{value * factor:.4g} {name}"
-
-
-@dataclasses.dataclass(frozen=True)
-class _Calibrated:
-    """A device file's ``[calibration]`` covariance: the estimates' names and standard errors
-    (library units), and the correlation of the estimates and the held parameters that reach
-    them (``held``, whose standard uncertainties are their tolerances'), in that order."""
-
-    names: list[str]
-    se: Array
-    held: list[str]
-    correlation: Array
-    held_u: dict[str, float] = dataclasses.field(default_factory=dict)
-
-
-def _numbers(rows: object, n: int, m: int) -> bool:
-    return isinstance(rows, list) and len(rows) == n and all(
-        isinstance(row, list) and len(row) == m and all(
-            isinstance(v, int | float) and not isinstance(v, bool) for v in row)
-        for row in rows)
-
-
-def _calibrated(mech: PlanarMechanism) -> _Calibrated | None:
-    """The calibrated parameters' names, standard errors (library units) and correlation, and
-    their correlation with the held parameters (``held_correlated``, ``held_correlation``,
-    when the calibration wrote them), from the device file's ``[calibration]`` table, when a
-    calibration wrote them."""
-    prov = mech.provenance
-    names, se, corr = prov.get("estimated"), prov.get("std_errors"), prov.get("correlation")
-    if se is None and corr is None:
-        return None         # a calibration that wrote no covariance: the tolerances stand
-    params = mech.parameters
-    n = len(names) if isinstance(names, list) else 0
-    if not (isinstance(names, list) and names and all(
-            isinstance(x, str) and x in params.names for x in names)):
-        raise InvalidInputError(f"calibration.estimated must list the estimated parameters by "
-                                f"name (of {', '.join(params.names)}), got {names!r}",
-                                name="estimated")
-    if not (isinstance(se, list) and len(se) == n and all(
-            isinstance(v, int | float) and not isinstance(v, bool) for v in se)):
-        raise InvalidInputError(f"calibration.std_errors must be {n} numbers, one per estimated "
-                                f"parameter, got {se!r}", name="std_errors")
-    if not _numbers(corr, n, n):
-        raise InvalidInputError(f"calibration.correlation must be a {n} x {n} table of numbers",
-                                name="correlation")
-    held, cross = prov.get("held_correlated", []), prov.get("held_correlation")
-    if not (isinstance(held, list) and len(set(held)) == len(held) and all(
-            isinstance(x, str) and x in params.names and x not in names
-            and params[x].uncertain for x in held)):
-        raise InvalidInputError(f"calibration.held_correlated must list held parameters with a "
-                                f"tolerance, by name, each once, got {held!r}",
-                                name="held_correlated")
-    h = len(held)
-    if cross is None and h == 0:
-        cross = [[] for _ in range(n)]
-    if not _numbers(cross, n, h):
-        raise InvalidInputError(f"calibration.held_correlation must be a {n} x {h} table of "
-                                f"numbers (a row per estimated parameter, a column per "
-                                f"held_correlated), got {cross!r}", name="held_correlation")
-    held_u = prov.get("held_uncertainty")
-    if held_u is not None and not (isinstance(held_u, list) and len(held_u) == h and all(
-            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            and v > 0 for v in held_u)):
-        raise InvalidInputError(f"calibration.held_uncertainty must be {h} positive numbers, "
-                                f"one per held_correlated, got {held_u!r}",
-                                name="held_uncertainty")
-    held_lib = ({x: float(v) / display_unit(params[x].unit)[1]
-                 for x, v in zip(held, held_u, strict=True)} if held_u is not None else {})
-    factors = [display_unit(params[x].unit)[1] for x in names]
-    s = np.array(se, dtype=np.float64) / np.array(factors)
-    r = np.eye(n + h)
-    r[:n, :n] = np.array(corr, dtype=np.float64)
-    if h:
-        r[:n, n:] = np.array(cross, dtype=np.float64)
-        r[n:, :n] = r[:n, n:].T
-    if not np.isfinite(r).all() or not np.isfinite(s).all() or (s < 0).any():
-        raise InvalidInputError("calibration: std_errors and correlation must be finite and "
-                                "non-negative", name="correlation")
-    lam, vec = np.linalg.eigh(0.5 * (r + r.T))
-    worst = max(float(np.abs(r - r.T).max()), float(np.abs(np.diag(r) - 1.0).max()),
-                float(np.abs(r).max()) - 1.0, -float(lam.min()))
-    if worst > 1e-4:   # more than the 6 digits it was written to can explain
-        which = "correlation with calibration.held_correlation is" if h else "correlation is"
-        raise InvalidInputError(f"calibration.{which} not a correlation matrix (off by "
-                                f"{worst:.2g}: symmetric, unit diagonal, |r| <= 1, positive "
-                                f"semi-definite)", name="correlation")
-    # written to 6 digits, a near-singular correlation may have lost its semi-definiteness:
-    # the nearest one with the same eigenvectors, its diagonal 1 again
-    r = (vec * np.clip(lam, 0.0, None)) @ vec.T
-    d = np.sqrt(np.clip(np.diag(r), 1e-300, None))
-    r = r / np.outer(d, d)
-    np.fill_diagonal(r, 1.0)
-    return _Calibrated(list(names), s, list(held), r, held_lib)
-
-
-def position_budget(mech: PlanarMechanism) -> Budget:
-    """The position budget of a device's point: its parameters' uncertainties, its commanded
-    inputs' quantisation, and (when stated) the temperature.
-
-    By default each parameter with a tolerance in the device file's ``[parameters]`` enters
-    (a +/- band as rectangular, a standard uncertainty as normal), and after a calibration
-    (its ``[calibration]`` table) the estimated parameters enter with their standard errors,
-    correlated. A calibration holds some parameters at nominal and the estimates absorb part
-    of a held one's true deviation: the two are correlated (``held_correlation``, G Sigma_h
-    over the standard uncertainties), and such a held parameter enters correlated with the
-    estimates, as **normal** with its tolerance's standard uncertainty (a correlated input
-    must be normal: the GUM's result is the same, a Monte Carlo's coverage interval a little
-    wider than a rectangular one's would be). Each input with a command resolution enters as
-    +/- half a step, rectangular. The device file's ``[uncertainty]`` table and the command
-    line's inputs come on top: :func:`kinverify.uncertainty.table.device_budget` (an input
-    they declare replaces the calibration's, and its correlations).
-    """
-    params = mech.parameters
-    cal = _calibrated(mech)
-    inputs: list[Input] = []
-    calibrated_names: list[str] = []
-    held: list[str] = []
-    if cal is not None:
-        when = mech.provenance.get("date", "?")
-        for name, s in zip(cal.names, cal.se, strict=True):
-            p = params[name]
-            inputs.append(Input(name, "parameter", name, p.nominal, float(s), p.unit, "normal",
-                                "A", math.inf, f"calibration of {when}: standard uncertainty "
-                                f"{_shown(float(s), p.unit)} (correlated)"))
-        calibrated_names, held = cal.names, cal.held
-    for p in params:
-        if p.name in calibrated_names:
-            continue
-        item = _parameter_input(p, "device file [parameters]")
-        if item is not None and p.name in held:
-            kind = "tolerance +/-" if p.tolerance_kind == "band" else "standard uncertainty"
-            item = dataclasses.replace(item, distribution="normal", source=(
-                f"device file [parameters]: {kind} {_shown(p.tolerance or 0.0, p.unit)}, held by "
-                f"the calibration of {mech.provenance.get('date', '?')}: normal, correlated with "
-                "its estimates"))
-            u_hold = cal.held_u.get(p.name) if cal is not None else None
-            if u_hold is not None and not math.isclose(u_hold, item.u, rel_tol=1e-5):
-                item = dataclasses.replace(item, u=u_hold, source=(
-                    f"held by the calibration of {mech.provenance.get('date', '?')} with the "
-                    f"standard uncertainty {_shown(u_hold, p.unit)}: its tolerance's "
-                    "and the part of its change the noise does not explain; normal, "
-                    "correlated with its estimates"))
-        if item is not None:
-            inputs.append(item)
-    for c, step in zip(mech.inputs, mech.command_resolution, strict=True):
-        if step is not None and step > 0:
-            inputs.append(Input(f"{c.name} step", "input", c.name, 0.0,
-                                step / 2.0 / math.sqrt(3.0), c.unit, "rectangular", "B",
-                                math.inf, f"commanded in steps of {_shown(step, c.unit)}: "
-                                "+/- half a step, rectangular"))
-    correlation = np.eye(len(inputs))
-    if cal is not None:
-        where = [i.name for i in inputs]
-        at = np.array([where.index(x) for x in (*cal.names, *cal.held)], dtype=np.intp)
-        correlation[np.ix_(at, at)] = cal.correlation
-    return Budget(tuple(inputs), correlation)
-
-
-def instrument_budget(mech: PlanarMechanism, *, gauge: Any = None,
-                      instrument_sigma: float | None = None,
-                      measurement_frame: str | None = None) -> Budget:
-    """The instrument's inputs: its repeatability on each coordinate and, from a gauge study,
-    its scale error.
-
-    From a gauge study (known distances d_j measured n_j times): the repeatability per
-    coordinate is the pooled standard deviation of the measured distances over sqrt(2) (a
-    distance is the difference of two points), type A with sum(n_j - 1) degrees of freedom;
-    the scale error is the least-squares slope s of the mean deviations b_j on d_j through the
-    origin, with its standard error u_s, uncorrected (the measurements are taken as read) and
-    so counted as uncertainty: u = sqrt(s^2 + u_s^2) (as ISO 15530-3 counts a bias).
-    ``instrument_sigma`` (mm) overrides the gauge's repeatability (type B).
-    ``measurement_frame`` is the frame the instrument measures in (its work object): the
-    scale error pivots about its origin, whatever frame the results are given in (default:
-    ``home`` where the device has one, else ``device``).
-    """
-    pivot = measurement_frame or ("home" if "home" in mech.frames else "device")
-    mech.frame_origin(pivot)
-    sigma = None
-    dof = math.inf
-    source = ""
-    scale_u = None
-    scale_source = ""
-    if gauge is not None:
-        dev = np.asarray(gauge.deviations, dtype=np.float64)            # (n, k)
-        actual = np.asarray(gauge.actual, dtype=np.float64).reshape(-1)  # (k,)
-        n = dev.shape[0]
-        pooled = float(np.sqrt(np.mean(np.var(dev, axis=0, ddof=1))))
-        if not pooled > 0:
-            from ..errors import DatasetError
-
-            raise DatasetError("the gauge study's measured distances do not vary (their "
-                               "standard deviation is 0, a display's resolution?): state the "
-                               "instrument's repeatability with --instrument-sigma",
-                               path=gauge.source)
-        sigma = pooled / math.sqrt(2.0)
-        dof = float(actual.size * (n - 1))
-        source = (f"gauge study {gauge.source.rsplit('/', 1)[-1]}: pooled standard deviation "
-                  f"{pooled:.4g} mm of {actual.size} distances over sqrt(2)")
-        b = dev.mean(axis=0)
-        s = float(np.dot(actual, b) / np.dot(actual, actual))
-        resid = b - s * actual
-        se = (float(np.sqrt(np.sum(resid**2) / max(actual.size - 1, 1) / np.dot(actual, actual)))
-              if actual.size > 1 else 0.0)
-        scale_u = math.hypot(s, se)
-        scale_source = (f"gauge study: the instrument reads {abs(s):.3%} "
-                        f"{'short' if s < 0 else 'long'} (+/- {se:.2%}), uncorrected: counted "
-                        "as uncertainty")
-    if instrument_sigma is not None:
-        if isinstance(instrument_sigma, bool) or not isinstance(instrument_sigma, int | float) \
-                or not (math.isfinite(instrument_sigma) and instrument_sigma > 0):
-            raise InvalidInputError(f"the instrument's standard uncertainty must be a positive "
-                                    f"length in mm, got {instrument_sigma!r}",
-                                    name="instrument_sigma")
-        sigma, dof, source = float(instrument_sigma), math.inf, "stated: --instrument-sigma"
-    return measurement_inputs(mech, instrument_sigma=sigma, instrument_dof=dof,
-                              instrument_source=source, scale_u=scale_u,
-                              scale_source=scale_source, scale_frame=pivot)
-
-
 def frame_covariance_of(registration: Any) -> Array:
     """A registration's covariance of the frame's six DOFs in rad and mm, (6, 6), in the order
     rx, ry, rz, tx, ty, tz (a locked DOF, or the scale, contributes nothing)."""
@@ -576,45 +346,3 @@ def frame_covariance_of(registration: Any) -> Array:
         raise InvalidInputError("the registration's covariance is not finite (its points do not "
                                 "determine the frame)", name="frame_covariance")
     return out
-
-
-def measurement_inputs(mech: PlanarMechanism, *, instrument_sigma: float | None = None,
-                       instrument_dof: float = math.inf, instrument_source: str = "",
-                       scale_u: float | None = None, scale_source: str = "",
-                       scale_frame: str = "device", frame_covariance: Array | None = None,
-                       frame_source: str = "") -> Budget:
-    """The measurement budget: the instrument's repeatability on each coordinate of the
-    mechanism's plane, its relative scale error, and the measuring frame's six DOFs with
-    their covariance (rad and mm, the registration's order rx, ry, rz, tx, ty, tz). The scale
-    error pivots about the origin of ``scale_frame``, the frame the instrument measures in."""
-    inputs: list[Input] = []
-    if instrument_sigma is not None:
-        for axis in mech.output_names:
-            inputs.append(Input(f"instrument {axis}", "instrument", axis, 0.0, instrument_sigma,
-                                "mm", "normal", "A" if math.isfinite(instrument_dof) else "B",
-                                instrument_dof, instrument_source))
-    if scale_u is not None:
-        inputs.append(Input("instrument scale", "scale", scale_frame, 0.0, scale_u, "1",
-                            "normal", "B", math.inf,
-                            f"{scale_source} (about the {scale_frame} frame's origin)"))
-    n0 = len(inputs)
-    correlation_block = None
-    if frame_covariance is not None:
-        cov = np.asarray(frame_covariance, dtype=np.float64)
-        if cov.shape != (6, 6):
-            raise InvalidInputError(f"a frame covariance is 6 x 6, got {cov.shape}",
-                                    name="frame_covariance")
-        sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-        keep = [k for k in range(6) if sd[k] > 0]
-        for k in keep:
-            dof = ("rx", "ry", "rz", "tx", "ty", "tz")[k]
-            inputs.append(Input(f"frame {dof}", "frame", dof, 0.0, float(sd[k]),
-                                _FRAME_UNITS[dof], "normal", "A", math.inf, frame_source))
-        with np.errstate(all="ignore"):
-            full = cov / np.outer(sd, sd)
-        correlation_block = np.clip(full[np.ix_(keep, keep)], -1.0, 1.0)
-        np.fill_diagonal(correlation_block, 1.0)
-    correlation = np.eye(len(inputs))
-    if correlation_block is not None:
-        correlation[n0:, n0:] = correlation_block
-    return Budget(tuple(inputs), correlation)

@@ -47,8 +47,9 @@ from .._listing import each_point, named, worst
 from ..campaign.records import GaugeStudy, MeasurementSet
 from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism
-from .budget import Budget, instrument_budget
+from .budget import Budget
 from .gum import COVERAGE, GumResult, gum
+from .measurement import instrument_budget
 from .table import device_budget
 
 __all__ = ["BUDGETS_LISTED", "CampaignUncertainty", "PointBudgets", "PointError",

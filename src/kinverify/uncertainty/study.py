@@ -25,8 +25,9 @@ from ..formatting import with_uncertainty
 from ..loaders import DeviceLike, campaign_of, gauge_of, mechanism_of
 from ..mechanism import PlanarMechanism
 from ..progress import Progress
-from .budget import Budget, instrument_budget
+from .budget import Budget
 from .gum import COVERAGE, GumResult, gum
+from .measurement import instrument_budget
 from .montecarlo import MAX_TRIALS, MonteCarloResult, Validation, monte_carlo, validate
 from .table import cli_table, device_budget
 
@@ -165,7 +166,8 @@ def _budget(mech: PlanarMechanism, inputs: Sequence[str] | Mapping[str, Mapping[
             raise InvalidInputError("frame_fit needs a campaign (its registration gives the "
                                     "measuring frame's covariance)", name="frame_fit")
         from ..verification.registration import register
-        from .budget import frame_covariance_of, measurement_inputs
+        from .budget import frame_covariance_of
+        from .measurement import measurement_inputs
 
         reg = register(m.nominal, m.measured)
         budget = budget.plus(measurement_inputs(

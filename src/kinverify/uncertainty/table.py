@@ -43,8 +43,8 @@ from .budget import (
     Input,
     canonical_distribution,
     half_width_factor,
-    position_budget,
 )
+from .position import position_budget
 
 __all__ = ["FIELDS", "apply_table", "cli_table", "device_budget", "parse_cli_input",
            "temperature_targets"]
@@ -247,7 +247,7 @@ def cli_table(texts: Sequence[str]) -> dict[str, dict[str, Any]]:
 
 def device_budget(mech: PlanarMechanism,
                   table: Mapping[str, Mapping[str, Any]] | None = None) -> Budget:
-    """A device's position budget (:func:`.budget.position_budget`) with its device file's
+    """A device's position budget (:func:`.position.position_budget`) with its device file's
     ``[uncertainty]`` table applied, then ``table`` (e.g. the command line's inputs)."""
     budget = position_budget(mech)
     for declared in (mech.uncertainty_table, table or {}):   # the command line has the last word
