@@ -23,7 +23,7 @@ from kinverify.mechanism import (
     has_inverse,
     numeric_inverse,
 )
-from kinverify.uncertainty.budget import position_budget
+from kinverify.uncertainty import position_budget
 from kinverify.uncertainty.gum import coverage_chi2, gum
 from kinverify.uncertainty.montecarlo import monte_carlo
 from spatial import NAMES, BlindGantry, SpatialGantry
