@@ -1,7 +1,8 @@
-"""The mechanism seam: the contract every mechanism satisfies, checked the same way for the joint
-cutter and the five-bar in several configurations: both Jacobians against central differences
-over random valid postures, forward(inverse(p)) == p and back, batch == scalar, a batch of
-parameter vectors broadcasting against the postures, and invalid postures masked, not raised."""
+"""The mechanism seam beyond the contract kit: the single-point path, the seam's refusals, frames
+that stay put, ParameterSet, and the joint cutter's values against its direct functions and by
+hand. The contract itself (both Jacobians against central differences, the inverse's round
+trips, batches of parameter vectors, masking, copies, ...) is checked for every configuration
+by kinverify.testing.check_mechanism in tests/test_check_mechanism.py."""
 
 from __future__ import annotations
 
@@ -9,13 +10,11 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 import kinverify as kv
 from conftest import GEOMETRY
-from kinverify._linalg import condition_number
 from kinverify.mechanism import AXES, resolve_parameters
+from kinverify.testing import sample_postures
 
 G_OFFSETS = GEOMETRY.replace(e1_offset=120.0, e2_offset=-75.0, kappa2=0.002)
 
@@ -38,40 +37,16 @@ def mech(request):
     return MECHANISMS[request.param]()
 
 
-def valid_inputs(m, n: int, seed: int = 0, max_condition: float = 1e4) -> np.ndarray:
-    """n random valid postures of a mechanism, drawn over its input box and filtered, away
-    from singularities (condition number of d(point)/d(inputs) below ``max_condition``), where
-    a central difference is no judge of a derivative."""
-    rng = np.random.default_rng(seed)
-    if isinstance(m, kv.JointCutter):
-        g = m.geometry
-        box = [sorted(((g.r1_min - g.r1_home) / g.kappa1 - g.e1_offset,
-                       (g.r1_max - g.r1_home) / g.kappa1 - g.e1_offset)),
-               sorted(((g.r2_min - g.R) / g.kappa2 - g.e2_offset,
-                       (g.r2_max - g.R) / g.kappa2 - g.e2_offset))]
-    else:
-        box = [(-math.pi, math.pi)] * 2
-    found = []
-    while sum(len(f) for f in found) < n:
-        q = np.column_stack([rng.uniform(*box[0], 4 * n), rng.uniform(*box[1], 4 * n)])
-        _, ok = m.forward(q)
-        q = q[ok]
-        found.append(q[condition_number(m.jacobian_inputs(q)) < max_condition])
-    return np.concatenate(found)[:n]
-
-
-def steps(ps: kv.ParameterSet) -> np.ndarray:
-    """Central-difference steps per parameter: relative, or, for a zero value, by its unit
-    (a hundredth of a count, a microradian, a nanometre)."""
-    absolute = {"count": 1e-2, "rad": 1e-6, "mm": 1e-6}
-    return np.array([1e-6 * abs(p.nominal) if p.nominal else absolute[p.unit] for p in ps])
+def valid_inputs(m, n: int, seed: int = 0) -> np.ndarray:
+    """n random valid postures of a mechanism, drawn in its input box (the contract kit's)."""
+    return sample_postures(m, n, rng=np.random.default_rng(seed))
 
 
 # ------------------------------------------------------------------ the protocol
-def test_is_a_mechanism_with_named_parts(mech):
-    assert isinstance(mech, kv.Mechanism)
-    names = mech.parameters.names
-    assert len(set(names)) == len(names) == len(mech.parameters.to_vector())
+def test_a_planar_mechanism_places_its_point_in_two_axes_of_space(mech):
+    """The rest of the contract (Jacobians, round trips, batches, masking, copies, ...) is
+    checked by kinverify.testing.check_mechanism: tests/test_check_mechanism.py."""
+    assert isinstance(mech, kv.Mechanism) and isinstance(mech, kv.PlanarMechanism)
     assert {o.name for o in mech.outputs} <= set(AXES) and len(mech.outputs) == 2
     assert len(mech.inputs) == 2 and all(c.unit for c in (*mech.inputs, *mech.outputs))
 
@@ -94,118 +69,10 @@ def test_single_point_path_raises_the_batch_error(mech):
     assert str(one.value) == str(batch.value)
 
 
-def test_jacobian_inputs_against_central_differences(mech):
-    q = valid_inputs(mech, 300)
-    j = mech.jacobian_inputs(q)
-    assert j.shape == (300, 2, 2)
-    h = 1e-3 if isinstance(mech, kv.JointCutter) else 1e-6  # counts, or radians
-    num = np.empty_like(j)
-    for k in range(2):
-        d = np.zeros(2)
-        d[k] = h
-        (plus, okp), (minus, okm) = mech.forward(q + d), mech.forward(q - d)
-        assert okp.all() and okm.all()
-        num[..., k] = (plus - minus) / (2 * h)
-    scale = np.abs(num).max(axis=(0, 1))
-    np.testing.assert_allclose(j, num, rtol=1e-6, atol=1e-7 * scale.max())
-
-
-def test_jacobian_params_against_central_differences(mech):
-    q = valid_inputs(mech, 200, seed=1)
-    v = mech.parameters.to_vector()
-    j = mech.jacobian_params(q)
-    assert j.shape == (200, 2, len(v))
-    num = np.empty_like(j)
-    for k, h in enumerate(steps(mech.parameters)):
-        vp, vm = v.copy(), v.copy()
-        vp[k] += h
-        vm[k] -= h
-        (plus, okp), (minus, okm) = mech.forward(q, vp), mech.forward(q, vm)
-        assert okp.all() and okm.all()
-        num[..., k] = (plus - minus) / (2 * h)
-    for k, name in enumerate(mech.parameters.names):
-        col = np.abs(num[..., k]).max()
-        np.testing.assert_allclose(j[..., k], num[..., k], rtol=1e-5, atol=1e-6 * max(col, 1e-9),
-                                   err_msg=name)
-
-
-def test_inverse_of_forward_and_back(mech):
-    q = valid_inputs(mech, 2000, seed=2)
-    p, ok = mech.forward(q)
-    assert ok.all()
-    q2, ok2 = mech.inverse(p)
-    assert ok2.all()
-    if isinstance(mech, kv.JointCutter):
-        np.testing.assert_allclose(q2, q, atol=1e-6)  # counts
-    else:
-        np.testing.assert_allclose(np.angle(np.exp(1j * (q2 - q))), 0.0, atol=1e-9)  # rad
-    p2, ok3 = mech.forward(q2)
-    assert ok3.all()
-    np.testing.assert_allclose(p2, p, atol=1e-9)  # mm
-
-
-@settings(max_examples=60)
-@given(st.integers(0, 2**32 - 1))
-def test_batch_equals_scalar(seed):
-    for make in MECHANISMS.values():
-        m = make()
-        q = valid_inputs(m, 3, seed=seed % 1000)
-        batch, _ = m.forward(q)
-        for k in range(3):
-            one, ok1 = m.forward(q[k])
-            assert one.shape == (2,) and ok1.shape == () and bool(ok1)
-            assert np.array_equal(one, batch[k])
-            inv, _ = m.inverse(batch[k])
-            assert np.array_equal(inv, m.inverse(batch)[0][k])
-            assert np.array_equal(m.jacobian_params(q[k]), m.jacobian_params(q)[k])
-            assert np.array_equal(m.jacobian_inputs(q[k]), m.jacobian_inputs(q)[k])
-
-
-def test_a_batch_of_parameter_vectors_broadcasts(mech):
-    q = valid_inputs(mech, 5, seed=3)
-    v = mech.parameters.to_vector()
-    rng = np.random.default_rng(4)
-    scale = np.where(v != 0, 1e-5 * np.abs(v), 1e-5)
-    params = v + rng.normal(size=(7, 1, len(v))) * scale  # 7 samples x 5 postures
-    p, ok = mech.forward(q, params)
-    assert p.shape == (7, 5, 2) and ok.shape == (7, 5) and ok.all()
-    jp = mech.jacobian_params(q, params)
-    ji = mech.jacobian_inputs(q, params)
-    assert jp.shape == (7, 5, 2, len(v)) and ji.shape == (7, 5, 2, 2)
-    for s in range(7):
-        for k in range(5):
-            one, _ = mech.forward(q[k], params[s, 0])
-            np.testing.assert_allclose(p[s, k], one, rtol=0, atol=1e-12)
-            np.testing.assert_allclose(jp[s, k], mech.jacobian_params(q[k], params[s, 0]),
-                                       rtol=1e-12, atol=1e-12)
-    # one parameter vector per posture, as Monte Carlo passes them
-    per = params[:5, 0]
-    p5, _ = mech.forward(q, per)
-    np.testing.assert_allclose(p5, [mech.forward(q[k], per[k])[0] for k in range(5)],
-                               atol=1e-12)
-    back, ok5 = mech.inverse(p5, per)
-    assert ok5.all()
-    np.testing.assert_allclose(mech.forward(back, per)[0], p5, atol=1e-9)
-
-
-def test_nominal_parameters_three_ways(mech):
-    q = valid_inputs(mech, 10, seed=5)
-    a = mech.forward(q)[0]
-    assert np.array_equal(a, mech.forward(q, mech.parameters)[0])
-    assert np.array_equal(a, mech.forward(q, mech.parameters.to_vector())[0])
-
-
-def test_invalid_postures_are_masked_never_raised(mech):
-    q = np.array([[np.nan, 0.0], [np.inf, 1.0], [-np.inf, np.nan]])
-    if isinstance(mech, kv.JointCutter):  # far out of stroke
-        q = np.vstack([q, [[1e12, -1e12], [-1e300, 1e300]]])
-    else:  # proximal links pointing apart: the distal links cannot meet
-        q = np.vstack([q, [[math.pi - mech.offsets[0], -mech.offsets[1]]]])
-    p, ok = mech.forward(q)
-    assert not ok.any() and np.isnan(p).all()
-    q2, ok2 = mech.inverse(np.array([[1e6, 1e6], [np.nan, 0.0], [0.0, 0.0]]))
-    assert not ok2.any() and np.isnan(q2).all()
-    assert np.isnan(mech.jacobian_params(q)).all() and np.isnan(mech.jacobian_inputs(q)).all()
+def test_unreachable_targets_are_masked_by_the_inverse(mech):
+    """Far away, and at the base pivot (inside every reach's inner circle)."""
+    q, ok = mech.inverse(np.array([[1e6, 1e6], [0.0, 0.0]]))
+    assert not ok.any() and np.isnan(q).all()
 
 
 def test_shapes_are_checked(mech):
@@ -221,7 +88,8 @@ def test_shapes_are_checked(mech):
 
 
 def test_frames_do_not_move_with_parameters(mech):
-    v = mech.parameters.to_vector() + steps(mech.parameters) * 1e4
+    v = mech.parameters.to_vector()
+    v = v + np.where(v != 0, 1e-2 * np.abs(v), 1e-2)
     changed = mech.with_parameters(v)
     assert changed.frames == mech.frames
     assert np.array_equal(changed.parameters.to_vector(), v)
