@@ -424,10 +424,13 @@ def test_a_mechanism_with_too_few_valid_postures_is_named():
     ({"n_postures": 10.0}, "n_postures must be a whole number"),
     ({"rtol": -1.0}, "rtol must be a finite number >= 0, got -1.0"),
     ({"jacobian_rtol": math.nan}, "jacobian_rtol must be a finite number >= 0"),
+    ({"rng": 7}, "rng must be a numpy.random.Generator"),
 ])
 def test_bad_settings_are_refused(kw, message):
     with pytest.raises(InvalidInputError, match=message):
         check_mechanism(PanTilt(), **kw)
+    with pytest.raises(InvalidInputError, match=message):
+        mechanism_checks(PanTilt(), **kw)     # at once, before any check runs
 
 
 def test_the_kit_loads_neither_pytest_nor_hypothesis():

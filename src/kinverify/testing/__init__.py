@@ -25,7 +25,8 @@ warnings turned into errors (a mechanism never warns; numpy's floating-point sta
 default, ``under`` ignored) and any exception a mechanism's method raises is a failure.
 What each check asserts, and its tolerance: ``docs/conventions.md``, "Checking a mechanism".
 
-This module imports numpy and kinverify only (no pytest, no hypothesis).
+The package imports numpy and kinverify only (no pytest, no hypothesis): a mechanism's own
+test suite can use it with any test runner.
 """
 
 from __future__ import annotations
@@ -102,7 +103,11 @@ def _run(name: str, check: Callable[[Context], None], ctx: Context) -> None:
                                              check=name) from e
 
 
-def _settings(n_postures: int, rtol: float, atol: float, jacobian_rtol: float) -> None:
+def _settings(rng: object, n_postures: int, rtol: float, atol: float,
+              jacobian_rtol: float) -> None:
+    if rng is not None and not isinstance(rng, np.random.Generator):
+        raise InvalidInputError(f"rng must be a numpy.random.Generator (or None: seeded with "
+                                f"{DEFAULT_SEED}), got {rng!r}", name="rng")
     if isinstance(n_postures, bool) or not isinstance(n_postures, int) or n_postures < 6:
         raise InvalidInputError(f"n_postures must be a whole number >= 6, got {n_postures!r}",
                                 name="n_postures")
@@ -120,7 +125,7 @@ def mechanism_checks(mech: Mechanism, *, rng: np.random.Generator | None = None,
     """Each check of the contract as ``(name, check)``: ``check()`` returns None when the
     mechanism passes, raises :class:`MechanismContractError` when it fails and
     :class:`CheckSkipped` when the check does not apply. Every name of :data:`CHECK_NAMES`
-    is yielded, in that order; the checks share the postures drawn (once, when first needed).
+    is given, in that order; the checks share the postures drawn (once, when first needed).
 
     Parameters: as :func:`check_mechanism`.
 
@@ -132,11 +137,11 @@ def mechanism_checks(mech: Mechanism, *, rng: np.random.Generator | None = None,
         def test_my_mechanism(name):
             dict(mechanism_checks(MyMechanism()))[name]()
     """
-    _settings(n_postures, rtol, atol, jacobian_rtol)
+    _settings(rng, n_postures, rtol, atol, jacobian_rtol)
     ctx = Context(mech, np.random.default_rng(DEFAULT_SEED) if rng is None else rng,
                   n_postures, float(rtol), float(atol), float(jacobian_rtol))
-    for name, check in _CHECKS.items():
-        yield name, functools.partial(_run, name, check, ctx)
+    return iter([(name, functools.partial(_run, name, check, ctx))
+                 for name, check in _CHECKS.items()])
 
 
 def check_mechanism(mech: Mechanism, *, rng: np.random.Generator | None = None,
