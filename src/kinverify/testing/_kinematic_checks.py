@@ -217,8 +217,8 @@ def check_jacobian_params(ctx: Context) -> None:
         analytic = np.asarray(call(ctx, "jacobian_params", q, params))
 
         def f(k: int, step: Array, q: Array = q, v: Array = v) -> tuple[Array, Mask]:
-            vv = np.broadcast_to(v, (len(q), len(v))).copy()
-            vv[:, k] += step
+            vv = np.array(v, dtype=np.float64)   # one vector: no batch of parameters needed
+            vv[k] += float(step[0])
             return pair(ctx, "forward", q, vv)
 
         _difference_check(ctx, "jacobian_params", m.parameters.names, f, h, analytic, q, where)
