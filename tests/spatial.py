@@ -95,7 +95,7 @@ class BlindGantry:
         return np.where(np.broadcast_to(ok, shape)[..., None, None], j, np.nan)
 
     def jacobian_params(self, q, params=None):
-        d, s, g, _ = self._split(q, params)
+        d, s, g, ok = self._split(q, params)
         shape = np.broadcast_shapes(d.shape[:-1], s.shape[:-1])
         d = np.broadcast_to(d, (*shape, 3))
         s = np.broadcast_to(s, (*shape, 3))
@@ -109,7 +109,7 @@ class BlindGantry:
             j[..., row, 0:3] = w * d          # d a_i / d s_i = d_i
             j[..., row, 3:6] = -w * s         # d a_i / d o_i = -s_i
         j[..., 0, 6], j[..., 0, 7], j[..., 1, 8] = a[..., 1], a[..., 2], a[..., 2]
-        return j
+        return np.where(np.broadcast_to(ok, shape)[..., None, None], j, np.nan)
 
     def describe(self) -> dict[str, Any]:
         return seam_description(self) | {"axes": 3}
@@ -127,11 +127,11 @@ class SpatialGantry(BlindGantry):
         p = as_points(points, 3, ("x", "y", "z"))
         v = resolve_parameters(self.parameters, params)
         s, o, g = v[..., 0:3], v[..., 3:6], v[..., 6:9]
-        a3 = p[..., 2]
-        a2 = p[..., 1] - g[..., 2] * a3
-        a1 = p[..., 0] - g[..., 0] * a2 - g[..., 1] * a3
-        q = np.stack(np.broadcast_arrays(a1, a2, a3), axis=-1) / s + o
         b = self.input_bounds
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", over="ignore"):
+            a3 = p[..., 2]
+            a2 = p[..., 1] - g[..., 2] * a3
+            a1 = p[..., 0] - g[..., 0] * a2 - g[..., 1] * a3
+            q = np.stack(np.broadcast_arrays(a1, a2, a3), axis=-1) / s + o
             ok = np.isfinite(q).all(axis=-1) & ((q >= b[:, 0]) & (q <= b[:, 1])).all(axis=-1)
         return np.where(ok[..., None], q, np.nan), ok

@@ -23,6 +23,7 @@ from kinverify.mechanism import (
     has_inverse,
     numeric_inverse,
 )
+from kinverify.testing import CHECK_NAMES, mechanism_checks
 from kinverify.uncertainty import position_budget
 from kinverify.uncertainty.gum import coverage_chi2, gum
 from kinverify.uncertainty.montecarlo import monte_carlo
@@ -163,3 +164,12 @@ class _Markers(BlindGantry):
 def test_several_points_per_posture_are_refused_by_the_analyses_in_one_line():
     with pytest.raises(InvalidInputError, match="one point per posture"):
         design_campaign(_Markers(), replicates=2)
+
+
+@pytest.mark.parametrize("check", CHECK_NAMES)
+@pytest.mark.parametrize("make", [SpatialGantry, BlindGantry,
+                                  lambda: as_mechanism(SpatialGantry()),
+                                  lambda: as_mechanism(BlindGantry())],
+                         ids=["analytic", "numeric", "analytic, adapted", "numeric, adapted"])
+def test_the_spatial_gantry_keeps_the_contract(make, check):
+    dict(mechanism_checks(make()))[check]()
