@@ -170,8 +170,10 @@ def design_campaign(mech: Mechanism, *, replicates: int = 5, center: int | None 
     if levels is None:
         levels = _auto_levels(mech, margin, origin)
     elif set(levels) != set(axes):
-        raise InvalidInputError(f"give the levels of every coordinate {', '.join(axes)} (the "
-                                f"{mech.kind_label}'s point), or none; got "
+        which = (f"both {axes[0]} and {axes[1]} (the {mech.kind_label}'s plane), or neither"
+                 if len(axes) == 2 else
+                 f"every coordinate {', '.join(axes)} (the {mech.kind_label}'s point), or none")
+        raise InvalidInputError(f"give the levels of {which}; got "
                                 f"{', '.join(levels) or 'none'}", name=f"{axes[0]}_levels")
     ordered = {axis: (float(levels[axis][0]), float(levels[axis][1])) for axis in axes}
     for axis, (lo, hi) in ordered.items():
