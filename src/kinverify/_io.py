@@ -2,7 +2,9 @@
 
 A write that the operating system refuses (a parent that is a file, a read-only folder,
 ``/proc``, a full disk) raises :class:`~kinverify.errors.WriteError` naming the path and the
-reason.
+reason. :func:`check_output_file` and :func:`check_output_folder` say so before any work: the
+command line checks every output path with them as it parses its options (a run refused at
+its end, after the analysis, would have wasted it), and a job checks its own.
 """
 
 from __future__ import annotations
@@ -15,8 +17,9 @@ from pathlib import Path
 
 from .errors import WriteError
 
-__all__ = ["MAX_INPUT_BYTES", "atomic_write_bytes", "atomic_write_text", "current_umask",
-           "not_a_regular_file", "os_error_reason", "read_input"]
+__all__ = ["MAX_INPUT_BYTES", "atomic_write_bytes", "atomic_write_text", "check_output_file",
+           "check_output_folder", "check_writable_place", "current_umask", "not_a_regular_file",
+           "os_error_reason", "read_input"]
 
 
 #: The largest input file read (a campaign of 10^7 observations is about 750 MB of CSV).
@@ -90,14 +93,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     a folder at ``path`` is refused, never swapped for a file.
     """
     path = Path(path)
-    if str(path).strip() == "" or str(path) == ".":
-        raise WriteError(str(path), "an empty path names no file")
-    if path.exists() or path.is_symlink():
-        target = path.resolve() if path.is_symlink() else path
-        if target.exists() and not target.is_file():
-            kind = ("a folder" if target.is_dir() else
-                    "not a regular file (a device, FIFO or socket)")
-            raise WriteError(str(path), f"it is {kind}; kinverify writes regular files only")
+    _refuse_non_file(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -117,6 +113,86 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _refuse_non_file(path: Path) -> None:
+    """Refuse an empty path, and a path that is something other than a regular file (a folder,
+    a device, a FIFO, a socket), which a write would not replace."""
+    if str(path).strip() == "" or str(path) == ".":
+        raise WriteError(str(path), "an empty path names no file")
+    if path.exists() or path.is_symlink():
+        target = path.resolve() if path.is_symlink() else path
+        if target.exists() and not target.is_file():
+            kind = ("a folder" if target.is_dir() else
+                    "not a regular file (a device, FIFO or socket)")
+            raise WriteError(str(path), f"it is {kind}; kinverify writes regular files only")
+
+
+def check_writable_place(path: str | Path, shown: str | None = None, *,
+                         inside: bool = False) -> None:
+    """Refuse before any work a ``path`` (a file or a folder) that cannot be made where it is:
+    an ancestor that is a file, or a nearest existing folder in which no file can be created
+    (read-only, ``/proc``, ``/sys``). Found by creating and removing an empty file there:
+    what a write would do first. Nothing is left behind and no folder is made. ``inside``:
+    ``path`` is a folder that files are written into (when it exists, the file is tried
+    there, not beside it).
+
+    Raises
+    ------
+    WriteError
+        Naming ``shown`` (default: ``path``) and the reason.
+    """
+    path = Path(path)
+    shown = str(path) if shown is None else shown
+    folder = path if inside and path.is_dir() else path.parent
+    while not folder.exists() and not folder.is_symlink() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise WriteError(shown, f"{folder} is a file, not a folder" if folder.is_file() else
+                         f"{folder} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".kinverify-probe-", suffix=".tmp", dir=folder)
+    except OSError as e:
+        raise WriteError(shown, f"no file can be made in {folder} "
+                                f"({e.strerror or type(e).__name__})") from None
+    os.close(fd)
+    Path(probe).unlink(missing_ok=True)
+
+
+def check_output_file(path: str | Path) -> None:
+    """Refuse before any work an output file :func:`atomic_write_bytes` would refuse at the
+    end: an empty path, a folder, a device (``/dev/null``), a FIFO or a socket at ``path``, or
+    a place where no file can be made (:func:`check_writable_place`).
+
+    Raises
+    ------
+    WriteError
+        Naming the path and the reason.
+    """
+    path = Path(path)
+    _refuse_non_file(path)
+    check_writable_place(path, str(path))
+
+
+def check_output_folder(path: str | Path) -> None:
+    """Refuse before any work a folder that files are to be written into: an empty path,
+    something other than a folder at ``path`` (a file, ``/dev/null``), or a place where no
+    file can be made (:func:`check_writable_place`).
+
+    Raises
+    ------
+    WriteError
+        Naming the path and the reason.
+    """
+    shown = str(path)
+    if not shown.strip():
+        raise WriteError(shown, "an empty path names no folder")
+    path = Path(path)
+    target = path.resolve() if path.is_symlink() else path
+    if target.exists() and not target.is_dir():
+        kind = "a file" if target.is_file() else "a device, FIFO or socket"
+        raise WriteError(shown, f"it is {kind}, not a folder")
+    check_writable_place(path, shown, inside=True)
 
 
 def os_error_reason(e: OSError, path: Path) -> str:

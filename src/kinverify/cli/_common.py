@@ -39,6 +39,8 @@ __all__ = [
     "RUN",
     "FloatRange",
     "InputFile",
+    "OutputFile",
+    "OutputFolder",
     "Pair",
     "ProgressBar",
     "Triple",
@@ -54,7 +56,6 @@ __all__ = [
     "import_libraries",
     "json_option",
     "names_option",
-    "nonempty_path",
     "print_document",
     "progress_bar",
     "refuse_existing",
@@ -109,6 +110,67 @@ class InputFile(click.Path):
         if problem is not None:
             dash = " (give a file, or - for standard input)" if self.allow_dash else ""
             self.fail(f"{click.format_filename(path)}: {problem.strerror}{dash}", param, ctx)
+        return path
+
+
+def _flag(param: click.Parameter | None) -> str:
+    """An option's flag as the user types it (``--out``)."""
+    return param.opts[0] if param is not None and param.opts else "the path"
+
+
+class OutputFile(click.Path):
+    """A file the command writes, checked as the command line is parsed, before any work
+    (:func:`kinverify._io.check_output_file`): an empty path, a folder (click's words), a
+    device (``/dev/null``), a FIFO or a socket, a parent that is a file, a folder where no
+    file can be made (read-only, ``/proc``) are refused at once, in one line naming the path
+    and why. ``suffixes``: the endings the file may have (``.png``, ``.svg``), checked first.
+    With ``allow_dash``, ``-`` is standard output. Whether an existing file may be replaced
+    (``--force``) is the command's to say, before its work too."""
+
+    def __init__(self, *, allow_dash: bool = False, suffixes: tuple[str, ...] = ()) -> None:
+        super().__init__(dir_okay=False, path_type=Path, allow_dash=allow_dash)
+        self.suffixes = suffixes
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> Any:
+        from .._io import check_output_file
+
+        if not str(value).strip():   # pathlib would read "" as the working folder
+            self.fail(f"{_flag(param)} is empty: name a file or folder", param, ctx)
+        path = Path(os.fsdecode(super().convert(value, param, ctx)))
+        if self.allow_dash and str(path) == "-":
+            return path
+        if self.suffixes and path.suffix.lower() not in self.suffixes:
+            self.fail(f"'{value}' must end in {' or '.join(self.suffixes)}", param, ctx)
+        check_output_file(path)   # a WriteError: "cannot write PATH: why", exit 2
+        return path
+
+
+class OutputFolder(click.Path):
+    """A folder the command writes into, checked as the command line is parsed, before any
+    work: an empty path, a file, a device or a place where no file can be made is refused in
+    one line naming the path and why (:func:`kinverify._io.check_output_folder`). ``report``:
+    a report folder, replaced whole at the end of the run, refused also when it holds files no
+    report has, is read-only or is the working folder
+    (:func:`kinverify.report.folder.check_report_folder`)."""
+
+    def __init__(self, *, report: bool = False) -> None:
+        super().__init__(file_okay=False, path_type=Path)
+        self.report = report
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> Any:
+        if not str(value).strip():
+            self.fail(f"{_flag(param)} is empty: name a file or folder", param, ctx)
+        path = Path(os.fsdecode(super().convert(value, param, ctx)))
+        if self.report:
+            from ..report.folder import check_report_folder
+
+            check_report_folder(path)
+        else:
+            from .._io import check_output_folder
+
+            check_output_folder(path)
         return path
 
 
@@ -188,14 +250,6 @@ def shown_path(label: str) -> str:
         return str(p.relative_to(Path.cwd()))
     except ValueError:
         return p.name
-
-
-def nonempty_path(value: str, flag: str) -> Path:
-    """A path option's value, refused when empty (pathlib would read "" as the current
-    folder)."""
-    if not str(value).strip():
-        raise click.BadParameter(f"{flag} is empty: name a file or folder")
-    return Path(value)
 
 
 def analysis_options(f: Any) -> Any:

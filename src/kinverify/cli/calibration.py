@@ -13,13 +13,13 @@ from ..formatting import with_uncertainty
 from ._common import (
     INSTRUMENT_SIGMA,
     InputFile,
+    OutputFile,
     console,
     device_note,
     device_option,
     emit_json,
     json_option,
     names_option,
-    nonempty_path,
     progress_bar,
     result_failure,
     split_names,
@@ -54,8 +54,7 @@ __all__ = ["calibrate"]
               help="k of the k-fold validation (0: leave-one-point-out only).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
               help="Seed of the k-fold split.")
-@click.option("--out", type=click.Path(dir_okay=False), default=None,
-              callback=lambda _c, _p, v: None if v is None else nonempty_path(v, "--out"),
+@click.option("--out", type=OutputFile(), default=None,
               help="Write the corrected device file here (without a held-out gain it is not "
                    "written, exit 1; an existing file is refused unless --force).")
 @click.option("--force", is_flag=True, help="Write --out without a held-out gain, or over an "

@@ -13,13 +13,14 @@ from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
     InputFile,
+    OutputFile,
+    OutputFolder,
     TypesetConsole,
     command_bar,
     console,
     device_option,
     emit_json,
     json_option,
-    nonempty_path,
     styled,
 )
 
@@ -497,8 +498,7 @@ def list_cmd(db: str, as_json: bool) -> None:
 @campaign.command("export")
 @db_option
 @campaign_option
-@click.option("--out", type=click.Path(dir_okay=False, allow_dash=True), required=True,
-              callback=lambda _c, _p, v: nonempty_path(v, "--out"),
+@click.option("--out", type=OutputFile(allow_dash=True), required=True,
               help="The CSV to write (refused if it exists, unless --force); - for stdout.")
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
 @json_option
@@ -547,9 +547,8 @@ def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> 
 @db_option
 @click.option("--device-name", "device_name", required=True, metavar="NAME",
               help="The device's name (its device file's name = ...); every version counts.")
-@click.option("--out-dir", "out", type=click.Path(file_okay=False),
+@click.option("--out-dir", "out", type=OutputFolder(),
               default="kinverify-history", show_default=True,
-              callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
               help="Folder for the page and its charts (history.html, history_imr.png, "
                    "history_ewma.png).")
 @click.option("--tolerance", type=FloatRange(0, 1e4, min_open=True), default=None,

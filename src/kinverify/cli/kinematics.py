@@ -16,6 +16,7 @@ from rich.table import Table
 
 from ..errors import UnreachableError
 from ._common import (
+    OutputFile,
     command_bar,
     console,
     device_note,
@@ -301,7 +302,7 @@ def ik(x: float | None, y: float | None, z: float | None, point: str, frame: str
 
 # ------------------------------------------------------------------ workspace
 @click.command(name="workspace")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+@click.option("--out", type=OutputFile(suffixes=(".png", ".svg")), required=True,
               help="Figure to write (.png or .svg).")
 @device_option
 @json_option
@@ -314,8 +315,6 @@ def workspace_cmd(out: Path, device_file: Path | None, as_json: bool) -> None:
     from ..joint_cutter.mechanism import JointCutter
     from ..report.figures import save_figure, workspace_figure
 
-    if out.suffix.lower() not in (".png", ".svg"):
-        raise click.BadParameter(f"'{out}' must end in .png or .svg", param_hint="--out")
     mech = load_mechanism(device_file)
     bar = command_bar("workspace", "steps")
     bar.step("workspace: the workspace", 0, 2)

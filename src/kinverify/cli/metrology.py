@@ -10,6 +10,7 @@ import click
 from ._common import (
     FloatRange,
     InputFile,
+    OutputFile,
     Triple,
     console,
     emit_json,
@@ -19,7 +20,7 @@ from ._common import (
 )
 
 _rapid_out_option = click.option(
-    "--rapid-out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    "--rapid-out", type=OutputFile(), default=None,
     help="Also write the RAPID declaration to this file, as a module a controller loads "
          "(MODULE ... ENDMODULE; atomically; refused if it exists, unless --force).")
 
@@ -51,11 +52,11 @@ def tcp(file: Path, name: str, mass: float, rapid_out: Path | None, force: bool,
     from ..metrology.rapid import rapid_module, tooldata_declaration
     from ..metrology.tcp import calibrate_tcp
 
+    refuse_existing(rapid_out, force, "--rapid-out")   # before the work, not after it
     rec = read_poses(file)
     cal = calibrate_tcp(rec.orientations, rec.positions)
     decl = tooldata_declaration(name, cal.tcp, mass=mass)
     if rapid_out:
-        refuse_existing(rapid_out, force, "--rapid-out")
         atomic_write_text(rapid_out, rapid_module(
             rapid_out, [decl], f"kinverify {__version__} tcp: {len(rec.names)} poses of "
             f"{file.name}; the load (mass {mass:g} kg) is not measured"))
@@ -102,6 +103,7 @@ def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Pa
     from ..metrology.rapid import rapid_module, wobjdata_declaration
     from ..metrology.workobject import workobject_from_points
 
+    refuse_existing(rapid_out, force, "--rapid-out")   # before the work, not after it
     given = [v is not None for v in (x1, x2, y1)]
     if file is not None and any(given):
         raise click.UsageError("give FILE or --x1 --x2 --y1, not both")
@@ -113,7 +115,6 @@ def frame(file: Path | None, x1: Any, x2: Any, y1: Any, name: str, rapid_out: Pa
     wo = workobject_from_points(x1, x2, y1)
     decl = wobjdata_declaration(name, wo.origin, wo.rapid_quaternion)
     if rapid_out:
-        refuse_existing(rapid_out, force, "--rapid-out")
         atomic_write_text(rapid_out, rapid_module(
             rapid_out, [decl], f"kinverify {__version__} frame: 3-point method"))
     if as_json:

@@ -12,6 +12,8 @@ from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
     InputFile,
+    OutputFile,
+    OutputFolder,
     Pair,
     command_bar,
     console,
@@ -21,7 +23,6 @@ from ._common import (
     force_option,
     json_option,
     names_option,
-    nonempty_path,
     progress_bar,
     refuse_existing,
     split_names,
@@ -30,8 +31,7 @@ from ._common import (
 
 @click.command()
 @click.argument("path", required=False, type=InputFile())
-@click.option("--out", type=click.Path(dir_okay=False), required=True,
-              callback=lambda _c, _p, v: nonempty_path(v, "--out"),
+@click.option("--out", type=OutputFile(), required=True,
               help="Setpoints CSV to write (refused if it exists, unless --force).")
 @click.option("--joint", type=Pair(), default=None, metavar="A,B",
               help="Joint location from the vision station, mm, in the path's frame (adapts a "
@@ -123,8 +123,8 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
 
 @click.command()
 @click.argument("setpoints", type=InputFile())
-@click.option("--out-dir", "out", type=click.Path(file_okay=False), default="kinverify-servo",
-              show_default=True, callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
+@click.option("--out-dir", "out", type=OutputFolder(), default="kinverify-servo",
+              show_default=True,
               help="Folder for servo.csv and the figures.")
 @click.option("--hold", type=FloatRange(min=0), default=0.2, show_default=True,
               help="Seconds to hold the last setpoint (to see the settling).")
@@ -177,8 +177,7 @@ def simulate(setpoints: Path, out: Path, hold: float, device_file: Path | None,
 
 
 @click.command()
-@click.option("--out", type=click.Path(dir_okay=False), required=True,
-              callback=lambda _c, _p, v: nonempty_path(v, "--out"),
+@click.option("--out", type=OutputFile(), required=True,
               help="Plan CSV to write (refused if it exists, unless --force).")
 @click.option("--replicates", type=click.IntRange(2, 10_000), default=5, show_default=True,
               help="Runs per corner.")

@@ -12,13 +12,13 @@ from ..formatting import with_uncertainty
 from ._common import (
     INSTRUMENT_SIGMA,
     InputFile,
+    OutputFolder,
     Pair,
     console,
     device_note,
     device_option,
     emit_json,
     json_option,
-    nonempty_path,
     progress_bar,
     styled,
 )
@@ -67,8 +67,7 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
               help="With --monte-carlo: significant digits the adaptive procedure aims at.")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
               help="With --monte-carlo: the seed of its random draws.")
-@click.option("--figures", type=click.Path(file_okay=False), default=None,
-              callback=lambda _c, _p, v: None if v is None else nonempty_path(v, "--figures"),
+@click.option("--figures", type=OutputFolder(), default=None,
               help="Folder for the figures: the U map over the workspace, the budget (Pareto), "
                    "the ellipses at the points.")
 @device_option

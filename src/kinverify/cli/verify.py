@@ -12,6 +12,7 @@ from ._common import (
     INSTRUMENT_SIGMA,
     FloatRange,
     InputFile,
+    OutputFolder,
     analysis_options,
     command_bar,
     console,
@@ -20,7 +21,6 @@ from ._common import (
     import_libraries,
     json_option,
     names_option,
-    nonempty_path,
     result_failure,
     shown_path,
     split_locks,
@@ -36,8 +36,8 @@ from ._common import (
               default=None, help="Gauge-study CSV (default: the embedded one when DATA is not "
                                  "given, none otherwise).")
 @device_option
-@click.option("--out-dir", "out", type=click.Path(file_okay=False), default="kinverify-report",
-              show_default=True, callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
+@click.option("--out-dir", "out", type=OutputFolder(report=True), default="kinverify-report",
+              show_default=True,
               help="Folder for report.html, results.json and figures/ (replaced whole at the "
                    "end of the run; a folder of other files is refused).")
 @analysis_options

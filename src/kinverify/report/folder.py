@@ -14,6 +14,10 @@ Two runs into one ``--out`` at once: the second is refused (:class:`ReportBusyEr
 A folder that holds anything a report does not (``report.html``, ``results.json``,
 ``report.pdf``, ``observations.csv``, ``figures/*.png|svg``) is refused rather than replaced:
 a report is never written over a user's other files.
+
+:func:`check_report_folder` says all of that (but a run writing it now) before any work: the
+command line calls it as it parses ``--out-dir``, and :func:`kinverify.jobs.verify_campaign`
+first thing.
 """
 
 from __future__ import annotations
@@ -27,11 +31,11 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from .._io import current_umask, os_error_reason
+from .._io import check_writable_place, current_umask, os_error_reason
 from .._locking import exclusive_lock
 from ..errors import ReportBusyError, WriteError
 
-__all__ = ["REPORT_FILES", "report_folder"]
+__all__ = ["REPORT_FILES", "check_report_folder", "report_folder"]
 
 REPORT_FILES = frozenset({"report.html", "results.json", "report.pdf", "observations.csv",
                           "figures"})
@@ -59,7 +63,8 @@ def _foreign_entry(out: Path) -> str | None:
 
 def _check_target(out: Path, shown: str) -> None:
     if out.is_symlink() or (out.exists() and not out.is_dir()):
-        kind = "a symbolic link" if out.is_symlink() else "a file"
+        kind = ("a symbolic link" if out.is_symlink() else "a file" if out.is_file() else
+                "a device, FIFO or socket")
         raise WriteError(shown, f"it is {kind}, not a report folder")
     if out.is_dir() and not os.access(out, os.W_OK):
         raise WriteError(shown, "Permission denied: the folder is read-only (its protection "
@@ -70,6 +75,43 @@ def _check_target(out: Path, shown: str) -> None:
             raise WriteError(shown, f"it holds {foreign!r}, which no kinverify report has: "
                                        "give a new or empty folder (a report replaces its "
                                        "whole folder)")
+
+
+def _placed(out: str | Path) -> Path:
+    """``out``, absolute, refused where no report folder can be: an empty path, the file
+    system's root, the working folder or one that holds it."""
+    shown = str(out)
+    if not shown.strip():
+        raise WriteError(shown, "an empty path names no folder")
+    path = Path(os.path.abspath(out))
+    if path == path.parent:
+        raise WriteError(shown, "a report cannot replace the file system's root")
+    if path == Path.cwd() or path in Path.cwd().parents:
+        raise WriteError(shown, "it is the working folder (or holds it): give a folder for the "
+                                "report inside it")
+    return path
+
+
+def check_report_folder(out: str | Path) -> None:
+    """Refuse, before any work and making nothing, a report folder :func:`report_folder`
+    would refuse at the end of the run: an empty path, the root, the working folder, a file,
+    a device or a link at ``out``, a read-only folder, one holding files no report has, or a
+    place where the run cannot write beside it (a parent that is a file, ``/proc``).
+
+    Raises
+    ------
+    WriteError
+        Naming ``out`` and the reason.
+    """
+    shown = str(out)
+    path = _placed(out)
+    check_writable_place(Path(out), shown)   # beside it: where the new folder and lock go
+    try:
+        _check_target(path, shown)
+    except WriteError:
+        raise
+    except OSError as e:   # a folder that cannot be listed
+        raise WriteError(shown, os_error_reason(e, path)) from None
 
 
 def _repair(out: Path) -> None:
@@ -132,14 +174,7 @@ def report_folder(out: str | Path) -> Iterator[Path]:
         written.
     """
     shown = str(out)
-    if not shown.strip():
-        raise WriteError(shown, "an empty path names no folder")
-    out = Path(os.path.abspath(out))
-    if out == out.parent:
-        raise WriteError(shown, "a report cannot replace the file system's root")
-    if out == Path.cwd() or out in Path.cwd().parents:
-        raise WriteError(shown, "it is the working folder (or holds it): give a folder for the "
-                                "report inside it")
+    out = _placed(out)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
