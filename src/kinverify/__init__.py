@@ -11,8 +11,10 @@ are in ``docs/conventions.md``.
   :func:`inverse` and the ``a_from_b`` conversions (more in :mod:`kinverify.joint_cutter`);
 - the main jobs, for a script or a notebook, imported when first asked for (``import
   kinverify`` stays fast): :func:`analyze`, :func:`verify`, :func:`calibrate`
-  (:mod:`kinverify.jobs`), ``uncertainty(...)`` (the package :mod:`kinverify.uncertainty`,
-  callable: :func:`kinverify.uncertainty.study.uncertainty`), and the loaders
+  (:mod:`kinverify.jobs`), :func:`verify_campaign` (:mod:`kinverify.verifying`: a campaign
+  from a file, in memory or in a store, with its traceability), ``uncertainty(...)`` (the
+  package :mod:`kinverify.uncertainty`, callable:
+  :func:`kinverify.uncertainty.study.uncertainty`), and the loaders
   :func:`load_measurements`, :func:`load_gauge_study`, :func:`example_path`
   (:mod:`kinverify.loaders`). Their results show a short ``repr``, an HTML table in Jupyter
   and ``to_frame()`` (pandas).
@@ -60,6 +62,7 @@ if _TYPE_CHECKING:
     )
     from .loaders import example_path, load_gauge_study, load_measurements
     from .mechanism import Coordinate, Mechanism, Parameter, ParameterSet, PlanarMechanism
+    from .verifying import StoredCampaign, VerifiedCampaign, verify_campaign
 
 #: The names imported when first asked for, and the module of each (``uncertainty``: the
 #: package itself, callable): every name that needs numpy, so that the command line's start
@@ -80,6 +83,7 @@ _LAZY = {
     "analyze": ".jobs", "calibrate": ".jobs", "verify": ".jobs",
     "example_path": ".loaders", "load_gauge_study": ".loaders",
     "load_measurements": ".loaders", "uncertainty": None,
+    **dict.fromkeys(("StoredCampaign", "VerifiedCampaign", "verify_campaign"), ".verifying"),
 }
 
 __all__ = [
@@ -96,8 +100,10 @@ __all__ = [
     "PlanarMechanism",
     "Posture",
     "SingularPostureError",
+    "StoredCampaign",
     "StrokeLimitError",
     "UnreachableError",
+    "VerifiedCampaign",
     "__version__",
     "analyze",
     "angles_from_centre",
@@ -124,6 +130,7 @@ __all__ = [
     "load_mechanism",
     "uncertainty",
     "verify",
+    "verify_campaign",
     "write_device_file",
 ]
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterable
+from pathlib import Path
 from typing import Any
 
 __all__ = [
@@ -20,6 +21,7 @@ __all__ = [
     "p_value",
     "percent",
     "plus_minus",
+    "shown_path",
     "significant",
     "typeset",
     "uncertainty_decimals",
@@ -146,3 +148,15 @@ def typeset(text: str) -> str:
     for pattern, replacement in _TYPESET:
         text = pattern.sub(replacement, text)
     return text
+
+
+def shown_path(label: str) -> str:
+    """A path as a report (``results.json``, the page) may show it: relative to the working
+    folder when inside it, else its name (never an absolute path: a report is shared)."""
+    p = Path(label)
+    if not p.is_absolute():
+        return label
+    try:
+        return str(p.relative_to(Path.cwd()))
+    except ValueError:
+        return p.name

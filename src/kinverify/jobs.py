@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from os import PathLike
-from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 from .loaders import DeviceLike, campaign_of, gauge_of, mechanism_of
@@ -98,6 +97,12 @@ def verify(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     """The main job (``kinverify verify``): verify the kinematics against a campaign and
     write the report folder.
 
+    ``verify`` wraps :func:`kinverify.verifying.verify_campaign` (``kv.verify_campaign``) and
+    returns its report: the same job, for a campaign in a file or in memory.
+    ``verify_campaign`` also verifies a campaign from a store, takes the limits as an
+    ``Acceptance``, tells its steps to a ``progress`` callback and returns the report with
+    what it rests on (the inputs' files and SHA-256, the device, the store's campaign).
+
     Parameters
     ----------
     data : path or MeasurementSet, optional
@@ -142,51 +147,15 @@ def verify(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     DatasetError, DeviceFileError, InvalidInputError
         A file that cannot be read, a bad option (naming it).
     ReportBusyError, WriteError
-        ``out`` taken by another run, or not writable.
+        ``out`` taken by another run, or not writable (said before any work).
     """
-    from .report.build import build_report
-    from .report.traceability import traceability
-    from .verification.acceptance import acceptance_for
+    from .verifying import verify_campaign
 
-    mech = mechanism_of(device)
-    m = campaign_of(data, mech)
-    gauge_given = _default_gauge(data, gauge)
-    gauge_study = gauge_of(gauge_given)
-    acceptance = acceptance_for(mech.acceptance_table, tolerance,
-                                f"{device} [acceptance]" if isinstance(device, str | PathLike)
-                                else "the device's [acceptance] table",
-                                "the tolerance argument")
-    cal = None
-    if calibrate:
-        from .calibration.fit import calibrate as run_calibration
-
-        cal = run_calibration(mech, m, gauge=gauge_study, instrument_sigma=instrument_sigma,
-                              fix=tuple(fix), free=tuple(free))
-    elif fix or free:
-        from .errors import InvalidInputError
-
-        raise InvalidInputError("fix and free are the calibration's: give calibrate=True",
-                                name="fix" if fix else "free")
-    from .examples import COORDINATES_FILE, GAUGE_FILE
-
-    data_label = (f"embedded example: {COORDINATES_FILE} (paper Table 3)" if data is None
-                  else str(data) if isinstance(data, str | PathLike) else m.source)
-    gauge_label = (None if gauge_study is None else
-                   f"embedded example: {GAUGE_FILE} (paper Table 1)"
-                   if gauge is None else str(gauge) if isinstance(gauge, str | PathLike)
-                   else gauge_study.source)
-    device_label = mech.name + (f" ({device})" if isinstance(device, str | PathLike) else
-                                " (built-in)" if device is None else "")
-    trace = traceability(data, gauge_given if isinstance(gauge_given, str | PathLike) else None,
-                         device, date)
-    return build_report(m, mech, Path(out), gauge=gauge_study, alpha=alpha, coverage=coverage,
-                        confidence=confidence, lock=tuple(lock), scale=scale, calibration=cal,
-                        acceptance=acceptance, traceability=trace,
-                        instrument_sigma=instrument_sigma,
-                        instrument_sigma_from="the instrument_sigma argument",
-                        pdf=pdf, paper=paper, observations_csv=observations_csv,
-                        data_label=data_label, gauge_label=gauge_label,
-                        device_label=device_label)
+    return verify_campaign(data, device=device, gauge=gauge, out=out, tolerance=tolerance,
+                           instrument_sigma=instrument_sigma, calibrate=calibrate, fix=fix,
+                           free=free, alpha=alpha, coverage=coverage, confidence=confidence,
+                           lock=lock, scale=scale, pdf=pdf, paper=paper,
+                           observations_csv=observations_csv, date=date).report
 
 
 def calibrate(data: Data | MeasurementSet = None, device: DeviceLike = None, *,

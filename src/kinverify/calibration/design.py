@@ -368,7 +368,7 @@ def design_calibration(mech: PlanarMechanism, n: int, *, criterion: Criterion = 
                                 f"least {p // 3 + 1}", name="optimal")
     if n > len(q):
         raise InvalidInputError(f"{n} postures asked from {len(q)} candidates: ask for fewer, "
-                                "or more --candidates", name="optimal")
+                                "or more `candidates`", name="optimal")
     unscaled = jac.reshape(len(q), 3, -1)
     tally = Tally(progress, 5 * n)
     while True:  # design, then hold what even a good plan cannot determine, and again

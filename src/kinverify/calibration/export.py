@@ -95,7 +95,7 @@ def calibration_date(date: str | None = None,
         try:
             return _dt.date.fromisoformat(date).isoformat()
         except ValueError:
-            raise InvalidInputError(f"--date must be YYYY-MM-DD, got {date!r}",
+            raise InvalidInputError(f"`date` must be YYYY-MM-DD, got {date!r}",
                                     name="date") from None
     epoch = env.get("SOURCE_DATE_EPOCH")
     if epoch is not None:
@@ -285,7 +285,7 @@ def corrected_device(cal: Calibration, *, campaign: str | Path, date: str | None
                                       "corrected device file is written", reason="not converged")
     if not cal.gain and not force:
         raise CalibrationRefusedError(f"{cal.verdict}: the corrected device file is not "
-                                      "written (--force writes it anyway)", reason="no gain")
+                                      "written (`force` writes it anyway)", reason="no gain")
     if campaign_frame is None:
         from ..campaign.files import load_measurements
 

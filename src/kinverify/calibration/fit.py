@@ -799,7 +799,7 @@ def calibrate(mech: PlanarMechanism, campaign: MeasurementSet, *,
         if not sigma > 0:
             raise DatasetError("the gauge study's measured distances do not vary (their "
                                "standard deviation is 0, a display's resolution?): state the "
-                               "instrument's uncertainty with --instrument-sigma",
+                               "instrument's uncertainty (`instrument_sigma`)",
                                path=gauge.source)
         sigma_from = (f"the gauge study ({Path(gauge.source).name}): the pooled standard "
                       f"deviation of its distances, {sigma * math.sqrt(2):.4g} mm, over sqrt(2)")

@@ -108,7 +108,7 @@ def observations(m: MeasurementSet, mech: PlanarMechanism) -> Observations:
     """
     if m.frame not in mech.frames:
         raise DatasetError(f"the campaign's frame {m.frame!r} is not one of the "
-                           f"{mech.kind_label}'s ({', '.join(mech.frames)}): is --device the "
+                           f"{mech.kind_label}'s ({', '.join(mech.frames)}): is `device` the "
                            "campaign's device?", path=m.source, column="frame")
     origin = mech.embed(mech.frame_origin(m.frame))
     names = ", ".join(mech.input_names)
@@ -138,7 +138,7 @@ def observations(m: MeasurementSet, mech: PlanarMechanism) -> Observations:
         except UnreachableError as e:
             raise DatasetError(f"the campaign records none of this {mech.kind_label}'s commanded "
                                f"inputs ({names}) and its nominal points cannot all be reached "
-                               f"by it (is --device the campaign's device?): {e}",
+                               f"by it (is `device` the campaign's device?): {e}",
                                path=m.source) from None
         source = (f"the inverse kinematics of the nominal points with the nominal parameters "
                   f"(the campaign records no commanded inputs {names})")

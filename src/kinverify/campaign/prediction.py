@@ -5,6 +5,10 @@ decimals); when the campaign also records the commanded inputs, the device under
 corrected one after a calibration, say -- predicts each measurement itself:
 ``forward(parameters, inputs)``, in the campaign's frame. :func:`predicted_campaign` puts that
 prediction in place of the nominal columns wherever it can, and says which was used.
+
+:func:`campaign_points` is each point of a campaign where the device is asked to put it, in
+the campaign's frame and in the device frame, with the inputs that put it there: computed once
+per campaign, for the uncertainty, the figures and the study alike.
 """
 
 from __future__ import annotations
@@ -12,12 +16,13 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import DatasetError, UnreachableError
 from ..mechanism import PlanarMechanism
 from .records import MeasurementSet
 
-__all__ = ["Prediction", "predicted_campaign"]
+__all__ = ["CampaignPoints", "Prediction", "campaign_points", "predicted_campaign"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,3 +94,62 @@ def predicted_campaign(m: MeasurementSet, mech: PlanarMechanism) -> Prediction:
     note = (f"nominal points: the device's prediction from the commanded inputs ({names}); the "
             f"file's nominal columns (the plan) differ from it by up to {gap:.4f} mm")
     return Prediction(dataclasses.replace(m, nominal=predicted), "device", note, gap)
+
+
+@dataclasses.dataclass(frozen=True)
+class CampaignPoints:
+    """Each point of a campaign where the device is asked to put it: its first observation's
+    nominal point, in the campaign's frame and in the device frame, and the commanded inputs
+    that put the device there (:func:`campaign_points`).
+
+    Attributes
+    ----------
+    names : tuple of str
+        The points, in order of first appearance (``m.points``).
+    first : ndarray of int, shape (k,)
+        Each point's first observation (its index in the campaign).
+    frame : str
+        The campaign's frame.
+    planar : ndarray, shape (k, 2)
+        Each point's nominal, mm, in ``frame``: the mechanism's plane's coordinates.
+    device : ndarray, shape (k, 2), or None
+        The same points, mm, in the device frame (None when ``frame`` is not one of the
+        device's: then the device cannot be asked for them).
+    inputs : ndarray, shape (k, n_inputs), or None
+        The commanded inputs that put the device there (library units), NaN out of reach.
+    reached : ndarray of bool, shape (k,), or None
+        Whether the device reaches each point.
+    """
+
+    names: tuple[str, ...]
+    first: NDArray[np.intp]
+    frame: str
+    planar: NDArray[np.float64]
+    device: NDArray[np.float64] | None
+    inputs: NDArray[np.float64] | None
+    reached: NDArray[np.bool_] | None
+
+    @property
+    def known(self) -> bool:
+        """Whether the campaign's frame is one of the device's (``device`` is known)."""
+        return self.device is not None
+
+
+def campaign_points(m: MeasurementSet, mech: PlanarMechanism) -> CampaignPoints:
+    """Each of the campaign's points (its first observation's nominal) in the campaign's frame
+    and, when the device knows that frame, in the device frame with the inputs that put the
+    device there (inverse kinematics; NaN and ``reached`` False out of reach, never raised).
+    Computed once per campaign: the campaign's uncertainty, the report's figures and the
+    uncertainty study take it from here."""
+    g = m.grouping
+    first = np.asarray(g.order[g.bounds[:-1]], dtype=np.intp)
+    planar = np.asarray(mech.project(m.nominal[first]), dtype=np.float64)
+    if m.frame not in mech.frames:
+        return CampaignPoints(tuple(g.names), first, m.frame, planar, None, None, None)
+    device = np.asarray(mech.to_device(planar, m.frame), dtype=np.float64)
+    if not len(first):
+        return CampaignPoints((), first, m.frame, planar, device,
+                              np.zeros((0, len(mech.input_names))), np.zeros(0, dtype=bool))
+    q, ok = mech.inverse(device)
+    return CampaignPoints(tuple(g.names), first, m.frame, planar, device,
+                          np.asarray(q, dtype=np.float64), np.asarray(ok, dtype=bool))

@@ -15,6 +15,7 @@ import importlib
 import json
 import math
 import os
+import re
 import sys
 import threading
 from collections.abc import Iterator
@@ -28,7 +29,7 @@ from rich.text import Text
 from .._io import not_a_regular_file
 from ..csvfile import MAX_COORDINATE, collector_paused
 from ..errors import ResultFailedError
-from ..formatting import typeset
+from ..formatting import shown_path, typeset
 
 if TYPE_CHECKING:
     from ..mechanism import PlanarMechanism
@@ -46,6 +47,7 @@ __all__ = [
     "Triple",
     "TypesetConsole",
     "analysis_options",
+    "cli_message",
     "command_bar",
     "console",
     "device_note",
@@ -240,18 +242,6 @@ def import_libraries(*modules: str) -> None:
     gc.freeze()
 
 
-def shown_path(label: str) -> str:
-    """A path as results.json may show it: relative to the working folder when inside it,
-    else its name (never an absolute path)."""
-    p = Path(label)
-    if not p.is_absolute():
-        return label
-    try:
-        return str(p.relative_to(Path.cwd()))
-    except ValueError:
-        return p.name
-
-
 def analysis_options(f: Any) -> Any:
     """The options of the analysis, shared by ``analyze`` and ``verify`` (one meaning each:
     ``--confidence`` elsewhere is an interval's level, ``--scale`` a bird's size)."""
@@ -365,6 +355,33 @@ class Pair(click.ParamType):
         if max(abs(v) for v in nums) > MAX_COORDINATE:
             self.fail(f"'{value}' has a value beyond +-1e6 (mm or deg)", param, ctx)
         return nums[0], nums[1]
+
+
+#: The library's parameters as the command line names them. A library message names a
+#: parameter between backquotes (`instrument_sigma`, as numpy and scipy do) and never a
+#: command-line option; the command line's one line names the option instead
+#: (:func:`cli_message`). The same table names the options where a report says whence a value
+#: came (``tolerance from --tolerance``).
+OPTIONS = {
+    "at": "--at", "calibrate": "--calibrate", "campaign": "--campaign-csv",
+    "campaign_id": "--campaign", "candidates": "--candidates", "dask": "--dask",
+    "date": "--date", "db": "--db", "device": "--device", "fix": "--fix", "force": "--force",
+    "frame": "--frame", "frame_fit": "--frame-fit", "free": "--free", "gauge": "--gauge",
+    "gross_mm": "--gross", "inputs": "--input", "instrument": "--instrument",
+    "instrument_sigma": "--instrument-sigma", "monte_carlo": "--monte-carlo",
+    "ndig": "--ndig", "operator": "--operator", "optimal": "--optimal", "out": "--out",
+    "pdf": "--pdf", "reason": "--reason", "seed": "--seed", "temperature_c": "--temperature",
+    "tolerance": "--tolerance", "trials": "--trials", "verdict_required": "--fail-on-reject",
+}
+
+_PARAMETER = re.compile(r"`([A-Za-z_][A-Za-z0-9_]*)`")
+
+
+def cli_message(text: str) -> str:
+    """A library message as the command line says it: each backquoted parameter its option
+    (:data:`OPTIONS`: `instrument_sigma` -> --instrument-sigma), any other backquoted name
+    without its quotes."""
+    return _PARAMETER.sub(lambda m: OPTIONS.get(m[1], m[1]), text)
 
 
 def fail(message: str, code: int = 2, prefix: str = "kinverify: error: ") -> int:

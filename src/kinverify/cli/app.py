@@ -34,7 +34,7 @@ from . import (
     uncertainty,
     verify,
 )
-from ._common import RUN, fail, print_document
+from ._common import RUN, cli_message, fail, print_document
 
 __all__ = ["cli", "main"]
 
@@ -147,8 +147,8 @@ def _run(args: list[str]) -> int:
         return fail(f"{e.format_message()}{hint}")
     except click.ClickException as e:
         return fail(e.format_message())
-    except KinverifyError as e:
-        return fail(str(e))
+    except KinverifyError as e:   # the library names its parameters; the line, the options
+        return fail(cli_message(str(e)))
     except OSError as e:  # an output kinverify did not write through its own checks
         where = f"{e.filename}: " if e.filename else ""
         return fail(f"{where}{e.strerror or e}")

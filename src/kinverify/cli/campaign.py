@@ -212,7 +212,7 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
     from rich.table import Table
 
     from ..campaign import store
-    from ..device_file import device_source_text, mechanism_from_text
+    from ..device_file import device_source_text
     from ..errors import StoreError
     from .campaign_io import readings
 
@@ -229,7 +229,7 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
                                  f"{campaign_id} started with (sha256 {given[:12]} against "
                                  f"{info.device_sha256[:12]}): a changed device is a new "
                                  "campaign (kinverify campaign new); never mixed")
-        mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
+        mech = info.mechanism()
         with engine.begin() as conn:   # the instrument's record, once, before the first reading
             store.ledger.instrument_id(conn, who["instrument"], serial=who["serial"],
                                        certificate=who["certificate"], u=who["instrument_u"])
@@ -511,7 +511,6 @@ def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> 
 
     from .._io import atomic_write_text
     from ..campaign import store
-    from ..device_file import mechanism_from_text
 
     to_stdout = str(out) == "-"
     if to_stdout and as_json:
@@ -526,7 +525,7 @@ def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> 
     bar.step("campaign export: reading the store", 0, 2)
     with store.connect(db) as engine:
         info = store.campaign_info(engine, campaign_id)
-        mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
+        mech = info.mechanism()
         text, n, left = store.export_csv(engine, campaign_id, mech)
     bar.step("campaign export: writing the CSV", 1, 2)
     if to_stdout:

@@ -87,13 +87,54 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
 
     Example: kinverify uncertainty --at 24.987,25.354 --frame home --monte-carlo
     """
-    from ..device_file import load_mechanism
-    from ..errors import UnreachableError
-    from ..uncertainty.montecarlo import BLOCK, MAX_TRIALS
+    from ..loaders import load_measurements, mechanism_of
     from ..uncertainty.study import uncertainty as study_of
 
     given = {name for name in ("frame", "ndig", "seed")
              if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE}
+    streamed = _refuse_combinations(at, campaign, frame_fit, with_mc, trials, on_dask, given)
+    mech = mechanism_of(device_file)
+    m = None if campaign is None else load_measurements(campaign, device=mech)
+    with progress_bar("Monte Carlo", "trials", passes=3 if streamed else 1,
+                      show=with_mc) as bar:
+
+        def point_bar(k: int, name: str) -> Any:
+            bar.restart("Monte Carlo" + (f", point {name} ({k + 1} of {len(m.points)})"
+                                         if m is not None else ""))
+            return bar
+
+        study = study_of(mech, at, campaign=m, frame=frame if m is None or "frame" in given
+                         else None, gauge=gauge_file, instrument_sigma=instrument_sigma,
+                         inputs=inputs, frame_fit=frame_fit, monte_carlo=with_mc,
+                         trials=trials, ndig=ndig, seed=seed, dask=on_dask, progress=point_bar)
+    written = {}
+    if figures is not None:
+        from ..report.study_figures import write_study_figures
+
+        written = {k: str(v) for k, v in write_study_figures(study, figures).items()}
+    if as_json:
+        emit_json(study.as_dict() | {"device": device_note(mech, device_file),
+                                     "figures": written})
+        return
+    console.print(styled(("kinverify uncertainty", "bold"),
+                         f": {device_note(mech, device_file)}; {len(study.budget)} inputs; "
+                         f"{study.frame} frame; coverage 95.45 % (k = 2 for infinite degrees "
+                         "of freedom)"))
+    docs = study.point_dicts()
+    if len(docs) > 1:
+        _print_summary(docs, list(study.gum))
+    for doc, r in zip(docs, study.gum, strict=True):
+        _print_point(doc, r)
+    for name, path in written.items():
+        console.print(f"  wrote {path} ({name})")
+
+
+def _refuse_combinations(at: Any, campaign: Path | None, frame_fit: bool, with_mc: bool,
+                         trials: int | None, on_dask: bool, given: set[str]) -> bool:
+    """Refuse options that do not go together (a usage error, before any work); whether the
+    Monte Carlo is streamed."""
+    from ..uncertainty.montecarlo import BLOCK, MAX_TRIALS
+
     if at is not None and campaign is not None:
         raise click.UsageError("give --at or --campaign-csv, not both")
     for name, flag in (("trials", trials is not None), ("ndig", "ndig" in given),
@@ -108,72 +149,7 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
         raise click.UsageError(f"--dask needs --trials beyond {MAX_TRIALS:,} (a streamed run)")
     if frame_fit and campaign is None:
         raise click.UsageError("--frame-fit needs --campaign-csv")
-    mech = load_mechanism(device_file)
-    mech.frame_origin(frame)  # refuses a frame the device does not know
-    m = None
-    if campaign is not None:
-        from ..campaign.files import load_measurements
-
-        m = load_measurements(campaign, inputs=mech.inputs)
-        if m.frame not in mech.frames:
-            raise click.ClickException(f"the campaign's frame {m.frame!r} is not one of the "
-                                       f"device's ({', '.join(mech.frames)}): is --device the "
-                                       "campaign's device?")
-        if "frame" in given and frame != m.frame:
-            raise click.UsageError(f"the campaign's points are in its {m.frame!r} frame; "
-                                   "--frame is for --at")
-        frame = m.frame
-    gauge = None
-    if gauge_file is not None:
-        from ..campaign.files import load_gauge_study
-
-        gauge = load_gauge_study(gauge_file)
-    with progress_bar("Monte Carlo", "trials", passes=3 if streamed else 1,
-                      show=with_mc) as bar:
-
-        def point_bar(k: int, name: str) -> Any:
-            bar.restart("Monte Carlo" + (f", point {name} ({k + 1} of {len(m.points)})"
-                                         if m is not None else ""))
-            return bar
-
-        try:
-            study = study_of(mech, at, campaign=m, frame=frame, gauge=gauge,
-                             instrument_sigma=instrument_sigma, inputs=inputs,
-                             frame_fit=frame_fit, monte_carlo=with_mc, trials=trials,
-                             ndig=ndig, seed=seed, dask=on_dask, progress=point_bar)
-        except UnreachableError as e:
-            if m is None:
-                raise
-            raise click.ClickException(f"the campaign's points are not all within this "
-                                       "device's reach (is --device the campaign's device?): "
-                                       f"{e}") from None
-    budget, results, names = study.budget, list(study.gum), list(study.names)
-    docs = []
-    for k, (name, r) in enumerate(zip(names, results, strict=True)):
-        doc: dict[str, Any] = {"point_id": name} | r.as_dict() | {
-            "nominal_point": [float(v) for v in study.nominal[k]],
-            "inputs": {c.name: float(c.to_display(study.inputs[k, i]))
-                       for i, c in enumerate(mech.inputs)}}
-        if study.monte_carlo is not None and study.validation is not None:
-            v = study.validation[k]
-            doc |= {"monte_carlo": study.monte_carlo[k].as_dict(), "gum_valid": v.valid,
-                    "validation": v.as_dict()}
-        docs.append(doc)
-    written = (_figures(mech, budget, frame, study.nominal, results, names, figures)
-               if figures is not None else {})
-    if as_json:
-        out = docs[0] if m is None else {"points": docs}
-        emit_json(out | {"device": device_note(mech, device_file), "figures": written})
-        return
-    console.print(styled(("kinverify uncertainty", "bold"),
-                         f": {device_note(mech, device_file)}; {len(budget)} inputs; {frame} "
-                         "frame; coverage 95.45 % (k = 2 for infinite degrees of freedom)"))
-    if len(docs) > 1:
-        _print_summary(docs, results)
-    for doc, r in zip(docs, results, strict=True):
-        _print_point(doc, r)
-    for name, path in written.items():
-        console.print(f"  wrote {path} ({name})")
+    return streamed
 
 
 def _print_summary(docs: list[dict[str, Any]], results: list[Any]) -> None:
@@ -271,29 +247,3 @@ def _print_point(doc: dict[str, Any], r: Any) -> None:
             console.print(f"  GUM {'valid' if doc['gum_valid'] else 'NOT valid'} at "
                           f"{mc['ndig']} significant digits (JCGM 101 8): its interval ends "
                           f"differ from the Monte Carlo's by up to {worst}")
-
-
-def _figures(mech: Any, budget: Any, frame: str, targets: Any, results: list[Any],
-             names: list[str], folder: Path) -> dict[str, str]:
-    import numpy as np
-
-    from ..report.figures import save_figure
-    from ..report.figures.uncertainty import (
-        budget_figure,
-        ellipses_figure,
-        uncertainty_map_figure,
-    )
-    from ..uncertainty import gum_map
-
-    ws = mech.workspace()
-    grid, result = gum_map(mech, budget, 101)
-    device_points = mech.to_device(targets, frame)
-    out = {"map": folder / "uncertainty_map.png", "budget": folder / "uncertainty_budget.png",
-           "ellipses": folder / "uncertainty_ellipses.png"}
-    save_figure(uncertainty_map_figure(mech, ws, grid, result, device_points,
-                                       points_label="points" if len(names) == 1
-                                       else "campaign points"), out["map"])
-    worst = int(np.argmax([float(r.U_max) for r in results]))
-    save_figure(budget_figure(results[worst], point=names[worst]), out["budget"])
-    save_figure(ellipses_figure(mech, ws, device_points, results, names), out["ellipses"])
-    return {k: str(v) for k, v in out.items()}

@@ -7,9 +7,9 @@ from typing import Any
 
 import click
 
-from ..examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from ._common import (
     INSTRUMENT_SIGMA,
+    OPTIONS,
     FloatRange,
     InputFile,
     OutputFolder,
@@ -22,7 +22,6 @@ from ._common import (
     json_option,
     names_option,
     result_failure,
-    shown_path,
     split_locks,
     split_names,
     styled,
@@ -93,155 +92,85 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
 
     Example: kinverify verify --db line3.db --campaign 1
     """
-    import dataclasses
-
     import_libraries("kinverify.device_file", "kinverify.campaign.files", "kinverify.report.build",
-                     "kinverify.report.traceability",
+                     "kinverify.report.traceability", "kinverify.verifying",
                      *(f"kinverify.report.figures.{name}" for name in (
                          "_save", "statistics", "uncertainty", "verification", "workspace")))
-    from ..campaign.files import load_gauge_study, load_measurements
-    from ..device_file import load_mechanism
-    from ..report import build_report
-    from ..report.build import report_steps
-    from ..report.traceability import traceability
+    from ..verifying import StoredCampaign, verify_campaign
 
     if (db is None) != (campaign_id is None):
         raise click.UsageError("--db and --campaign go together")
     if db is not None and data is not None:
         raise click.UsageError("give DATA or --db with --campaign, not both")
-    steps = ("reading the campaign", *(("calibrating",) if with_calibration else ()),
-             *report_steps(pdf=pdf, observations_csv=observations_csv))
     bar = command_bar("verify", "steps")
-
-    def step(name: str) -> None:
-        bar.step(f"verify: {name}", steps.index(name), len(steps))
-
-    step("reading the campaign")
-    record: Any = None     # a store's CampaignRecord
-    sigma_from = "--instrument-sigma"
-    if db is not None and campaign_id is not None:
-        from ..campaign import store
-        from ..device_file import mechanism_from_text
-
-        with store.connect(db) as engine:
-            info = store.campaign_info(engine, campaign_id)
-            mech = (load_mechanism(device_file) if device_file is not None else
-                    mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device"))
-            if mech.kind != info.device_kind:
-                raise click.ClickException(f"--device {device_file} is a {mech.kind}, campaign "
-                                           f"{campaign_id} measured a {info.device_kind}")
-            m = store.measurement_set(engine, campaign_id)
-            own = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
-            record = store.campaign_record(engine, campaign_id,
-                                           store.export_csv(engine, campaign_id, own)[0])
-        data_label = (f"campaign {campaign_id} of {db}, {info.measured} of {info.planned} "
-                      "planned observations measured")
-        gauge_path = gauge_file
-        if instrument_sigma is None and gauge_path is None and record.instrument_sigma:
-            instrument_sigma = record.instrument_sigma
-            sigma_from = "the store's instrument record"
-    else:
-        mech = load_mechanism(device_file)
-        data_path = data or example_path(COORDINATES_FILE)
-        gauge_path = gauge_file or (example_path(GAUGE_FILE) if data is None else None)
-        m = load_measurements(data_path, inputs=mech.inputs)
-        data_label = (str(data) if data else
-                      f"embedded example: {COORDINATES_FILE} (paper Table 3)")
-    gauge = load_gauge_study(gauge_path) if gauge_path else None
-    acceptance = _acceptance(mech, tolerance, device_file)
-    if fail_on_reject and acceptance is None:
-        raise click.UsageError("--fail-on-reject needs a tolerance (--tolerance MM or the "
-                               "device file's [acceptance] table)")
-    trace = traceability(data, gauge_path, device_file, date,
-                         None if db is None or device_file is not None else info.device_sha256,
-                         record)
-    m = dataclasses.replace(m, source=shown_path(m.source))
-    labels: dict[str, Any] = {
-        "data_label": shown_path(data_label),
-        "gauge_label": (shown_path(str(gauge_file)) if gauge_file else
-                        f"embedded example: {GAUGE_FILE} (paper Table 1)" if gauge_path else None),
-        "device_label": f"{mech.name}" + (f" ({shown_path(str(device_file))})" if device_file else
-                                          " (the campaign's version)" if db else " (built-in)"),
-    }
-    cal = None
-    if with_calibration:
-        from ..calibration import calibrate
-
-        step("calibrating")
-        cal = calibrate(mech, m, gauge=gauge, instrument_sigma=instrument_sigma,
-                        fix=split_names(fix), free=split_names(free))
-    elif fix or free:
-        raise click.UsageError("--fix and --free need --calibrate")
-    report = build_report(m, mech, out, gauge=gauge, alpha=alpha, coverage=coverage,
-                          confidence=confidence, lock=split_locks(lock), scale=fit_scale,
-                          progress=step, calibration=cal, acceptance=acceptance,
-                          traceability=trace, instrument_sigma=instrument_sigma,
-                          instrument_sigma_from=sigma_from,
-                          record=None if record is None else record.as_dict(),
-                          pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
-                          observations_csv=observations_csv,
-                          **labels)
+    result = verify_campaign(
+        StoredCampaign(db, campaign_id) if db is not None and campaign_id is not None else data,
+        device=device_file, gauge=gauge_file, out=out, tolerance=tolerance,
+        verdict_required=fail_on_reject, instrument_sigma=instrument_sigma,
+        calibrate=with_calibration, fix=split_names(fix), free=split_names(free), alpha=alpha,
+        coverage=coverage, confidence=confidence, lock=split_locks(lock), scale=fit_scale,
+        pdf=pdf, paper="A4" if paper.lower() == "a4" else "letter",
+        observations_csv=observations_csv, date=date,
+        progress=lambda name, k, n: bar.step(f"verify: {name}", k, n), names=OPTIONS)
     bar.close()   # before the result is printed
-    pdf_path = report.pdf
-    s = report.document["summary"]
-    notes = report.document["data_notes"] + report.document["device_notes"]
-    verdict = report.document["verdict"]
-    rejected = fail_on_reject and verdict is not None and verdict["outcome"] == "FAIL"
     if as_json:
-        emit_json({"out": str(out), "report": str(report.html), "results": str(report.results),
-                    "pdf": str(pdf_path) if pdf_path else None,
-                    "figures": {k: str(v) for k, v in report.figures.items()}, "summary": s,
-                    "device_notes": notes,
-                    "uncertainty": (report.document["uncertainty"]["conclusion"]
-                                    if report.document["uncertainty"] else None),
-                    "calibration": ({"verdict": cal.verdict, "gain": cal.gain,
-                                     "estimated": list(cal.estimated)} if cal else None),
-                    "instrument": report.document["instrument"], "verdict": verdict})
-        if rejected:
-            raise result_failure(_REJECTED)
-        return
+        emit_json(result.as_dict())
+    else:
+        _print_result(result, alpha)
+    if fail_on_reject and result.failed:
+        raise result_failure(_REJECTED)
+
+
+def _print_result(result: Any, alpha: float) -> None:
+    """The verification in a few lines: the verdict, the errors with their U, what is
+    significant, the instrument, the uncertainty, the calibration, the notes, the files."""
     from ..formatting import plus_minus
 
-    le = s["largest_error"]
+    report, m, labels = result.report, result.measurements, result.labels
+    s, verdict = report.document["summary"], report.document["verdict"]
     console.print(styled(("kinverify verify", "bold"),
                          f": {len(m)} observations of {len(m.points)} points "
-                         f"({labels['data_label']}); device: {labels['device_label']}"))
+                         f"({labels['data']}); device: {labels['device']}"))
     if verdict is not None:
         colour = {"PASS": "green", "FAIL": "red"}.get(verdict["outcome"], "yellow")
         console.print(styled("  verdict: ", (verdict["outcome"], f"bold {colour}"),
                              verdict["sentence"][len(verdict["outcome"]):]))
-
-    mu = s["mean_error_U"]
+    le, mu = s["largest_error"], s["mean_error_U"]
     console.print(f"  largest error {plus_minus(le['error'], le['U'])} mm at point "
                   f"{le['point']} (replicate {le['replicate']}); mean "
                   f"{plus_minus(s['mean_error'], mu['U'] if mu else None)} mm"
                   + (" (± U, 95.45 %)" if le["U"] is not None else " (U unknown)"))
     _print_calibrated_frame(s["calibrated_frame"])
     console.print(f"  significant at alpha = {alpha:g}: "
-               f"{', '.join(s['significant']) if s['significant'] else 'none'}")
+                  f"{', '.join(s['significant']) if s['significant'] else 'none'}")
     if s["frame_share"] is not None:
-        console.print(f"  frame misalignment explains {s['frame_share']:.1%} of the mean-square "
-                   f"error (rms after a best-fit frame {s['residual_rms_after_frame_fit']:.3f} mm)")
+        console.print(f"  frame misalignment explains {s['frame_share']:.1%} of the "
+                      "mean-square error (rms after a best-fit frame "
+                      f"{s['residual_rms_after_frame_fit']:.3f} mm)")
     tb = report.analysis.tolerance
     if tb is not None:
         console.print(f"  tolerance bound: {tb.coverage:.0%} of errors below {tb.bound:.3f} mm "
                       f"({tb.confidence:.0%} confidence)")
     console.print(f"  {report.document['analysis']['nominal_from']['note']}")
-    instrument = report.document["instrument"]
+    _print_notes(result)
+
+
+def _print_notes(result: Any) -> None:
+    """The instrument's assessment, the uncertainty's conclusion, the calibration, the notes
+    and what was written."""
+    report, cal = result.report, result.calibration
+    instrument, unc = report.document["instrument"], report.document["uncertainty"]
     if instrument is not None:
         console.print(f"  instrument: {'; '.join(instrument['sentences'])}")
-    unc = report.document["uncertainty"]
     if unc is not None:
         console.print(f"  uncertainty: {unc['conclusion']}")
     if cal is not None:
         console.print(f"  calibration: {cal.verdict}; estimated: "
                       f"{', '.join(cal.estimated) or 'none'}")
-    for note in notes:
+    for note in result.notes:
         console.print(f"  note: {note}")
     console.print(f"  wrote {report.html}, {report.results}, {len(report.figures)} figures in "
-               f"{out / 'figures'}" + (f", {pdf_path}" if pdf_path else ""))
-    if rejected:
-        raise result_failure(_REJECTED)
+                  f"{report.out / 'figures'}" + (f", {report.pdf}" if report.pdf else ""))
 
 
 #: --fail-on-reject's line when the verdict is FAIL (exit 1: a result, not a bad input).
@@ -263,11 +192,3 @@ def _print_calibrated_frame(cf: dict[str, Any] | None, indent: str = "  ") -> No
     if cf["same_campaign"] is False:
         console.print(f"{indent}  (estimated on {cf['estimated_on']}: it holds while the "
                       "instrument and the work object stay where they were)")
-
-
-def _acceptance(mech: Any, tolerance: float | None, device_file: Path | None) -> Any:
-    """The limits to judge by: --tolerance, else the device file's [acceptance] (None)."""
-    from ..verification.acceptance import acceptance_for
-
-    return acceptance_for(mech.acceptance_table, tolerance,
-                          f"{device_file or 'the device file'} [acceptance]")

@@ -30,7 +30,7 @@ from .._display import Table, Tabular, result_repr
 from .._io import atomic_write_bytes, atomic_write_text
 from .._json import dumps as json_text
 from .._listing import each_point
-from ..campaign.prediction import predicted_campaign
+from ..campaign.prediction import CampaignPoints, campaign_points, predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..formatting import plus_minus
 from ..mechanism import PlanarMechanism, PlanarWorkspace
@@ -46,7 +46,7 @@ from ..verification.analysis import OBSERVATIONS_LISTED, Analysis, analyze
 from ..verification.calibrated_frame import calibrated_frame_errors
 from ..verification.instrument import assess_instrument
 from ..verification.stats.gauge import gauge_study
-from .document import first_observations, observations_table, results_document
+from .document import observations_table, results_document
 from .folder import report_folder
 from .html import page_template, render_html
 from .pdf import print_pdf, require_chromium
@@ -156,11 +156,12 @@ def figure_frame(m: MeasurementSet, mech: PlanarMechanism) -> str:
     return m.frame if m.frame in mech.frames else "device"
 
 
-def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
+def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace, points: CampaignPoints,
              judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None
              ) -> dict[str, tuple[str, Any]]:
     """name -> (caption, function drawing the Figure) for every figure that applies
-    (``judged``: the tolerance, each observation's U or None, and its decision, for the
+    (``points``: the campaign's, :func:`~kinverify.campaign.prediction.campaign_points`;
+    ``judged``: the tolerance, each observation's U or None, and its decision, for the
     error-by-order figure). Each figure is drawn by the process that encodes it
     (:func:`.figures._save.encode_figures`)."""
     from . import figures as fg
@@ -168,9 +169,7 @@ def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
     outline = _outline_in_frame(ws, mech, a)
     m = a.measurements
     frame = figure_frame(m, mech)
-    pts = None
-    if m.frame in mech.frames:
-        pts = mech.project(m.nominal[first_observations(m)])     # the campaign's frame
+    pts = points.planar if points.known else None     # the campaign's frame
     out: dict[str, tuple[str, Any]] = {
         "workspace": ("The device (at its reference posture), its workspace, and the condition "
                       "number of d(point)/d(inputs) over it. Squares: the campaign's points.",
@@ -249,18 +248,16 @@ def _calibration_figures(cal: Calibration) -> dict[str, tuple[str, Any]]:
 
 
 def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: PlanarWorkspace,
-                         m: MeasurementSet) -> dict[str, tuple[str, Any]]:
+                         m: MeasurementSet, points: CampaignPoints
+                         ) -> dict[str, tuple[str, Any]]:
     from ..uncertainty import gum_map
     from .figures import uncertainty as fu
 
     grid, result = gum_map(mech, unc.budget, 101)          # device frame
     frame = figure_frame(m, mech)
-    g = m.grouping
-    reached = [k for k, p in enumerate(g.names) if p in unc.position]   # when frame is m.frame
-    names = [g.names[k] for k in reached]
-    pts = None
-    if names:
-        pts = mech.project(m.nominal[g.order[g.bounds[:-1]][reached]])   # the campaign's frame
+    reached = [k for k, p in enumerate(points.names) if p in unc.position]
+    names = [points.names[k] for k in reached]
+    pts = points.planar[reached] if names else None     # the campaign's frame
     out: dict[str, tuple[str, Any]] = {
         "uncertainty_map": ("The device's expanded uncertainty (k = 2) in its least certain "
                             "direction over the workspace, from its position budget "
@@ -308,7 +305,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
                  instrument_sigma: float | None = None,
-                 instrument_sigma_from: str = "--instrument-sigma",
+                 instrument_sigma_from: str = "the instrument_sigma argument",
                  record: dict[str, Any] | None = None,
                  traceability: dict[str, Any] | None = None, pdf: bool = False,
                  paper: str = "A4", observations_csv: bool = False) -> Report:
@@ -373,9 +370,10 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     step("workspace")
     ws = mech.workspace()
     step("uncertainty")
+    points = campaign_points(prediction.campaign, mech)     # once: the uncertainty's, the figures'
     unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge,
                                instrument_sigma=instrument_sigma,
-                               instrument_sigma_from=instrument_sigma_from)
+                               instrument_sigma_from=instrument_sigma_from, points=points)
     data_sha256 = ((traceability or {}).get("sha256") or {}).get("data")
     doc = results_document(a, mech, ws, gres, data_label=data_label, gauge_label=gauge_label,
                            device_label=device_label, prediction=prediction,
@@ -408,8 +406,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     judged = None
     if acceptance is not None:
         judged = (acceptance.max_position_error, U_obs, verdict.decisions)
-    drawn = (_figures(a, mech, ws, judged)
-             | _uncertainty_figures(unc, mech, ws, prediction.campaign))
+    drawn = (_figures(a, mech, ws, points, judged)
+             | _uncertainty_figures(unc, mech, ws, prediction.campaign, points))
     if calibration is not None:
         drawn |= _calibration_figures(calibration)
     frame = figure_frame(pc, mech)

@@ -180,7 +180,7 @@ def report_folder(out: str | Path) -> Iterator[Path]:
     except OSError as e:
         raise WriteError(shown, os_error_reason(e, out)) from None
     busy = ReportBusyError(f"another kinverify run is writing {shown} now: wait for it to "
-                           "end, or give another --out")
+                           "end, or give another `out`")
     with contextlib.ExitStack() as stack:
         try:
             stack.enter_context(exclusive_lock(out.parent / f"{_tag(out)}-lock", busy))

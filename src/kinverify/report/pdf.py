@@ -32,7 +32,7 @@ def require_chromium() -> str:
     """
     exe = chromium()
     if exe is None:
-        raise PdfError("--pdf needs Chromium (chromium or google-chrome on PATH); none found: "
+        raise PdfError("`pdf` needs Chromium (chromium or google-chrome on PATH); none found: "
                        "install it (Debian: apt-get install chromium)")
     return exe
 

@@ -18,7 +18,8 @@ def traceability(data: str | os.PathLike[str] | Any | None,
                  gauge: str | os.PathLike[str] | None,
                  device: str | os.PathLike[str] | PlanarMechanism | None,
                  date: str | None = None,
-                 device_sha256: str | None = None, record: Any = None) -> dict[str, Any]:
+                 device_sha256: str | None = None, record: Any = None, *,
+                 date_name: str = "the date argument") -> dict[str, Any]:
     """SHA-256 of every input (full), the kinverify version and the date with whence it came.
 
     Parameters
@@ -37,6 +38,9 @@ def traceability(data: str | os.PathLike[str] | Any | None,
         The device's hash when known already (a store's device version).
     record : CampaignRecord, optional
         A store's campaign: its data's hash is its export's.
+    date_name : str
+        How the caller names ``date`` (``date_from`` when it gave one: ``--date`` on the
+        command line).
     """
     from ..calibration.export import calibration_date, sha256_of
     from ..device_file import device_file_text, device_source_text
@@ -47,7 +51,7 @@ def traceability(data: str | os.PathLike[str] | Any | None,
     day_from: str | None = None
     if date is not None or "SOURCE_DATE_EPOCH" in os.environ:
         day = calibration_date(date)
-        day_from = "--date" if date is not None else "SOURCE_DATE_EPOCH"
+        day_from = date_name if date is not None else "SOURCE_DATE_EPOCH"
     elif record is not None and record.last_day is not None:
         day, day_from = record.last_day, "the last measurement's day (UTC)"
     if device_sha256 is None:

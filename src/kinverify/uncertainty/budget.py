@@ -533,7 +533,7 @@ def instrument_budget(mech: PlanarMechanism, *, gauge: Any = None,
 
             raise DatasetError("the gauge study's measured distances do not vary (their "
                                "standard deviation is 0, a display's resolution?): state the "
-                               "instrument's repeatability with --instrument-sigma",
+                               "instrument's repeatability (`instrument_sigma`)",
                                path=gauge.source)
         sigma = pooled / math.sqrt(2.0)
         dof = float(actual.size * (n - 1))

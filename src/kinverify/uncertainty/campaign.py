@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._listing import each_point, named, worst
+from ..campaign.prediction import CampaignPoints, campaign_points
 from ..campaign.records import GaugeStudy, MeasurementSet
 from ..errors import InvalidInputError
 from ..mechanism import PlanarMechanism
@@ -52,7 +53,8 @@ from .gum import COVERAGE, GumResult, gum
 from .table import device_budget
 
 __all__ = ["BUDGETS_LISTED", "CampaignUncertainty", "PointBudgets", "PointError",
-           "campaign_uncertainty", "critical_mahalanobis2", "mean_error_U", "observation_U"]
+           "campaign_uncertainty", "critical_mahalanobis2", "mean_error_U", "observation_U",
+           "point_budgets"]
 
 Array = NDArray[np.float64]
 
@@ -86,6 +88,25 @@ class PointBudgets(Mapping[str, GumResult]):
         if self.batch is None:
             return np.zeros(0)
         return self.batch.U_max
+
+
+def point_budgets(mech: PlanarMechanism, budget: Budget, points: CampaignPoints
+                  ) -> PointBudgets:
+    """The GUM of ``budget`` at each of a campaign's points the device reaches, in one batch
+    (the campaign's frame): the one place the GUM is taken point by point, for the campaign's
+    uncertainty and the uncertainty study alike.
+
+    Raises
+    ------
+    InvalidInputError
+        The campaign's frame is not one of the device's (no inputs to take it at).
+    """
+    if points.inputs is None or points.reached is None:
+        raise InvalidInputError(f"the campaign's frame {points.frame!r} is not one of the "
+                                f"device's ({', '.join(mech.frames)})", name="campaign")
+    reach = np.flatnonzero(points.reached)
+    batch = gum(mech, budget, points.inputs[reach], frame=points.frame) if reach.size else None
+    return PointBudgets([points.names[k] for k in reach], batch)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,8 +220,8 @@ def _replicate_sigma(m: MeasurementSet) -> tuple[float | None, int]:
 def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
                          gauge: GaugeStudy | None = None,
                          instrument_sigma: float | None = None,
-                         instrument_sigma_from: str = "--instrument-sigma"
-                         ) -> CampaignUncertainty:
+                         instrument_sigma_from: str = "the instrument_sigma argument",
+                         points: CampaignPoints | None = None) -> CampaignUncertainty:
     """Each point's mean error with its measurement uncertainty, and the device's position
     budget at each point (see the module).
 
@@ -215,6 +236,9 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
         it replaces the gauge study's repeatability and the replicates' scatter.
     instrument_sigma_from : str
         Where the user stated it (the conclusion names it).
+    points : CampaignPoints, optional
+        The campaign's points in the device frame and their inputs, when the caller has them
+        already (:func:`kinverify.campaign.prediction.campaign_points` of ``m`` and ``mech``).
     """
     if instrument_sigma is not None and not (math.isfinite(instrument_sigma)
                                              and instrument_sigma > 0):
@@ -249,17 +273,16 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
                   + (", with the gauge study's scale error" if scale_u is not None else ""))
     budget = device_budget(mech)
     g = m.grouping
-    names = list(g.names)
-    first = g.order[g.bounds[:-1]]              # each point's first observation
+    cp = campaign_points(m, mech) if points is None else points
+    names = list(cp.names)
+    first = cp.first                            # each point's first observation
     position: Mapping[str, GumResult] = PointBudgets([], None)
     device_U = np.full(len(names), np.nan)
-    if m.frame in mech.frames and names:
-        q, ok = mech.inverse(mech.to_device(mech.project(m.nominal[first]), m.frame))
-        reach = np.flatnonzero(ok)
-        batch = gum(mech, budget, q[reach], frame=m.frame) if reach.size else None
-        position = PointBudgets([names[k] for k in reach], batch)
-        if batch is not None:
-            device_U[reach] = batch.U_max
+    if cp.inputs is not None and cp.reached is not None and names:
+        budgets = point_budgets(mech, budget, cp)
+        if budgets.batch is not None:
+            device_U[np.flatnonzero(cp.reached)] = budgets.batch.U_max
+        position = budgets
     crit = None if sigma is None else critical_mahalanobis2(dof)
     n = g.counts
     mean = g.means(m.measured)                  # (k, 3), mm
@@ -288,13 +311,13 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
              "d2": None if d2 is None else [None if math.isnan(v) else v for v in d2.tolist()],
              "exceeds": None if exceeds is None else exceeds.tolist(),
              "device": [None if math.isnan(v) else v for v in device_U.tolist()]}
-    points = [PointError(name, lists["n"][k], lists["length"][k], tuple(lists["e"][k]),
+    errors = [PointError(name, lists["n"][k], lists["length"][k], tuple(lists["e"][k]),
                          None if u is None else lists["u"][k],
                          None if big is None else lists["U"][k],
                          None if exceeds is None else lists["exceeds"][k],
                          lists["device"][k], None if d2 is None else lists["d2"][k], crit)
               for k, name in enumerate(names)]
-    return CampaignUncertainty(tuple(points), sigma, source or "unknown", scale_u, budget,
+    return CampaignUncertainty(tuple(errors), sigma, source or "unknown", scale_u, budget,
                                position, dof, crit)
 
 

@@ -20,13 +20,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._display import Table, Tabular, result_repr
-from ..errors import InvalidInputError
+from ..campaign.prediction import CampaignPoints, campaign_points
+from ..errors import InvalidInputError, UnreachableError
 from ..formatting import with_uncertainty
 from ..loaders import DeviceLike, campaign_of, gauge_of, mechanism_of
 from ..mechanism import PlanarMechanism
 from ..progress import Progress
 from .budget import Budget, instrument_budget
-from .gum import COVERAGE, GumResult, gum
+from .campaign import point_budgets
+from .gum import COVERAGE, GumResult
 from .montecarlo import MAX_TRIALS, MonteCarloResult, Validation, monte_carlo, validate
 from .table import cli_table, device_budget
 
@@ -61,6 +63,10 @@ class UncertaintyStudy(Tabular):
         The Monte Carlo at each point, when asked for.
     validation : tuple of Validation, or None
         The GUM against each Monte Carlo (JCGM 101 section 8).
+    device_points : ndarray, shape (n, 2), or None
+        The points, mm, in the device frame.
+    of_campaign : bool
+        The points are a campaign's (else points asked for, ``at``).
 
     In a notebook: a short ``repr``, an HTML table and ``to_frame()``, one row per point
     (its u and U per coordinate, U in the least certain direction, and the Monte Carlo's).
@@ -76,6 +82,8 @@ class UncertaintyStudy(Tabular):
     gum: tuple[GumResult, ...]
     monte_carlo: tuple[MonteCarloResult, ...] | None = None
     validation: tuple[Validation, ...] | None = None
+    device_points: Array | None = None
+    of_campaign: bool = False
 
     @property
     def axes(self) -> tuple[str, str]:
@@ -96,6 +104,29 @@ class UncertaintyStudy(Tabular):
     def U_max(self) -> Array:
         """Expanded uncertainty in each point's least certain direction, (n,), mm."""
         return np.array([float(r.U_max) for r in self.gum])
+
+    def point_dicts(self) -> list[dict[str, Any]]:
+        """Each point's GUM, JSON-ready, with its name (``point_id``), the point asked for
+        (``nominal_point``, mm, ``frame``), its commanded inputs in their display units and,
+        with a Monte Carlo, its result and the GUM's validation against it."""
+        docs = []
+        for k, (name, r) in enumerate(zip(self.names, self.gum, strict=True)):
+            doc: dict[str, Any] = {"point_id": name} | r.as_dict() | {
+                "nominal_point": [float(v) for v in self.nominal[k]],
+                "inputs": {c.name: float(c.to_display(self.inputs[k, i]))
+                           for i, c in enumerate(self.mechanism.inputs)}}
+            if self.monte_carlo is not None and self.validation is not None:
+                v = self.validation[k]
+                doc |= {"monte_carlo": self.monte_carlo[k].as_dict(), "gum_valid": v.valid,
+                        "validation": v.as_dict()}
+            docs.append(doc)
+        return docs
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready (the document of ``kinverify uncertainty --json``): a single point's
+        :meth:`point_dicts` entry, or ``{"points": [...]}`` for a campaign's (or several)."""
+        docs = self.point_dicts()
+        return {"points": docs} if self.of_campaign or len(docs) != 1 else docs[0]
 
     def __repr__(self) -> str:
         a, b = self.axes
@@ -253,31 +284,20 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
     if m is not None:
         if m.frame not in mech.frames:
             raise InvalidInputError(f"the campaign's frame {m.frame!r} is not one of the "
-                                    f"device's ({', '.join(mech.frames)}): is the device the "
-                                    "campaign's?", name="campaign")
+                                    f"device's ({', '.join(mech.frames)}): is `device` the "
+                                    "campaign's device?", name="campaign")
         if frame is not None and frame != m.frame:
             raise InvalidInputError(f"the campaign's points are in its {m.frame!r} frame, not "
-                                    f"{frame!r}", name="frame")
+                                    f"{frame!r}: `frame` is for `at`", name="frame")
         frame = m.frame
     frame = "device" if frame is None else frame
     mech.frame_origin(frame)  # refuses a frame the device does not know
     budget = _budget(mech, inputs, gauge_of(gauge), instrument_sigma, m, frame_fit)
-    if m is not None:
-        names = tuple(m.points)
-        first = [int(m.indices(p)[0]) for p in names]
-        targets = mech.project(m.nominal[first])
-    elif at is not None:
-        targets = np.atleast_2d(np.asarray(at, dtype=np.float64))
-        if targets.ndim != 2 or targets.shape[-1] != 2:
-            raise InvalidInputError(f"at must be a point (a, b) or points (n, 2), mm, got shape "
-                                    f"{np.shape(at)}", name="at")
-        names = ("point",) if len(targets) == 1 else tuple(f"point {k + 1}"
-                                                           for k in range(len(targets)))
-    else:
-        names = ("point",)
-        targets = mech.from_device(mech.forward(mech.home_inputs)[0], frame)[None, :]
-    q = mech.checked_inverse(targets, frame)
-    results = tuple(gum(mech, budget, q[k], frame=frame) for k in range(len(q)))
+    points = _asked_points(mech, at, m, frame)
+    budgets = point_budgets(mech, budget, points)       # the GUM at every point, one batch
+    names, targets = points.names, points.planar
+    results = tuple(budgets[name] for name in names)
+    q = np.asarray(points.inputs, dtype=np.float64)
     mcs = checks = None
     if monte_carlo:
         mcs = tuple(_monte_carlo(mech, budget, q[k], frame, trials, ndig, seed, dask,
@@ -288,7 +308,50 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
         raise InvalidInputError("trials and dask are the Monte Carlo's: give monte_carlo=True",
                                 name="trials" if trials is not None else "dask")
     return UncertaintyStudy(mech, budget, frame, names, np.asarray(targets, dtype=np.float64),
-                            np.asarray(q, dtype=np.float64), results, mcs, checks)
+                            np.asarray(q, dtype=np.float64), results, mcs, checks,
+                            device_points=points.device, of_campaign=m is not None)
+
+
+def _asked_points(mech: PlanarMechanism, at: ArrayLike | None, m: MeasurementSet | None,
+                  frame: str) -> CampaignPoints:
+    """The points asked for, in ``frame`` and in the device frame, with the inputs that put
+    the device there: a campaign's (each point's first nominal), ``at``, or the reference
+    posture's point. Refuses a point out of reach."""
+    if m is not None:
+        points = campaign_points(m, mech)
+        if points.reached is not None and not points.reached.all():
+            _unreached(mech, points)
+        return points
+    if at is not None:
+        targets = np.atleast_2d(np.asarray(at, dtype=np.float64))
+        if targets.ndim != 2 or targets.shape[-1] != 2:
+            raise InvalidInputError(f"at must be a point (a, b) or points (n, 2), mm, got shape "
+                                    f"{np.shape(at)}", name="at")
+        names = ("point",) if len(targets) == 1 else tuple(f"point {k + 1}"
+                                                           for k in range(len(targets)))
+    else:
+        names = ("point",)
+        targets = mech.from_device(mech.forward(mech.home_inputs)[0], frame)[None, :]
+    q = mech.checked_inverse(targets, frame)
+    return CampaignPoints(names, np.arange(len(q), dtype=np.intp), frame,
+                          np.asarray(targets, dtype=np.float64), mech.to_device(targets, frame),
+                          q, np.ones(len(q), dtype=bool))
+
+
+def _unreached(mech: PlanarMechanism, points: CampaignPoints) -> None:
+    """Raise the campaign's first point out of the device's reach (as checked_inverse names
+    it), saying that the device may not be the campaign's."""
+    try:
+        mech.checked_inverse(points.planar, points.frame)
+    except UnreachableError as e:
+        e.args = (f"the campaign's points are not all within this device's reach (is `device` "
+                  f"the campaign's device?): {e}",)
+        raise
+    k = int(np.argmin(np.asarray(points.reached)))   # inverse and checked twin disagree
+    raise UnreachableError(f"point {points.names[k]} of the campaign is not within this "
+                           "device's reach (is `device` the campaign's device?)",
+                           point=tuple(float(v) for v in points.planar[k]),
+                           limit="the device's workspace", excess=0.0, index=(k,))
 
 
 def _monte_carlo(mech: PlanarMechanism, budget: Budget, q: Array, frame: str,

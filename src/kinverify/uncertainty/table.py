@@ -214,7 +214,7 @@ def parse_cli_input(text: str) -> tuple[str, dict[str, Any]]:
     name, sep, rest = text.partition("=")
     name = name.strip()
     if not sep or not name or not rest.strip():
-        raise InvalidInputError(f"--input must be NAME=U[:DISTRIBUTION] or "
+        raise InvalidInputError(f"`inputs` must be NAME=U[:DISTRIBUTION] or "
                                 f"NAME=+-A[:DISTRIBUTION], got {text!r}", name="input")
     value, _, dist = rest.strip().partition(":")
     half = value.startswith(("+-", "±"))
@@ -222,13 +222,13 @@ def parse_cli_input(text: str) -> tuple[str, dict[str, Any]]:
     try:
         number = float(number_text)
     except ValueError:
-        raise InvalidInputError(f"--input {name}: {value!r} is not a number", name="input") \
+        raise InvalidInputError(f"`inputs` {name}: {value!r} is not a number", name="input") \
             from None
     entry: dict[str, Any] = {"half_width" if half else "u": number,
                              "source": f"--input {text}"}
     if _:
         if not dist.strip():
-            raise InvalidInputError(f"--input {name}: a distribution after ':' (normal, "
+            raise InvalidInputError(f"`inputs` {name}: a distribution after ':' (normal, "
                                     "rectangular, triangular, u-shaped)", name="input")
         entry["distribution"] = dist.strip()
     return name, entry
@@ -240,7 +240,7 @@ def cli_table(texts: Sequence[str]) -> dict[str, dict[str, Any]]:
     for text in texts:
         name, entry = parse_cli_input(text)
         if name in table:
-            raise InvalidInputError(f"--input {name} given twice", name="input")
+            raise InvalidInputError(f"`inputs` {name} given twice", name="input")
         table[name] = entry
     return table
 

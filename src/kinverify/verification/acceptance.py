@@ -58,7 +58,7 @@ class Acceptance:
     max_position_error: float
     ap: float | None = None
     rp: float | None = None
-    source: str = "--tolerance"
+    source: str = "the tolerance argument"
 
     def __post_init__(self) -> None:
         _limit(self.max_position_error, "tolerance")
@@ -96,7 +96,7 @@ class Acceptance:
 
 
 def acceptance_for(table: Mapping[str, Any], tolerance: float | None, table_source: str,
-                   tolerance_source: str = "--tolerance") -> Acceptance | None:
+                   tolerance_source: str = "the tolerance argument") -> Acceptance | None:
     """The limits to judge a device by: ``tolerance`` (mm; with the table's AP and RP limits),
     else its device file's ``[acceptance]`` ``table``, else None (no verdict).
 

@@ -44,7 +44,6 @@ from sqlalchemy import Engine, select
 from ..campaign.prediction import predicted_campaign
 from ..campaign.store.ledger import campaign_info, current_observations, measurement_set
 from ..campaign.store.schema import campaigns, device_versions
-from ..device_file import mechanism_from_text
 from ..errors import StoreError
 from .stats.control import IndividualsChart, individuals_chart
 
@@ -205,7 +204,7 @@ def _summary(engine: Engine, cid: int) -> _Measured:
     from .stats.iso9283 import iso9283
 
     info = campaign_info(engine, cid)
-    mech = mechanism_from_text(info.device_text, f"campaign {cid}'s device")
+    mech = info.mechanism()
     prov = mech.provenance
     calibrated = {}
     if isinstance(prov.get("estimated"), list):

@@ -46,13 +46,13 @@ def engine_url(db: str | Path) -> str:
         if scheme.startswith("sqlite"):
             name = make_url(text).database
             if not name or name == ":memory:" or "mode=memory" in text:
-                raise StoreError(f"--db {text}: an in-memory store keeps nothing; name a file")
+                raise StoreError(f"`db` {text}: an in-memory store keeps nothing; name a file")
             return text
         if scheme.startswith("postgresql+"):
             return text
-        raise StoreError(f"--db {text}: a SQLite file or a postgresql:// URL, not {scheme}://")
+        raise StoreError(f"`db` {text}: a SQLite file or a postgresql:// URL, not {scheme}://")
     if text == "":
-        raise StoreError("--db is empty: name a SQLite file or a postgresql:// URL")
+        raise StoreError("`db` is empty: name a SQLite file or a postgresql:// URL")
     return f"sqlite:///{Path(text).resolve()}"
 
 
@@ -172,15 +172,15 @@ def connect(db: str | Path, *, create: bool = False) -> Iterator[Engine]:
 
 def _check_sqlite_path(path: Path, db: str | Path, create: bool) -> None:
     if not create and not (path.exists() or path.is_symlink()):
-        raise StoreError(f"no campaign store at {db} (create one with kinverify campaign "
-                         "new --db FILE)")
+        raise StoreError(f"no campaign store at {db} (create one: a new `db`, kinverify "
+                         "campaign new)")
     if create and not path.parent.is_dir():
         raise StoreError(f"cannot create the store {db}: no folder {path.parent}")
     problem = not_a_regular_file(path) if path.exists() else None
     if problem is not None:   # by stat alone, before anything opens it (a FIFO would block)
-        raise StoreError(f"--db {db}: {problem.strerror}; a store is a SQLite file")
+        raise StoreError(f"`db` {db}: {problem.strerror}; a store is a SQLite file")
     if path.is_symlink() and not path.exists():
-        raise StoreError(f"--db {db} is a link to nothing: a store is a SQLite file")
+        raise StoreError(f"`db` {db} is a link to nothing: a store is a SQLite file")
 
 
 def _check_links(path: Path, db: str | Path) -> None:
@@ -191,7 +191,7 @@ def _check_links(path: Path, db: str | Path) -> None:
         with _sqlite_schema_lock(path, db):
             links = path.stat().st_nlink
     if links > 1:
-        raise StoreError(f"--db {db} has {links} hard links: SQLite keeps its journal per "
+        raise StoreError(f"`db` {db} has {links} hard links: SQLite keeps its journal per "
                          "name, so sessions through two names would not see each other; open "
                          "it by one name (copy it, do not link it)")
 
@@ -227,7 +227,7 @@ def _open(url: str, db: str | Path, create: bool, serialise: SchemaLock) -> Iter
     try:
         engine = create_engine(url, future=True)
     except (ArgumentError, ImportError, SQLAlchemyError) as e:
-        raise StoreError(f"--db {db}: {_describe(e)}") from None
+        raise StoreError(f"`db` {db}: {_describe(e)}") from None
     if engine.dialect.name == "sqlite":
         event.listen(engine, "connect", _sqlite_pragmas)
     try:

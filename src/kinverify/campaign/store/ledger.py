@@ -15,7 +15,7 @@ import datetime as _dt
 import json
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,10 +25,13 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import aliased
 
 from ..._version import __version__
-from ...device_file import device_sha256
+from ...device_file import device_sha256, mechanism_from_text
 from ...errors import StoreError
 from ..records import MeasurementSet, Plan
 from .schema import campaigns, device_versions, instruments, observations, operators, planned
+
+if TYPE_CHECKING:
+    from ...mechanism import PlanarMechanism
 
 __all__ = ["CampaignInfo", "Observation", "PlannedObservation", "campaign_info", "correct",
            "current_observations", "device_sha256", "list_campaigns", "measurement_set",
@@ -62,6 +65,17 @@ class CampaignInfo:
     created_at: str
     planned: int
     measured: int
+
+    def mechanism(self) -> PlanarMechanism:
+        """The device version the campaign was measured with, as its mechanism: the one place
+        a stored campaign's device is read back (its device file's text, as stored).
+
+        Raises
+        ------
+        DeviceFileError
+            A stored text this kinverify cannot read, naming the campaign.
+        """
+        return mechanism_from_text(self.device_text, f"campaign {self.id}'s device")
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (the device file's text left out)."""
@@ -126,7 +140,7 @@ def operator_id(conn: Any, name: str | None) -> int | None:
     if name is None:
         return None
     if not name.strip():
-        raise StoreError("--operator is empty: name the person who measures")
+        raise StoreError("`operator` is empty: name the person who measures")
     return _get_or_add(conn, operators, {"name": name.strip()}, {})
 
 
@@ -136,7 +150,7 @@ def instrument_id(conn: Any, name: str | None, *, serial: str = "", certificate:
     if name is None:
         return None
     if not name.strip():
-        raise StoreError("--instrument is empty: name the measuring instrument")
+        raise StoreError("`instrument` is empty: name the measuring instrument")
     if u is not None and not (math.isfinite(u) and u > 0):
         raise StoreError(f"an instrument's standard uncertainty is a positive length, got {u}")
     return _get_or_add(conn, instruments, {"name": name.strip(), "serial": serial.strip()},
@@ -155,7 +169,7 @@ def new_campaign(engine: Engine, plan: Plan, *, device_name: str, device_kind: s
                  notes: str = "") -> int:
     """Store a campaign and its planned observations, in one transaction; its id."""
     if temperature_c is not None and not math.isfinite(temperature_c):
-        raise StoreError(f"--temperature must be finite, got {temperature_c}")
+        raise StoreError(f"`temperature_c` must be finite, got {temperature_c}")
     with engine.begin() as conn:
         dv = device_version_id(conn, name=device_name, kind=device_kind, text=device_text)
         cid = _inserted(conn.execute(insert(campaigns).values(
@@ -316,9 +330,9 @@ def correct(engine: Engine, campaign_id: int, run_order: int, measured: Sequence
     """
     xyz = _check_xyz(measured)
     if not reason.strip():
-        raise StoreError("a correction needs its reason (--reason TEXT)")
+        raise StoreError("a correction needs its reason (`reason`, a text)")
     if math.isnan(gross_mm) or gross_mm <= 0:
-        raise StoreError(f"--gross must be a positive length, got {gross_mm}")
+        raise StoreError(f"`gross_mm` must be a positive length, got {gross_mm}")
     with engine.connect() as conn:
         _info(conn, campaign_id)
         pid = conn.execute(select(planned.c.id).where(planned.c.campaign_id == campaign_id,
@@ -332,7 +346,7 @@ def correct(engine: Engine, campaign_id: int, run_order: int, measured: Sequence
     if off > gross_mm:
         raise StoreError(f"the corrected value is {off:.3f} mm from observation {run_order}'s "
                          f"prediction ({nominal[0]:.3f}, {nominal[1]:.3f}, {nominal[2]:.3f}), "
-                         f"more than {gross_mm:g} mm: the wrong run? (--gross to accept it)")
+                         f"more than {gross_mm:g} mm: the wrong run? (`gross_mm` to accept it)")
     current = current_observations(engine, campaign_id).get(int(pid))
     if current is None:
         raise StoreError(f"observation {run_order} of campaign {campaign_id} is not measured "

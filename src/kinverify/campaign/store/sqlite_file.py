@@ -80,7 +80,7 @@ def recognise(path: Path, db: str | Path, known: list[str], timeout_s: float) ->
         raise StoreError(f"cannot read the store {db}: {e.strerror or e}") from None
     if not head:
         raise StoreError(f"{db} is an empty file, not a campaign store: kinverify makes a "
-                         "store only where no file is (campaign new --db NEW-FILE) and never "
+                         "store only where no file is (a new `db`) and never "
                          "writes into a file it did not make; remove the empty file, or name "
                          "another")
     if len(head) < 100 or not head.startswith(_HEADER):
