@@ -156,19 +156,20 @@ def figure_frame(m: MeasurementSet, mech: PlanarMechanism) -> str:
     return m.frame if m.frame in mech.frames else "device"
 
 
-def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace, points: CampaignPoints,
-             judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None
-             ) -> dict[str, tuple[str, Any]]:
+def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
+             judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None, *,
+             points: CampaignPoints | None = None) -> dict[str, tuple[str, Any]]:
     """name -> (caption, function drawing the Figure) for every figure that applies
-    (``points``: the campaign's, :func:`~kinverify.campaign.prediction.campaign_points`;
-    ``judged``: the tolerance, each observation's U or None, and its decision, for the
-    error-by-order figure). Each figure is drawn by the process that encodes it
-    (:func:`.figures._save.encode_figures`)."""
+    (``judged``: the tolerance, each observation's U or None, and its decision, for the
+    error-by-order figure; ``points``: the campaign's, when computed already,
+    :func:`~kinverify.campaign.prediction.campaign_points`). Each figure is drawn by the
+    process that encodes it (:func:`.figures._save.encode_figures`)."""
     from . import figures as fg
 
     outline = _outline_in_frame(ws, mech, a)
     m = a.measurements
     frame = figure_frame(m, mech)
+    points = campaign_points(m, mech) if points is None else points
     pts = points.planar if points.known else None     # the campaign's frame
     out: dict[str, tuple[str, Any]] = {
         "workspace": ("The device (at its reference posture), its workspace, and the condition "
@@ -248,11 +249,12 @@ def _calibration_figures(cal: Calibration) -> dict[str, tuple[str, Any]]:
 
 
 def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: PlanarWorkspace,
-                         m: MeasurementSet, points: CampaignPoints
+                         m: MeasurementSet, points: CampaignPoints | None = None
                          ) -> dict[str, tuple[str, Any]]:
     from ..uncertainty import gum_map
     from .figures import uncertainty as fu
 
+    points = campaign_points(m, mech) if points is None else points
     grid, result = gum_map(mech, unc.budget, 101)          # device frame
     frame = figure_frame(m, mech)
     reached = [k for k, p in enumerate(points.names) if p in unc.position]
@@ -406,7 +408,7 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     judged = None
     if acceptance is not None:
         judged = (acceptance.max_position_error, U_obs, verdict.decisions)
-    drawn = (_figures(a, mech, ws, points, judged)
+    drawn = (_figures(a, mech, ws, judged, points=points)
              | _uncertainty_figures(unc, mech, ws, prediction.campaign, points))
     if calibration is not None:
         drawn |= _calibration_figures(calibration)
