@@ -11,12 +11,12 @@ import click
 from ._common import (
     FloatRange,
     InputFile,
+    OutputFile,
     command_bar,
     console,
     device_option,
     emit_json,
     json_option,
-    nonempty_path,
     styled,
 )
 from ._store_options import MAX_ID, _text, campaign_option, db_option
@@ -237,8 +237,7 @@ def list_cmd(db: str, as_json: bool) -> None:
 @campaign.command("export")
 @db_option
 @campaign_option
-@click.option("--out", type=click.Path(dir_okay=False, allow_dash=True), required=True,
-              callback=lambda _c, _p, v: nonempty_path(v, "--out"),
+@click.option("--out", type=OutputFile(allow_dash=True), required=True,
               help="The CSV to write (refused if it exists, unless --force); - for stdout.")
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
 @json_option
@@ -251,7 +250,6 @@ def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> 
 
     from .._io import atomic_write_text
     from ..campaign import store
-    from ..device_file import mechanism_from_text
 
     to_stdout = str(out) == "-"
     if to_stdout and as_json:
@@ -266,7 +264,7 @@ def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> 
     bar.step("campaign export: reading the store", 0, 2)
     with store.connect(db) as engine:
         info = store.campaign_info(engine, campaign_id)
-        mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
+        mech = info.mechanism()
         text, n, left = store.export_csv(engine, campaign_id, mech)
     bar.step("campaign export: writing the CSV", 1, 2)
     if to_stdout:

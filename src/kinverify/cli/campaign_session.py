@@ -66,7 +66,7 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
     from rich.table import Table
 
     from ..campaign import store
-    from ..device_file import device_source_text, mechanism_from_text
+    from ..device_file import device_source_text
     from ..errors import StoreError
     from .campaign_io import readings
 
@@ -83,7 +83,7 @@ def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO
                                  f"{campaign_id} started with (sha256 {given[:12]} against "
                                  f"{info.device_sha256[:12]}): a changed device is a new "
                                  "campaign (kinverify campaign new); never mixed")
-        mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
+        mech = info.mechanism()
         with engine.begin() as conn:   # the instrument's record, once, before the first reading
             store.ledger.instrument_id(conn, who["instrument"], serial=who["serial"],
                                        certificate=who["certificate"], u=who["instrument_u"])

@@ -6,7 +6,14 @@ from pathlib import Path
 
 import click
 
-from ._common import FloatRange, command_bar, console, emit_json, json_option, nonempty_path
+from ._common import (
+    FloatRange,
+    OutputFolder,
+    command_bar,
+    console,
+    emit_json,
+    json_option,
+)
 from ._store_options import db_option
 
 
@@ -14,9 +21,8 @@ from ._store_options import db_option
 @db_option
 @click.option("--device-name", "device_name", required=True, metavar="NAME",
               help="The device's name (its device file's name = ...); every version counts.")
-@click.option("--out-dir", "out", type=click.Path(file_okay=False),
+@click.option("--out-dir", "out", type=OutputFolder(),
               default="kinverify-history", show_default=True,
-              callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
               help="Folder for the page and its charts (history.html, history_imr.png, "
                    "history_ewma.png).")
 @click.option("--tolerance", type=FloatRange(0, 1e4, min_open=True), default=None,

@@ -30,7 +30,7 @@ from .._display import Table, Tabular, result_repr
 from .._io import atomic_write_bytes, atomic_write_text
 from .._json import dumps as json_text
 from .._listing import each_point
-from ..campaign.prediction import predicted_campaign
+from ..campaign.prediction import CampaignPoints, campaign_points, predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..formatting import plus_minus
 from ..mechanism import Mechanism, MechanismBase, PlanarMechanism, PlanarWorkspace, as_mechanism
@@ -46,7 +46,7 @@ from ..verification.analysis import OBSERVATIONS_LISTED, Analysis, analyze
 from ..verification.calibrated_frame import calibrated_frame_errors
 from ..verification.instrument import assess_instrument
 from ..verification.stats.gauge import gauge_study
-from .document import first_observations, observations_table, results_document
+from .document import observations_table, results_document
 from .folder import report_folder
 from .html import page_template, render_html
 from .pdf import print_pdf, require_chromium
@@ -160,20 +160,20 @@ def figure_frame(m: MeasurementSet, mech: Mechanism) -> str:
 
 
 def _figures(a: Analysis, mech: MechanismBase, ws: PlanarWorkspace | None,
-             judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None
-             ) -> dict[str, tuple[str, Any]]:
+             judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None, *,
+             points: CampaignPoints | None = None) -> dict[str, tuple[str, Any]]:
     """name -> (caption, function drawing the Figure) for every figure that applies
     (``judged``: the tolerance, each observation's U or None, and its decision, for the
-    error-by-order figure). Each figure is drawn by the process that encodes it
-    (:func:`.figures._save.encode_figures`)."""
+    error-by-order figure; ``points``: the campaign's, when computed already,
+    :func:`~kinverify.campaign.prediction.campaign_points`). Each figure is drawn by the
+    process that encodes it (:func:`.figures._save.encode_figures`)."""
     from . import figures as fg
 
     outline = _outline_in_frame(ws, mech, a)
     m = a.measurements
     frame = figure_frame(m, mech)
-    pts = None
-    if m.frame in mech.frames:
-        pts = mech.project(m.nominal[first_observations(m)])     # the campaign's frame
+    points = campaign_points(m, mech) if points is None else points
+    pts = points.planar if points.known else None     # the campaign's frame
     out: dict[str, tuple[str, Any]] = {} if ws is None or not isinstance(
         mech, PlanarMechanism) else {
         "workspace": ("The device (at its reference posture), its workspace, and the condition "
@@ -254,20 +254,19 @@ def _calibration_figures(cal: Calibration) -> dict[str, tuple[str, Any]]:
 
 
 def _uncertainty_figures(unc: CampaignUncertainty, mech: MechanismBase,
-                         ws: PlanarWorkspace | None, m: MeasurementSet
+                         ws: PlanarWorkspace | None, m: MeasurementSet,
+                         points: CampaignPoints | None = None
                          ) -> dict[str, tuple[str, Any]]:
     """The uncertainty's figures: its map over the workspace and the coverage ellipses (where
     the mechanism is planar), the budget of the least certain point."""
     from ..uncertainty import gum_map
     from .figures import uncertainty as fu
 
+    points = campaign_points(m, mech) if points is None else points
     frame = figure_frame(m, mech)
-    g = m.grouping
-    reached = [k for k, p in enumerate(g.names) if p in unc.position]   # when frame is m.frame
-    names = [g.names[k] for k in reached]
-    pts = None
-    if names:
-        pts = mech.project(m.nominal[g.order[g.bounds[:-1]][reached]])   # the campaign's frame
+    reached = [k for k, p in enumerate(points.names) if p in unc.position]
+    names = [points.names[k] for k in reached]
+    pts = points.planar[reached] if names else None     # the campaign's frame
     out: dict[str, tuple[str, Any]] = {}
     planar = ws if isinstance(mech, PlanarMechanism) else None
     if planar is not None and isinstance(mech, PlanarMechanism):
@@ -320,7 +319,7 @@ def build_report(m: MeasurementSet, mech: Mechanism, out: str | Path, *,
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
                  instrument_sigma: float | None = None,
-                 instrument_sigma_from: str = "--instrument-sigma",
+                 instrument_sigma_from: str = "the instrument_sigma argument",
                  record: dict[str, Any] | None = None,
                  traceability: dict[str, Any] | None = None, pdf: bool = False,
                  paper: str = "A4", observations_csv: bool = False) -> Report:
@@ -386,9 +385,10 @@ def build_report(m: MeasurementSet, mech: Mechanism, out: str | Path, *,
     step("workspace")
     ws = mech.workspace() if isinstance(mech, PlanarMechanism) else None
     step("uncertainty")
+    points = campaign_points(prediction.campaign, mech)     # once: the uncertainty's, the figures'
     unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge,
                                instrument_sigma=instrument_sigma,
-                               instrument_sigma_from=instrument_sigma_from)
+                               instrument_sigma_from=instrument_sigma_from, points=points)
     data_sha256 = ((traceability or {}).get("sha256") or {}).get("data")
     doc = results_document(a, mech, ws, gres, data_label=data_label, gauge_label=gauge_label,
                            device_label=device_label, prediction=prediction,
@@ -421,8 +421,8 @@ def build_report(m: MeasurementSet, mech: Mechanism, out: str | Path, *,
     judged = None
     if acceptance is not None:
         judged = (acceptance.max_position_error, U_obs, verdict.decisions)
-    drawn = (_figures(a, mech, ws, judged)
-             | _uncertainty_figures(unc, mech, ws, prediction.campaign))
+    drawn = (_figures(a, mech, ws, judged, points=points)
+             | _uncertainty_figures(unc, mech, ws, prediction.campaign, points))
     if calibration is not None:
         drawn |= _calibration_figures(calibration)
     frame = figure_frame(pc, mech)
