@@ -85,6 +85,9 @@ def test_no_exception_class_lives_outside_errors():
     for info in pkgutil.walk_packages(kinverify.__path__, "kinverify."):
         if info.name.endswith("__main__") or ".migrations" in info.name:
             continue   # Alembic's scripts run inside Alembic only
+        if info.name.startswith("kinverify.testing"):
+            continue   # the contract kit's failures are test outcomes (an AssertionError, a
+            #            skip), raised in a user's test suite, not errors of bad input
         module = importlib.import_module(info.name)
         for obj in vars(module).values():
             if (inspect.isclass(obj) and issubclass(obj, BaseException)
