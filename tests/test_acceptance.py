@@ -108,13 +108,15 @@ def test_the_device_files_acceptance_table(tmp_path, capsys):
     text = kv.device_file_text(kv.load_mechanism(None))
     good = tmp_path / "d.toml"
     good.write_text(text + "\n[acceptance]\nmax_position_error_mm = 3.5\nrp_mm = 0.5\n")
-    mech = kv.load_mechanism(good)
-    assert mech.acceptance_table == {"max_position_error_mm": 3.5, "rp_mm": 0.5}
+    dev = kv.load_device(good)
+    assert dev.acceptance == Acceptance(3.5, None, 0.5, f"{good} [acceptance]")
+    assert dev.acceptance.as_table() == {"max_position_error_mm": 3.5, "rp_mm": 0.5}
     again = tmp_path / "e.toml"
-    again.write_text(kv.device_file_text(mech))
-    assert kv.load_mechanism(again).acceptance_table == mech.acceptance_table
-    assert mech.with_parameters(mech.parameters.to_vector()).acceptance_table == \
-        mech.acceptance_table
+    again.write_text(kv.device_file_text(dev))
+    assert kv.load_device(again).acceptance.as_table() == dev.acceptance.as_table()
+    mech = dev.mechanism
+    assert dev.with_mechanism(mech.with_parameters(mech.parameters.to_vector())).acceptance \
+        == dev.acceptance
     v = run_json(capsys, "verify", "--device", good, "--out-dir", tmp_path / "r")["verdict"]
     assert v["acceptance"]["source"].endswith("[acceptance]") and v["acceptance"]["rp_mm"] == 0.5
     v = run_json(capsys, "verify", "--device", good, "--tolerance", "1", "--out-dir",
@@ -126,6 +128,10 @@ def test_the_device_files_acceptance_table(tmp_path, capsys):
         bad.write_text(text + f"\n[acceptance]\n{body}\n")
         code, _, err = run(capsys, "verify", "--device", bad, "--out-dir", tmp_path / "x")
         assert code == 2 and message in err and err.count("\n") == 1, err
+        with pytest.raises(kv.DeviceFileError, match=message):
+            kv.load_device(bad)
+        # the kinematics alone do not need the acceptance (its owner checks it)
+        assert kv.load_mechanism(bad).parameters == mech.parameters
 
 
 def test_a_campaign_of_one_point_still_gets_its_report(tmp_path, capsys):

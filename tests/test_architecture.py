@@ -1,6 +1,6 @@
 """The house: no module imports another that imports it back (every import statement, at any
-depth), the campaign imports nothing above it, and every command the CLI modules define is
-registered on the group."""
+depth), no module imports from a layer above its own (:data:`LAYERS`), and every command the
+CLI modules define is registered on the group."""
 
 from __future__ import annotations
 
@@ -109,29 +109,98 @@ def test_a_cycle_would_be_found():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
-#: Packages that must not import the ones named after them: the campaign (its records, files
-#: and store) lies below its verification and its report (issue 23 asks for the whole table).
-BELOW = {"kinverify.campaign": ("kinverify.verification", "kinverify.report",
-                                "kinverify.cli")}
+#: The house's layers, lowest first: a module imports from its own layer and those below it,
+#: never from one above. An entry names a package (all its modules) or a module; the longest
+#: entry that names a module decides its layer (the uncertainty study is the ``uncertainty``
+#: job, as ``jobs`` is: it turns paths into objects with the loaders); ``kinverify`` names the
+#: top level alone.
+LAYERS: tuple[tuple[str, ...], ...] = (
+    # the base: errors, helpers, the mechanism seam and the records every layer shares
+    ("kinverify._version", "kinverify.errors", "kinverify._arrays", "kinverify._blocks",
+     "kinverify._display", "kinverify._io", "kinverify._json", "kinverify._linalg",
+     "kinverify._listing", "kinverify._locking", "kinverify._sampling", "kinverify._threads",
+     "kinverify._toml", "kinverify.backend", "kinverify.csvfile", "kinverify.data",
+     "kinverify.examples", "kinverify.formatting", "kinverify.progress", "kinverify.rotations",
+     "kinverify.streaming", "kinverify.measuring_frame", "kinverify.calibration_record",
+     "kinverify.mechanism"),
+    # the mechanisms built in
+    ("kinverify.joint_cutter", "kinverify.five_bar"),
+    # the seam between a device file and its kind: the generic sections, the registry of kinds
+    ("kinverify.device_file",),
+    # campaigns: records, files, designs, the store
+    ("kinverify.campaign",),
+    # the analyses the others build on
+    ("kinverify.verification", "kinverify.metrology", "kinverify.motion",
+     "kinverify.reach_map"),
+    ("kinverify.uncertainty",),
+    # the device: its tables checked by their owners (verification, uncertainty), in one place
+    ("kinverify.device",),
+    # the calibration writes a calibrated device
+    ("kinverify.calibration",),
+    ("kinverify.report",),
+    # the edge of the library: the jobs and what turns their arguments into objects
+    ("kinverify.jobs", "kinverify.loaders", "kinverify.uncertainty.study"),
+    # the command line, and the package's top level (which names every part, lazily)
+    ("kinverify.cli", "kinverify.__main__", "kinverify"),
+)
 
 
-def _upward(graph: dict[str, set[str]]) -> list[str]:
-    """Each import of a package of :data:`BELOW` into one it must not import."""
-    return sorted(f"{module} -> {target}" for module, targets in graph.items()
-                  for low, high in BELOW.items() if module.startswith(low)
-                  for target in targets if target.startswith(high))
+def _layer(module: str, layers: tuple[tuple[str, ...], ...] = LAYERS) -> int | None:
+    """The layer of a module: that of the longest entry naming it (None: no entry does)."""
+    # the top level is one module here: its parts have their own layers
+    named = [(len(entry), k) for k, entries in enumerate(layers) for entry in entries
+             if module == entry or (entry != "kinverify" and module.startswith(entry + "."))]
+    return max(named)[1] if named else None
 
 
-def test_the_campaign_imports_nothing_above_it():
+def _upward(graph: dict[str, set[str]],
+            layers: tuple[tuple[str, ...], ...] = LAYERS) -> list[str]:
+    """Each import of a module from a layer above its own."""
+    out = []
+    for module, targets in graph.items():
+        low = _layer(module, layers)
+        for target in targets:
+            high = _layer(target, layers)
+            if low is not None and high is not None and high > low:
+                out.append(f"{module} -> {target}")
+    return sorted(out)
+
+
+def test_every_module_has_a_layer():
+    assert [m for m in _graph() if _layer(m) is None] == []
+
+
+def test_no_module_imports_from_a_layer_above():
     assert _upward(_graph()) == []
 
 
 def test_an_upward_import_would_be_found():
     graph = {"kinverify.campaign.store.bad": {"kinverify.verification.stats.iso9283",
                                               "kinverify.campaign.records"},
-             "kinverify.verification.analysis": {"kinverify.campaign.records"}}
+             "kinverify.verification.analysis": {"kinverify.campaign.records"},
+             "kinverify.device_file": {"kinverify.uncertainty.table", "kinverify._toml"},
+             "kinverify.uncertainty.budget": {"kinverify.loaders"},
+             "kinverify.uncertainty.study": {"kinverify.loaders", "kinverify.device"}}
     assert _upward(graph) == ["kinverify.campaign.store.bad -> "
-                              "kinverify.verification.stats.iso9283"]
+                              "kinverify.verification.stats.iso9283",
+                              "kinverify.device_file -> kinverify.uncertainty.table",
+                              "kinverify.uncertainty.budget -> kinverify.loaders"]
+    assert _layer("kinverify.uncertainty.study") > _layer("kinverify.uncertainty.budget")
+    assert _layer("kinverify.nowhere") is None
+
+
+def test_the_device_file_reader_imports_no_analysis():
+    """The reader of device files (the seam, the kinds' readers, the TOML helpers) checks no
+    table of an analysis: it imports nothing of verification, uncertainty or calibration."""
+    graph = _graph()
+    readers = [m for m in graph if m in ("kinverify.device_file", "kinverify._toml",
+                                         "kinverify.calibration_record")
+               or m.endswith(".device_file")]
+    assert len(readers) == 5
+    assert [f"{m} -> {t}" for m in readers for t in graph[m]
+            if t.startswith(("kinverify.verification", "kinverify.uncertainty",
+                             "kinverify.calibration.", "kinverify.device."))
+            or t == "kinverify.device"] == []
 
 
 def test_every_command_is_registered_explicitly():

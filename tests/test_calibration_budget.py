@@ -23,7 +23,7 @@ from clitools import run
 from kinverify.calibration import Problem, calibrate, observations
 from kinverify.calibration.export import export_calibration
 from kinverify.calibration.solver import fit
-from kinverify.errors import InvalidInputError
+from kinverify.calibration_record import CalibrationRecord
 from kinverify.uncertainty import gum, monte_carlo, position_budget
 
 #: true - nominal of the README's worked example (examples/make_calibration_examples.py)
@@ -52,6 +52,12 @@ def calibrated(cutter, tmp_path_factory):
     export_calibration(cal, out, campaign=data, date="2026-12-14", force=True,
                        campaign_frame=m.frame)
     return cal, kv.load_mechanism(out), observations(m, cutter), out
+
+
+@pytest.fixture(scope="module")
+def record(calibrated):
+    """The corrected device file's [calibration] record, as the device reads it."""
+    return kv.load_device(calibrated[3]).calibration
 
 
 def _refit_sensitivity(cutter, cal, obs, name):
@@ -118,13 +124,14 @@ def test_the_calibration_keeps_the_cross_covariance_with_the_held_parameters(cut
     assert np.allclose(doc["matrix"], cal.held_covariance)
 
 
-def test_the_budget_of_a_corrected_device_is_the_joint_linear_propagation(cutter, calibrated):
+def test_the_budget_of_a_corrected_device_is_the_joint_linear_propagation(cutter, calibrated,
+                                                                          record):
     """At postures over the workspace, the GUM's covariance of the point from the corrected
     device's budget is J Sigma_full J^T (to the six digits the file keeps), and it differs
     measurably from the one that takes estimates and held parameters as independent (what the
     budget did before: the point's u off by more than 5 % somewhere)."""
     cal, corrected, obs, _ = calibrated
-    budget = position_budget(corrected)
+    budget = position_budget(corrected, record)
     assert budget.correlated
     q = random_inputs(cutter, 12, seed=33)
     off = []
@@ -136,11 +143,12 @@ def test_the_budget_of_a_corrected_device_is_the_joint_linear_propagation(cutter
     assert np.abs(off).max() > 0.05
 
 
-def test_the_monte_carlo_draws_the_held_parameters_with_the_estimates(cutter, calibrated):
+def test_the_monte_carlo_draws_the_held_parameters_with_the_estimates(cutter, calibrated,
+                                                                     record):
     """The Monte Carlo of the same budget gives the joint propagation's standard uncertainty
     (the model is nearly linear over these tolerances), not the independent one's."""
     cal, corrected, obs, _ = calibrated
-    budget = position_budget(corrected)
+    budget = position_budget(corrected, record)
     q = random_inputs(cutter, 12, seed=33)
     ratios = []
     for qi in q:
@@ -155,12 +163,12 @@ def test_the_monte_carlo_draws_the_held_parameters_with_the_estimates(cutter, ca
     assert np.abs(mc.std / u_ind - 1.0).max() > 0.04
 
 
-def test_held_parameters_correlated_with_estimates_enter_as_normal(calibrated):
+def test_held_parameters_correlated_with_estimates_enter_as_normal(calibrated, record):
     """A correlated input must be normal: R and L, bands in the file, enter with their
     standard uncertainty, normal, and say why; a held parameter the estimates do not absorb
     keeps its rectangle."""
     cal, corrected, _, _ = calibrated
-    by = {i.name: i for i in position_budget(corrected).inputs}
+    by = {i.name: i for i in position_budget(corrected, record).inputs}
     for name in ("R", "L"):
         assert by[name].distribution == "normal"
         # the uncertainty the hold was counted with: the tolerance's, or the larger change
@@ -168,10 +176,11 @@ def test_held_parameters_correlated_with_estimates_enter_as_normal(calibrated):
         assert by[name].u == pytest.approx(cal.held_uncertainty[name], rel=1e-5)
         assert by[name].u >= 0.1 / math.sqrt(3.0) * (1 - 1e-6)
         assert "held by the calibration" in by[name].source
-    assert corrected.provenance["held_correlated"]
-    plain = position_budget(corrected.with_provenance(
-        {k: v for k, v in corrected.provenance.items()
-         if k not in ("held_correlated", "held_correlation", "held_uncertainty")}))
+    assert record.held_correlated
+    plain = position_budget(corrected, CalibrationRecord.from_table(
+        {k: v for k, v in record.as_table().items()
+         if k not in ("held_correlated", "held_correlation", "held_uncertainty")},
+        "plain", corrected.parameters, corrected.frames))
     assert {i.name: i for i in plain.inputs}["R"].distribution == "rectangular"
     assert not np.abs(plain.correlation[:3, 3:]).any()
 
@@ -180,7 +189,7 @@ def test_an_edited_held_correlation_is_refused_by_name(calibrated, tmp_path, cap
     _, _, _, out = calibrated
     text = out.read_text()
     line = next(x for x in text.splitlines() if x.startswith("held_correlation = "))
-    for bad, message in ((line.replace("[[", "[[2.5, ", 1), "held_correlation must be"),
+    for bad, message in ((line.replace("[[", "[[2.5, ", 1), r"held_correlation = .*must be"),
                          (re.sub(r"\[\[[-0-9.e]+", "[[1.5", line, count=1),
                           "not a correlation matrix"),
                          ('held_correlation = [[0.9, 0.9, 0.9, 0.9, 0.9, 0.9, 0.9], '
@@ -188,8 +197,8 @@ def test_an_edited_held_correlation_is_refused_by_name(calibrated, tmp_path, cap
                           '[0.9, 0.9, 0.9, 0.9, 0.9, 0.9, 0.9]]', "not a correlation matrix")):
         broken = tmp_path / "broken.toml"
         broken.write_text(text.replace(line, bad))
-        with pytest.raises(InvalidInputError, match=message):
-            position_budget(kv.load_mechanism(broken))
+        with pytest.raises(kv.DeviceFileError, match=message):
+            kv.load_mechanism(broken)       # checked once, as the file is read
         code, _, err = run(capsys, "uncertainty", "--device", broken, "--at", "0,300")
         assert code == 2 and "calibration.held_correlat" in err and "\n" not in err.strip()
     line = next(x for x in text.splitlines() if x.startswith("held_uncertainty = "))
@@ -197,12 +206,14 @@ def test_an_edited_held_correlation_is_refused_by_name(calibrated, tmp_path, cap
                 re.sub(r"\[[-0-9.e]+", "[true", line, count=1)):
         broken = tmp_path / "u.toml"
         broken.write_text(text.replace(line, bad))
-        with pytest.raises(InvalidInputError, match="held_uncertainty must be"):
-            position_budget(kv.load_mechanism(broken))
+        with pytest.raises(kv.DeviceFileError,
+                           match=r"held_uncertainty = .*must be \d+ positive"):
+            kv.load_mechanism(broken)
     unknown = tmp_path / "unknown.toml"
     unknown.write_text(text.replace('held_correlated = ["R"', 'held_correlated = ["L2"'))
-    with pytest.raises(InvalidInputError, match="held_correlated must list held parameters"):
-        position_budget(kv.load_mechanism(unknown))
+    with pytest.raises(kv.DeviceFileError, match=r"held_correlated = .*must list held "
+                                                 "parameters"):
+        kv.load_mechanism(unknown)
 
 
 # ------------------------------------------------------------------ one BLAS thread

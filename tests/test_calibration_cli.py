@@ -96,25 +96,34 @@ def test_the_corrected_file_round_trips_and_records_its_provenance(capsys, tmp_p
     doc = run_json(capsys, "calibrate", FB_CAMPAIGN, "--device", FIVE_BAR,
                    "--instrument-sigma", "0.02", "--out", out)
     assert doc["out"] == str(out) and "+++ " in doc["diff"]
-    corrected = kv.load_mechanism(out)
+    device = kv.load_device(out)
+    corrected = device.mechanism
     names = corrected.parameters.names
     for k, name in enumerate(names):  # each estimate to 1/20000 of its uncertainty
         p = doc["parameters"][name]
         assert abs(corrected.parameters.to_vector()[k] - p["estimate"]) <= (
             0.0 if p["fixed"] else 5e-5 * p["std_error"]), name
-    prov = corrected.provenance
-    assert prov["date"] == "2025-12-14"
+    record = device.calibration
+    prov = record.as_table()
+    assert prov["date"] == "2025-12-14" == record.date
     assert prov["campaign_sha256"] == hashlib.sha256(FB_CAMPAIGN.read_bytes()).hexdigest()
     assert prov["observations"] == 30 and prov["gain"] is True
     assert prov["holdout_rms_after_mm"] == pytest.approx(
         doc["validation"]["holdout"]["calibrated_rms"], rel=1e-5)
     assert set(prov["estimated"]) == {n for n, p in doc["parameters"].items() if not p["fixed"]}
+    # typed once, as read: the estimates and their standard errors in the library's units
+    assert set(record.estimated) == set(prov["estimated"]) and set(record.held) == set(
+        prov["held"])
+    for k, name in enumerate(record.estimated):
+        p = doc["parameters"][name]
+        assert record.estimates[name] == corrected.parameters[name].nominal
+        assert record.std_errors[k] == pytest.approx(p["std_error"], rel=1e-5), name
     text = out.read_text()
     assert "l11 was 120 mm, now" in text and "+/-" in text
-    # the whole file again: what was read is what is written (provenance included)
-    again = kv.device_file_text(corrected)
-    assert kv.load_mechanism(out).provenance == kv.load_mechanism(
-        _write(tmp_path / "again.toml", again)).provenance
+    # the whole file again: what was read is what is written (the calibration included)
+    again = kv.device_file_text(device)
+    assert kv.load_device(_write(tmp_path / "again.toml", again)).calibration == record
+    assert "[calibration]" not in kv.device_file_text(corrected)   # the kinematics alone
     # every section of the input is kept
     for section in ("[mechanism]", "[geometry]", "[encoders]", "[stroke]", "[parameters]",
                     "[limits]", "[calibration]"):
@@ -155,7 +164,7 @@ def test_no_gain_refuses_the_file_unless_forced(capsys, tmp_path):
     assert stdout.count("where no estimate is trusted") == 1 and "verdict:" in stdout
     code, _, err = run(capsys, "calibrate", "--out", out, "--force", "--date", "2026-12-14")
     assert code == 0, err
-    prov = kv.load_mechanism(out).provenance
+    prov = kv.load_device(out).calibration.as_table()
     assert prov["gain"] is False and prov["inputs"] == "inverse kinematics of the nominal points"
     kept = run_json(capsys, "calibrate")["estimated"]
     assert prov["estimated"] == kept and len(prov["frame"]["rotation_deg"]) == 3
@@ -222,11 +231,15 @@ def test_a_device_file_with_a_bad_calibration_table_is_refused(tmp_path):
         kv.load_mechanism(_write(tmp_path / "d.toml", text))
 
 
-def test_with_parameters_drops_the_provenance_and_replace_keeps_it():
-    jc = kv.load_mechanism(None).with_provenance({"date": "2026-12-14"})
-    assert jc.provenance == {"date": "2026-12-14"}
-    assert jc.replace(servo=None).provenance == {"date": "2026-12-14"}
-    assert jc.with_parameters(jc.parameters.to_vector()).provenance == {}
+def test_new_parameter_values_drop_the_calibration_record_and_a_new_servo_keeps_it(tmp_path):
+    text = kv.device_file_text(kv.load_mechanism(None)) + '\n[calibration]\ndate = "2026-12-14"\n'
+    dev = kv.load_device(_write(tmp_path / "d.toml", text))
+    assert dev.calibration.date == "2026-12-14"
+    jc = dev.mechanism
+    assert dev.with_mechanism(jc.replace(servo=None)).calibration == dev.calibration
+    values = jc.parameters.to_vector()
+    values[0] += 0.01
+    assert dev.with_mechanism(jc.with_parameters(values)).calibration is None
 
 
 # ------------------------------------------------------------------ optimal design

@@ -169,7 +169,7 @@ def test_the_rounded_device_reproduces_the_model_well_below_its_uncertainty(
         mech = cal.mechanism
         cal = calibrate(mech, load_measurements(csv, inputs=mech.inputs), instrument_sigma=0.01,
                         free=free, validate=False)
-    device = Export(cal, campaign=csv, force=True, campaign_frame=frame).device
+    device = Export(cal, campaign=csv, force=True, campaign_frame=frame).device.mechanism
     mech = cal.mechanism
     m = load_measurements(csv, inputs=mech.inputs)
     q = np.concatenate([np.asarray(m.inputs), random_inputs(mech, 200, seed=3)])
@@ -241,16 +241,20 @@ def jc_corrected(tmp_path_factory):
 
 def test_the_corrected_file_carries_the_frame_the_calibration_estimated(jc_corrected):
     out, cal = jc_corrected
-    frame = kv.load_mechanism(out).calibrated_frame
+    frame = kv.load_device(out).calibration.frame
     assert frame is not None and frame.name == "calibrated" and frame.campaign_frame == "home"
     se = cal.frame["std_errors"]
     for k, (v, w) in enumerate(zip(frame.rotation_deg, cal.frame["rotation_deg"], strict=True)):
         assert abs(v - w) <= 5e-5 * se[("rx", "ry", "rz")[k]]
     for k, (v, w) in enumerate(zip(frame.translation, cal.frame["translation"], strict=True)):
         assert abs(v - w) <= 5e-5 * se[("tx", "ty", "tz")[k]]
-    # a new parameter vector drops it with the provenance: it described the old values
-    dev = kv.load_mechanism(out)
-    assert dev.with_parameters(dev.parameters.to_vector()).calibrated_frame is None
+    # new parameter values drop the calibration record: it described the old ones
+    dev = kv.load_device(out)
+    mech = dev.mechanism
+    values = mech.parameters.to_vector()
+    values[1] += 1e-3
+    assert dev.with_mechanism(mech.with_parameters(values)).calibration is None
+    assert kv.load_mechanism(out).parameters == mech.parameters   # the kinematics alone
 
 
 def test_verify_on_the_calibration_campaign_shows_its_residuals(jc_corrected, capsys,
@@ -303,10 +307,10 @@ def test_another_campaign_is_said_to_be_another_and_another_frame_is_not_mapped(
                           tmp_path / "r")
     assert code == 0, err
     assert "in the calibrated frame" in text and "it holds while the instrument" in text
-    device = kv.load_mechanism(out)
-    m = load_measurements(FB_OTHER, inputs=device.inputs)
-    assert device.calibrated_frame is not None
-    cf = calibrated_frame_errors(dataclasses.replace(m, frame="home"), device, None)
+    device = kv.load_device(out)
+    m = load_measurements(FB_OTHER, inputs=device.mechanism.inputs)
+    assert device.calibration.frame is not None
+    cf = calibrated_frame_errors(dataclasses.replace(m, frame="home"), device.calibration, None)
     assert cf is not None and not cf["applied"] and "given as measured only" in cf["note"]
     assert "largest_error" not in cf
 
@@ -321,8 +325,9 @@ def test_the_frame_is_the_simulated_misalignment(tmp_path):
     cal = calibrate(fb, m, instrument_sigma=0.005, validate=False)
     csv = tmp_path / "c.csv"
     csv.write_text("simulated\n")  # the file the record hashes
-    device = Export(cal, campaign=csv, force=True, campaign_frame=m.frame).device
-    frame = device.calibrated_frame
+    corrected = Export(cal, campaign=csv, force=True, campaign_frame=m.frame).device
+    device = corrected.mechanism
+    frame = corrected.calibration.frame
     assert frame is not None and frame.rotation_std_deg is not None
     assert frame.translation_std is not None
     for got, true, se in zip((*frame.rotation_deg, *frame.translation),
@@ -330,7 +335,8 @@ def test_the_frame_is_the_simulated_misalignment(tmp_path):
                              (*frame.rotation_std_deg, *frame.translation_std), strict=True):
         assert abs(got - true) < 3 * se + 1e-9
     cf = calibrated_frame_errors(dataclasses.replace(m, nominal=device.embed(
-        device.forward(np.asarray(m.inputs))[0] - device.frame_origin(m.frame))), device)
+        device.forward(np.asarray(m.inputs))[0] - device.frame_origin(m.frame))),
+        corrected.calibration)
     assert cf is not None and cf["applied"] and cf["same_campaign"] is None
     assert cf["rms_error"] < 3 * math.sqrt(3) * 0.005
 
@@ -346,7 +352,7 @@ def test_the_corrected_file_keeps_the_acceptance_and_uncertainty_tables(capsys, 
     code, _, err = run(capsys, "calibrate", JC_CAMPAIGN, "--device", device,
                        "--instrument-sigma", "0.01", "--out", out, "--date", "2026-12-14")
     assert code == 0, err
-    corrected = kv.load_mechanism(out)
-    assert corrected.acceptance_table == {"max_position_error_mm": 2.5}
-    assert corrected.uncertainty_table == {"R": {"u": 0.02}}
-    assert corrected.calibrated_frame is not None
+    corrected = kv.load_device(out)
+    assert corrected.acceptance.as_table() == {"max_position_error_mm": 2.5}
+    assert corrected.uncertainty == {"R": {"u": 0.02}}
+    assert corrected.calibration.frame is not None

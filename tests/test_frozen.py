@@ -1,8 +1,9 @@
 """Mechanisms are immutable values: once built, every assignment or deletion of an attribute is
 refused with FrozenMechanismError (a stale cache would otherwise make ``forward`` disagree with
 the device file written from the same object), their arrays and mappings cannot be written
-through, and ``with_parameters`` and its siblings return new mechanisms, leaving the original
-as it was. Copies and pickles are as frozen as the original and compute the same."""
+through, and ``with_parameters`` (and the joint cutter's ``replace``) return new mechanisms,
+leaving the original as it was. Copies and pickles are as frozen as the original and compute
+the same."""
 
 from __future__ import annotations
 
@@ -21,18 +22,13 @@ from kinverify.errors import FrozenMechanismError, KinverifyError
 def _joint_cutter() -> kv.JointCutter:
     jc = kv.load_mechanism(None)          # the default device: servo, limits, shared servo keys
     assert isinstance(jc, kv.JointCutter) and jc.servo_shared is not None
-    return (jc.with_provenance({"date": "2026-12-24", "frame": {"campaign_frame": "home"}})
-            .with_uncertainty_table({"R": {"u": 0.02}})
-            .with_acceptance_table({"max_position_error_mm": 2.5}))
+    return jc
 
 
 def _five_bar() -> kv.FiveBar:
     fb = kv.FiveBar(a1=(0, 0), a2=(100, 0), proximal=(120, 120), distal=(150, 150),
                     stroke=((0.0, math.pi), (0.0, math.pi)), resolution=1e-4,
                     frames={"home": (50.0, 200.0)})
-    fb = (fb.with_provenance({"date": "2026-12-24", "notes": ["a", "b"]})
-          .with_uncertainty_table({"l11": {"u": 0.01}})
-          .with_acceptance_table({"max_position_error_mm": 1.5}))
     fb.home_inputs  # noqa: B018  (caches the reference posture: an array held by the object)
     return fb
 
@@ -125,36 +121,25 @@ def test_returned_containers_do_not_reach_inside(case):
     kind, mech = case
     before = _state(mech, Q[kind])
     home = mech.home_inputs.copy()
-    mech.provenance["date"] = "never"
-    next(iter(mech.provenance.values()))   # still readable
-    for value in mech.provenance.values():
-        if isinstance(value, dict | list):
-            value.clear()
-    for row in mech.uncertainty_table.values():
-        row["u"] = 99.0
-    mech.acceptance_table["max_position_error_mm"] = 99.0
+    mech.describe()["parameters"].clear()
+    mech.parameters.to_vector()[0] = 99.0
     if not mech.home_inputs.flags.writeable:   # the five-bar hands out its cached array
         with pytest.raises(ValueError):
             mech.home_inputs[0] = 1.0
     else:                                      # the joint cutter a fresh one each time
         mech.home_inputs[0] = 1.0
     assert np.array_equal(mech.home_inputs, home)
-    assert mech.provenance["date"] == "2026-12-24"
     assert _state(mech, Q[kind]) == before
 
 
-def test_a_callers_record_changed_later_does_not_change_the_mechanism(case):
+def test_the_mechanism_is_the_kinematics_only(case):
+    """What a device file says beside the kinematics is the Device's (issue 23, item 1): no
+    builder of tables is left on a mechanism, none for a subclass to remember to call."""
     _, mech = case
-    record = {"date": "2026-12-25", "nested": {"a": 1}}
-    table = {"max_position_error_mm": 3.0}
-    twin = mech.with_provenance(record).with_acceptance_table(table)
-    text = device_file_text(twin)
-    record["nested"]["a"] = 2
-    record["date"] = "later"
-    table["max_position_error_mm"] = 9.0
-    assert twin.provenance == {"date": "2026-12-25", "nested": {"a": 1}}
-    assert twin.acceptance_table == {"max_position_error_mm": 3.0}
-    assert device_file_text(twin) == text
+    for gone in ("provenance", "with_provenance", "uncertainty_table", "with_uncertainty_table",
+                 "acceptance_table", "with_acceptance_table", "_keeping_tables",
+                 "calibrated_frame"):
+        assert not hasattr(mech, gone), gone
 
 
 def test_builders_return_new_values_and_leave_the_original(case):
@@ -163,12 +148,7 @@ def test_builders_return_new_values_and_leave_the_original(case):
     before = _state(mech, q)
     values = mech.parameters.to_vector()
     values[1] += 0.5                                 # L of the joint cutter, a1y of the five-bar
-    built = {
-        "with_parameters": mech.with_parameters(values),
-        "with_provenance": mech.with_provenance({"date": "2027-01-01"}),
-        "with_uncertainty_table": mech.with_uncertainty_table({}),
-        "with_acceptance_table": mech.with_acceptance_table({"max_position_error_mm": 9.0}),
-    }
+    built = {"with_parameters": mech.with_parameters(values)}
     if isinstance(mech, kv.JointCutter):
         built["replace"] = mech.replace(description="another one")
     for how, twin in built.items():
@@ -177,10 +157,6 @@ def test_builders_return_new_values_and_leave_the_original(case):
         assert _state(twin, q) != before, how     # each one changed something
     assert _state(mech, q) == before               # ... and the original none of it
     assert not np.allclose(built["with_parameters"].forward(q)[0], mech.forward(q)[0])
-    assert built["with_provenance"].provenance == {"date": "2027-01-01"}
-    assert built["with_uncertainty_table"].uncertainty_table == {}
-    assert built["with_acceptance_table"].acceptance_table["max_position_error_mm"] == 9.0
-    assert mech.acceptance_table["max_position_error_mm"] != 9.0
 
 
 @pytest.mark.parametrize("how", ["copy", "deepcopy", "pickle"])
@@ -190,7 +166,7 @@ def test_copies_compute_the_same_and_stay_frozen(case, how):
             "pickle": lambda m: pickle.loads(pickle.dumps(m))}[how](mech)
     assert twin is not mech and type(twin) is type(mech)
     assert _state(twin, Q[kind]) == _state(mech, Q[kind])
-    assert twin.provenance == mech.provenance and twin.frames == mech.frames
+    assert twin.parameters == mech.parameters and twin.frames == mech.frames
     _refused(twin, "description", lambda: setattr(twin, "description", "changed"))
     _refused(twin, "_parameters", lambda: delattr(twin, "_parameters"))
     test_no_attribute_is_a_writable_container((kind, twin))

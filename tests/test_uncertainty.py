@@ -222,14 +222,18 @@ def test_a_calibration_feeds_its_covariance_to_the_budget(tmp_path, capsys):
     out = tmp_path / "c.toml"
     run_json(capsys, "calibrate", "examples/five_bar_calibration.csv", "--device", FIVE_BAR,
              "--instrument-sigma", "0.02", "--out", out, "--date", "2026-12-14")
-    fb = kv.load_mechanism(out)
-    b = position_budget(fb)
+    dev = kv.load_device(out)
+    fb, record = dev.mechanism, dev.calibration
+    b = position_budget(fb, record)
     assert b.correlated
     l21 = next(i for i in b.inputs if i.name == "l21")
     assert l21.distribution == "normal" and "calibration of 2026-12-14" in l21.source
-    assert l21.u == pytest.approx(fb.provenance["std_errors"][
-        fb.provenance["estimated"].index("l21")], rel=1e-5)
+    written = record.get("std_errors")[record.get("estimated").index("l21")]   # mm, as written
+    assert l21.u == pytest.approx(written, rel=1e-5)
+    assert record.std_errors[record.estimated.index("l21")] == written    # l21 is in mm
     assert any(i.name == "a1x" and i.distribution == "rectangular" for i in b.inputs)
+    # the mechanism alone knows no calibration: its tolerances stand
+    assert not position_budget(fb).correlated
 
 
 def test_the_device_files_uncertainty_table(tmp_path):
@@ -238,18 +242,21 @@ def test_the_device_files_uncertainty_table(tmp_path):
         'temperature = { value = 3.0, half_width = 2.0 }\n')
     path = tmp_path / "d.toml"
     path.write_text(text)
-    mech = kv.load_mechanism(path)
-    b = device_budget(mech)
+    dev = kv.load_device(path)
+    b = device_budget(dev.mechanism, uncertainty=dev.uncertainty)
     r = next(i for i in b.inputs if i.name == "R")
     assert (r.u, r.type, r.dof, r.source) == (0.02, "A", 9.0, "CMM")
     t = next(i for i in b.inputs if i.name == "temperature")
     assert t.u == pytest.approx(2.0 / math.sqrt(3)) and t.value == 3.0
     # it reads back whole, and survives a new parameter vector
     again = tmp_path / "e.toml"
-    again.write_text(kv.device_file_text(mech))
-    assert kv.load_mechanism(again).uncertainty_table == mech.uncertainty_table
-    assert mech.with_parameters(mech.parameters.to_vector()).uncertainty_table == \
-        mech.uncertainty_table
+    again.write_text(kv.device_file_text(dev))
+    assert kv.load_device(again).uncertainty == dev.uncertainty
+    mech = dev.mechanism
+    assert dev.with_mechanism(mech.with_parameters(mech.parameters.to_vector())).uncertainty \
+        == dev.uncertainty
+    with pytest.raises(TypeError):
+        dev.uncertainty["R"]["u"] = 1.0          # read-only, as the device is
 
 
 def test_a_named_encoder_and_the_command_line_have_the_last_word(tmp_path):
@@ -260,10 +267,12 @@ def test_a_named_encoder_and_the_command_line_have_the_last_word(tmp_path):
     path = tmp_path / "d.toml"
     path.write_text(kv.device_file_text(mech) + f"\n[uncertainty]\n{e1} = {{ u = 0.5 }}\n"
                     "encoders = { u = 0.25 }\n")
-    mech = kv.load_mechanism(path)
-    by = {i.name: i for i in device_budget(mech).inputs}
+    dev = kv.load_device(path)
+    mech, table = dev.mechanism, dev.uncertainty
+    by = {i.name: i for i in device_budget(mech, uncertainty=table).inputs}
     assert (by[f"{e1} step"].u, by[f"{e2} step"].u) == (0.5, 0.25)
-    by = {i.name: i for i in device_budget(mech, {"encoders": {"u": 0.125}}).inputs}
+    by = {i.name: i for i in device_budget(mech, {"encoders": {"u": 0.125}},
+                                           uncertainty=table).inputs}
     assert (by[f"{e1} step"].u, by[f"{e2} step"].u) == (0.125, 0.125)
 
 
@@ -273,18 +282,19 @@ def test_a_calibrations_correlation_is_checked(tmp_path, capsys):
     out = tmp_path / "c.toml"
     run_json(capsys, "calibrate", "examples/five_bar_calibration.csv", "--device", FIVE_BAR,
              "--instrument-sigma", "0.02", "--out", out, "--date", "2026-12-14")
-    fb = kv.load_mechanism(out)
-    corr = np.array(fb.provenance["correlation"])
-    assert np.allclose(position_budget(fb).correlation[:len(corr), :len(corr)], corr,
-                       atol=1e-5)
+    dev = kv.load_device(out)
+    corr = np.array(dev.calibration.get("correlation"))
+    assert np.allclose(position_budget(dev.mechanism, dev.calibration).correlation[
+        :len(corr), :len(corr)], corr, atol=1e-5)
     bad = corr.copy()
     bad[0, 1] = bad[1, 0] = 1.5
     text = out.read_text()
     line = next(x for x in text.splitlines() if x.startswith("correlation = "))
     broken = tmp_path / "broken.toml"
     broken.write_text(text.replace(line, f"correlation = {bad.tolist()}"))
-    with pytest.raises(InvalidInputError, match="not a correlation matrix"):
-        position_budget(kv.load_mechanism(broken))
+    with pytest.raises(kv.DeviceFileError, match=r"calibration\.correlation = .*not a "
+                                                 "correlation matrix"):
+        kv.load_mechanism(broken)       # checked once, as the file is read
     code, _, err = run(capsys, "uncertainty", "--device", broken, "--at", "0,300")
     assert code == 2 and "calibration.correlation" in err and "\n" not in err.strip()
 
@@ -303,7 +313,8 @@ def test_bad_uncertainty_tables_are_refused(tmp_path, entry, message):
     path = tmp_path / "d.toml"
     path.write_text(kv.device_file_text(kv.load_mechanism(None)) + f"\n[uncertainty]\n{entry}\n")
     with pytest.raises(kv.DeviceFileError, match=message):
-        kv.load_mechanism(path)
+        kv.load_device(path)
+    assert kv.load_mechanism(path).parameters == kv.load_mechanism(None).parameters
 
 
 def test_bad_budgets_are_refused():
@@ -395,7 +406,7 @@ def test_uncertainty_over_a_campaign_with_the_gauge(capsys, tmp_path):
     (["--campaign-csv", "{one}", "--frame-fit"], "coincide"),
     (["--gauge", "{gauge0}"], "a gauge distance is a length in (0, 10000] mm"),
     (["--device", "{hot}"], "temperature deviation from 20 degC"),
-    (["--device", "{badcal}"], "calibration.std_errors must be 3 numbers"),
+    (["--device", "{badcal}"], "must be 3 numbers, one per estimated parameter"),
 ])
 def test_bad_input_is_one_line(capsys, tmp_path, args, message):
     """Each one line, exit 2: no traceback, no numpy warning, no NaN printed with exit 0."""

@@ -6,7 +6,10 @@ The public API is re-exported here, each name imported from its module when firs
 are in ``docs/conventions.md``.
 
 - the mechanism seam: :class:`Mechanism` (the protocol), :class:`ParameterSet`,
-  :class:`JointCutter`, :class:`FiveBar`, :func:`load_mechanism` (a device file of any kind);
+  :class:`JointCutter`, :class:`FiveBar`, :func:`load_mechanism` (the kinematics of a device
+  file of any kind);
+- the device: :func:`load_device` gives a :class:`Device`, the mechanism with what its file
+  says about it (acceptance, uncertainty table, a :class:`CalibrationRecord`, text, SHA-256);
 - the joint cutter's direct kinematics: :class:`DeviceGeometry`, :func:`forward`,
   :func:`inverse` and the ``a_from_b`` conversions (more in :mod:`kinverify.joint_cutter`);
 - the main jobs, for a script or a notebook, imported when first asked for (``import
@@ -36,6 +39,8 @@ from .errors import (
 )
 
 if _TYPE_CHECKING:
+    from .calibration_record import CalibrationRecord
+    from .device import Device, load_device
     from .device_file import device_file_text, load_mechanism, write_device_file
     from .five_bar import FiveBar
     from .jobs import analyze, calibrate, verify
@@ -65,6 +70,8 @@ if _TYPE_CHECKING:
 #: package itself, callable): every name that needs numpy, so that the command line's start
 #: (``kinverify --help``) and ``import kinverify`` load none.
 _LAZY = {
+    "CalibrationRecord": ".calibration_record",
+    "Device": ".device", "load_device": ".device",
     **dict.fromkeys(("device_file_text", "load_mechanism", "write_device_file"), ".device_file"),
     "FiveBar": ".five_bar",
     "JointCutter": ".joint_cutter",
@@ -83,7 +90,9 @@ _LAZY = {
 }
 
 __all__ = [
+    "CalibrationRecord",
     "Coordinate",
+    "Device",
     "DeviceFileError",
     "DeviceGeometry",
     "FiveBar",
@@ -118,6 +127,7 @@ __all__ = [
     "inverse",
     "lengths_from_angles",
     "lengths_from_counts",
+    "load_device",
     "load_gauge_study",
     "load_geometry",
     "load_measurements",

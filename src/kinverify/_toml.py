@@ -3,7 +3,9 @@ tables every mechanism's file shares.
 
 Shared tables:
 
-- ``[mechanism] kind = "..."`` (read by :mod:`kinverify.device_file`);
+- the top-level ``name`` and ``description``, ``[mechanism] kind = "..."`` and the tables
+  :data:`GENERIC_SECTIONS` (read by :mod:`kinverify.device_file`, the seam: a kind reads only
+  its own sections, :func:`kind_sections`);
 - ``[frames]``: named frames as translations of the device frame, ``home = [a, b]`` mm;
 - ``[parameters]``: each kinematic parameter's tolerance and whether a calibration may adjust
   it, e.g. ``R = { tolerance = 0.1 }`` (a +/- band), ``L = { uncertainty = 0.05 }`` (a standard
@@ -12,7 +14,8 @@ Shared tables:
 - ``[calibration]``: where the parameter values come from, written by ``kinverify calibrate
   --out`` (the campaign's SHA-256, the date, the held-out errors, ...), kept as read, and its
   ``[calibration.frame]``: the measuring frame the calibration estimated, a named frame that
-  ``verify`` and ``analyze`` apply (:mod:`kinverify.measuring_frame`).
+  ``verify`` and ``analyze`` apply (:mod:`kinverify.calibration_record`,
+  :mod:`kinverify.measuring_frame`).
 
 The writer knows just what device files hold: strings, booleans, numbers, lists of them,
 tables, and inline tables for ``[parameters]`` entries. Floats are written with ``repr``, so
@@ -36,20 +39,33 @@ import numpy as np
 
 from ._io import read_input
 from .errors import DeviceFileError, InvalidInputError
-from .measuring_frame import FRAME_TABLE, MeasuringFrame
 from .mechanism import Parameter, ParameterSet, display_unit, frame_name
 
-__all__ = ["degrees", "dumps", "frames_from_table", "number", "pair", "parameters_from_table",
-           "parameters_table", "provenance_from_table", "read_document", "table"]
+__all__ = [
+    "GENERIC_SECTIONS",
+    "TOP_LEVEL",
+    "degrees",
+    "dumps",
+    "frames_from_table",
+    "kind_sections",
+    "number",
+    "pair",
+    "parameters_from_table",
+    "parameters_table",
+    "parse",
+    "read_document",
+    "read_text",
+    "table",
+]
 
 
-def read_document(path: str | Path | None, default: str) -> tuple[dict[str, Any], str]:
-    """Parse a device file (the packaged ``default`` when ``path`` is None): (document, source).
+def read_text(path: str | Path | None, default: str) -> tuple[str, str]:
+    """A device file's text (the packaged ``default`` when ``path`` is None): (text, source).
 
     Raises
     ------
     DeviceFileError
-        Unreadable, not UTF-8 text, or not valid TOML; naming the file.
+        Unreadable, or not UTF-8 text; naming the file.
     """
     if path is None:
         data = resources.files("kinverify.data").joinpath(default).read_bytes()
@@ -62,15 +78,73 @@ def read_document(path: str | Path | None, default: str) -> tuple[dict[str, Any]
             raise DeviceFileError(f"cannot read device file: {e.strerror}", key="", value=None,
                                   source=source) from None
     try:
-        text = data.decode("utf-8-sig")
+        return data.decode("utf-8-sig"), source
     except UnicodeDecodeError as e:
         raise DeviceFileError(f"not UTF-8 text (byte {e.start} is {data[e.start]:#04x}); a "
                               "device file is TOML in UTF-8", key="", value=None,
                               source=source) from None
+
+
+def parse(text: str, source: str) -> dict[str, Any]:
+    """The TOML document of a device file's text.
+
+    Raises
+    ------
+    DeviceFileError
+        Not valid TOML, naming ``source``.
+    """
     try:
-        return tomllib.loads(text), source
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise DeviceFileError(f"not valid TOML: {e}", key="", value=None, source=source) from None
+
+
+def read_document(path: str | Path | None, default: str) -> tuple[dict[str, Any], str]:
+    """Parse a device file (the packaged ``default`` when ``path`` is None): (document, source).
+
+    Raises
+    ------
+    DeviceFileError
+        Unreadable, not UTF-8 text, or not valid TOML; naming the file.
+    """
+    text, source = read_text(path, default)
+    return parse(text, source), source
+
+
+#: The top-level keys of every device file (text), read by the seam.
+TOP_LEVEL = ("name", "description")
+#: The tables every device file may hold whatever its kind, read by the seam
+#: (:mod:`kinverify.device_file`) and checked by their owners.
+GENERIC_SECTIONS = ("acceptance", "uncertainty", "calibration")
+
+
+def kind_sections(doc: Mapping[str, Any], source: str, sections: Sequence[str],
+                  mechanism_keys: Sequence[str] = ()) -> dict[str, Any]:
+    """The part of a device file its kind reads: the top-level ``name`` and ``description``
+    (checked to be text), the kind's own ``sections``, and its keys of the ``[mechanism]``
+    table (``mechanism_keys``; ``kind`` is the seam's).
+
+    Raises
+    ------
+    DeviceFileError
+        A key that is neither the seam's nor the kind's (naming those known), a name or a
+        description that is not text, a ``[mechanism]`` that is not a table or holds a key
+        the kind does not know.
+    """
+    known = (*TOP_LEVEL, "mechanism", *sections, *GENERIC_SECTIONS)
+    for key, value in doc.items():
+        if key not in known:
+            raise DeviceFileError(f"unknown key (expected one of: {', '.join(known)})", key=key,
+                                  value=value, source=source)
+    for key in TOP_LEVEL:
+        if key in doc and not isinstance(doc[key], str):
+            raise DeviceFileError("must be text", key=key, value=doc[key], source=source)
+    mechanism = table(doc, "mechanism", source, known=("kind", *mechanism_keys))
+    own = {k: doc[k] for k in (*TOP_LEVEL, *sections) if k in doc}
+    rest = {k: v for k, v in mechanism.items() if k != "kind"}
+    if rest:
+        own["mechanism"] = rest
+    return own
 
 
 def table(doc: Mapping[str, Any], key: str, source: str, *,
@@ -158,26 +232,6 @@ def parameters_from_table(doc: Mapping[str, Any], source: str,
         except InvalidInputError as e:
             raise DeviceFileError(str(e), key=key, value=entry, source=source) from None
     return ParameterSet(tuple(out))
-
-
-def provenance_from_table(doc: Mapping[str, Any], source: str) -> dict[str, Any]:
-    """The ``[calibration]`` table: the provenance a calibration wrote (text, numbers, booleans
-    and lists of them), kept as read; its ``[calibration.frame]`` sub-table, the measuring
-    frame the calibration estimated, checked (:mod:`kinverify.measuring_frame`)."""
-    body = table(doc, "calibration", source)
-    for k, v in body.items():
-        if k == FRAME_TABLE:
-            MeasuringFrame.from_table(v, source)
-            continue
-        items = v if isinstance(v, list) else [v]
-        flat = [x for item in items for x in (item if isinstance(item, list) else [item])]
-        for item in flat:
-            if not isinstance(item, str | int | float | bool) or (
-                    isinstance(item, float) and not math.isfinite(item)):
-                raise DeviceFileError("must be text, a finite number, true/false or a list (of "
-                                      "lists) of them", key=f"calibration.{k}", value=v,
-                                      source=source)
-    return dict(body)
 
 
 def parameters_table(parameters: ParameterSet) -> dict[str, dict[str, Any]]:

@@ -3,10 +3,11 @@ and ``kv.calibrate`` (``kv.uncertainty`` is :func:`kinverify.uncertainty.study.u
 
 Each takes what its command takes, as a path or as an object already loaded: the campaign
 (a measurement CSV, a :class:`~kinverify.campaign.records.MeasurementSet`, or None: the seed
-paper's embedded Table 3), the device (a device file, a mechanism, or None: the built-in
-joint cutter) and, where it applies, the gauge study; it returns the result object the
-command prints from, and prints nothing. The heavy libraries (statsmodels, scipy.optimize,
-matplotlib) are imported when a job runs, never by ``import kinverify``.
+paper's embedded Table 3), the device (a device file, a :class:`~kinverify.device.Device`, a
+mechanism alone, or None: the built-in joint cutter) and, where it applies, the gauge study;
+it returns the result object the command prints from, and prints nothing. The heavy
+libraries (statsmodels, scipy.optimize, matplotlib) are imported when a job runs, never by
+``import kinverify``.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
-from .loaders import DeviceLike, campaign_of, gauge_of, mechanism_of
+from .loaders import DeviceLike, campaign_of, device_of, gauge_of, mechanism_of
 
 if TYPE_CHECKING:
     import numpy as np
@@ -56,8 +57,9 @@ def analyze(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     ----------
     data : path or MeasurementSet, optional
         The campaign (mm, in its frame); None: the embedded example (the paper's Table 3).
-    device : path or PlanarMechanism, optional
-        A device file or a mechanism; None: the built-in joint cutter.
+    device : path, Device or PlanarMechanism, optional
+        A device file, a device (:func:`kinverify.load_device`) or a mechanism alone; None:
+        the built-in joint cutter.
     alpha : float
         Significance level of the tests.
     coverage, confidence : float
@@ -103,8 +105,10 @@ def verify(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     data : path or MeasurementSet, optional
         The campaign; None: the embedded example (the paper's Table 3, with its gauge study,
         Table 1, unless ``gauge`` says otherwise).
-    device : path or PlanarMechanism, optional
-        A device file or a mechanism; None: the built-in joint cutter.
+    device : path, Device or PlanarMechanism, optional
+        A device file, a device (:func:`kinverify.load_device`: its [acceptance] table is the
+        default tolerance, its calibration record and [uncertainty] table enter the budget)
+        or a mechanism alone; None: the built-in joint cutter.
     gauge : path or GaugeStudy, optional
         The instrument's gauge study.
     out : path
@@ -148,14 +152,13 @@ def verify(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     from .report.traceability import traceability
     from .verification.acceptance import acceptance_for
 
-    mech = mechanism_of(device)
+    dev = device_of(device)
+    mech = dev.mechanism
     m = campaign_of(data, mech)
     gauge_given = _default_gauge(data, gauge)
     gauge_study = gauge_of(gauge_given)
-    acceptance = acceptance_for(mech.acceptance_table, tolerance,
-                                f"{device} [acceptance]" if isinstance(device, str | PathLike)
-                                else "the device's [acceptance] table",
-                                "the tolerance argument")
+    acceptance = acceptance_for(dev.acceptance, tolerance,
+                                tolerance_source="the tolerance argument")
     cal = None
     if calibrate:
         from .calibration.fit import calibrate as run_calibration
@@ -179,7 +182,7 @@ def verify(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
                                 " (built-in)" if device is None else "")
     trace = traceability(data, gauge_given if isinstance(gauge_given, str | PathLike) else None,
                          device, date)
-    return build_report(m, mech, Path(out), gauge=gauge_study, alpha=alpha, coverage=coverage,
+    return build_report(m, dev, Path(out), gauge=gauge_study, alpha=alpha, coverage=coverage,
                         confidence=confidence, lock=tuple(lock), scale=scale, calibration=cal,
                         acceptance=acceptance, traceability=trace,
                         instrument_sigma=instrument_sigma,
@@ -209,8 +212,9 @@ def calibrate(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
         The campaign (mm, in any frame of the instrument's: the calibration fits it); None:
         the embedded example (the paper's 5 points, with its gauge study unless ``gauge``
         says otherwise: little can be identified, and the result says so).
-    device : path or PlanarMechanism, optional
-        A device file or a mechanism; None: the built-in joint cutter.
+    device : path, Device or PlanarMechanism, optional
+        A device file, a device (:func:`kinverify.load_device`) or a mechanism alone; None:
+        the built-in joint cutter.
     gauge : path or GaugeStudy, optional
         The instrument's gauge study: its standard uncertainty.
     instrument_sigma : float, optional

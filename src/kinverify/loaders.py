@@ -5,9 +5,9 @@
   seed paper's Table 3);
 - :func:`load_gauge_study`: a gauge CSV; with no path, the embedded example (Table 1);
 - :func:`example_path`: an embedded example file (:mod:`kinverify.examples`);
-- :func:`mechanism_of`, :func:`campaign_of`, :func:`gauge_of`: a path or an object already
-  loaded, as the jobs take them (``kv.analyze("campaign.csv", device="device.toml")`` and
-  ``kv.analyze(m, device=mech)`` are the same job).
+- :func:`device_of`, :func:`mechanism_of`, :func:`campaign_of`, :func:`gauge_of`: a path or
+  an object already loaded, as the jobs take them (``kv.analyze("campaign.csv",
+  device="device.toml")`` and ``kv.analyze(m, device=mech)`` are the same job).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .device import Device
 from .errors import InvalidInputError
 from .examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from .mechanism import PlanarMechanism
@@ -23,17 +24,18 @@ from .mechanism import PlanarMechanism
 if TYPE_CHECKING:
     from .campaign.records import GaugeStudy, MeasurementSet
 
-__all__ = ["DeviceLike", "campaign_of", "example_path", "gauge_of", "load_gauge_study",
-           "load_measurements", "mechanism_of"]
+__all__ = ["DeviceLike", "campaign_of", "device_of", "example_path", "gauge_of",
+           "load_gauge_study", "load_measurements", "mechanism_of"]
 
-#: A device as the jobs take it: a device file's path, a mechanism, or None (the built-in
-#: joint cutter).
-DeviceLike = str | PathLike[str] | PlanarMechanism | None
+#: A device as the jobs take it: a device file's path, a device (:func:`kinverify.load_device`),
+#: a mechanism alone (no tables), or None (the built-in joint cutter).
+DeviceLike = str | PathLike[str] | Device | PlanarMechanism | None
 
 
-def mechanism_of(device: DeviceLike) -> PlanarMechanism:
-    """The mechanism of a device file's path, a mechanism itself, or the built-in joint
-    cutter (None).
+def device_of(device: DeviceLike) -> Device:
+    """The device of a device file's path (read whole, every table checked), a device
+    itself, a mechanism alone (a device without tables), or the built-in joint cutter
+    (None).
 
     Raises
     ------
@@ -42,14 +44,27 @@ def mechanism_of(device: DeviceLike) -> PlanarMechanism:
     InvalidInputError
         Anything else.
     """
-    from .device_file import load_mechanism
+    from .device import as_device, load_device
 
+    if isinstance(device, Device | PlanarMechanism):
+        return as_device(device)
+    if device is None or isinstance(device, str | PathLike):
+        return load_device(None if device is None else Path(device))
+    raise InvalidInputError(f"device must be a device file's path, a Device, a mechanism or "
+                            f"None, got {type(device).__name__}", name="device")
+
+
+def mechanism_of(device: DeviceLike) -> PlanarMechanism:
+    """The mechanism of what :func:`device_of` takes.
+
+    Raises
+    ------
+    DeviceFileError, InvalidInputError
+        As :func:`device_of`.
+    """
     if isinstance(device, PlanarMechanism):
         return device
-    if device is None or isinstance(device, str | PathLike):
-        return load_mechanism(None if device is None else Path(device))
-    raise InvalidInputError(f"device must be a device file's path, a mechanism or None, got "
-                            f"{type(device).__name__}", name="device")
+    return device_of(device).mechanism
 
 
 def load_measurements(path: str | PathLike[str] | None = None,

@@ -44,6 +44,7 @@ comments and layout).
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import difflib
 import hashlib
@@ -57,10 +58,12 @@ import numpy as np
 
 from .._io import atomic_write_text, read_input
 from .._version import __version__
-from ..device_file import KINDS, device_file_text
+from ..calibration_record import CalibrationRecord
+from ..device import Device
+from ..device_file import device_file_text, kind_of
 from ..errors import CalibrationRefusedError, InvalidInputError
 from ..measuring_frame import FRAME_TABLE, MeasuringFrame
-from ..mechanism import PlanarMechanism, display_unit
+from ..mechanism import display_unit
 from .problem import FRAME_DOF
 
 if TYPE_CHECKING:
@@ -258,10 +261,27 @@ def _held_correlation(cal: Calibration) -> np.ndarray | None:
     return np.clip(r, -1.0, 1.0) if np.isfinite(r).all() else None
 
 
+def _source_device(cal: Calibration, device: Device | None) -> Device:
+    """The device the calibration started from: ``device``, else its mechanism alone."""
+    if device is None:
+        return Device(cal.mechanism)
+    if not isinstance(device, Device):
+        raise InvalidInputError(f"device must be the Device calibrated (kinverify.load_device), "
+                                f"got {type(device).__name__}", name="device")
+    mech = device.mechanism
+    if mech.kind != cal.mechanism.kind or mech.parameters.names != cal.mechanism.parameters.names:
+        raise InvalidInputError(f"device is a {mech.kind_label} with parameters "
+                                f"{', '.join(mech.parameters.names)}: not the device calibrated "
+                                f"(a {cal.mechanism.kind_label})", name="device")
+    return device
+
+
 def corrected_device(cal: Calibration, *, campaign: str | Path, date: str | None = None,
-                     force: bool = False, campaign_frame: str | None = None) -> PlanarMechanism:
-    """The calibrated device with its provenance (nothing written): its estimates rounded by
-    their uncertainty (see the module), the measuring frame as its ``calibrated`` frame.
+                     force: bool = False, campaign_frame: str | None = None,
+                     device: Device | None = None) -> Device:
+    """The calibrated device with its calibration record (nothing written): its estimates
+    rounded by their uncertainty (see the module), the measuring frame as its ``calibrated``
+    frame, the source device's ``[acceptance]`` and ``[uncertainty]`` tables kept.
 
     Parameters
     ----------
@@ -274,12 +294,18 @@ def corrected_device(cal: Calibration, *, campaign: str | Path, date: str | None
         ``YYYY-MM-DD`` (see :func:`calibration_date`).
     force : bool
         Accept a calibration without a held-out gain.
+    device : Device, optional
+        The device calibrated (:func:`kinverify.load_device`), whose tables the corrected one
+        keeps; default: the calibration's mechanism alone.
 
     Raises
     ------
     CalibrationRefusedError
         Not converged; or no held-out gain without ``force``.
+    InvalidInputError
+        A ``device`` that is not the one calibrated.
     """
+    source = _source_device(cal, device)
     if cal.status != "converged":
         raise CalibrationRefusedError(f"the calibration did not converge ({cal.message}): no "
                                       "corrected device file is written", reason="not converged")
@@ -291,17 +317,19 @@ def corrected_device(cal: Calibration, *, campaign: str | Path, date: str | None
 
         campaign_frame = load_measurements(campaign, inputs=cal.mechanism.inputs).frame
     frame = measuring_frame(cal, campaign_frame)
-    record = _provenance(cal, str(campaign), sha256_of(campaign), calibration_date(date),
-                         cal.mechanism.source, frame)
-    return cal.mechanism.with_parameters(rounded_parameters(cal)).with_provenance(record)
+    table = _provenance(cal, str(campaign), sha256_of(campaign), calibration_date(date),
+                        cal.mechanism.source, frame)
+    mech = cal.mechanism.with_parameters(rounded_parameters(cal))
+    record = CalibrationRecord.from_table(table, "<memory>", mech.parameters, mech.frames)
+    return Device(mech, source.acceptance, source.uncertainty, record)
 
 
 def _comments(cal: Calibration) -> dict[str, str]:
     """``{dotted key: comment}``: each changed key's old value, new value and sigma."""
-    keys: dict[str, str] = KINDS[cal.mechanism.kind].PARAMETER_KEYS
+    keys = kind_of(cal.mechanism.kind).parameter_keys
     notes: dict[str, list[str]] = {}
     for name, est in cal.parameters.items():
-        if est.held:
+        if est.held or name not in keys:
             continue
         key = keys[name]
         sigma = "" if est.std_error is None else f" +/- {_shown(est.std_error, est.unit, 3)}"
@@ -316,8 +344,8 @@ class Export:
 
     Attributes
     ----------
-    device : PlanarMechanism
-        The calibrated device with its provenance.
+    device : Device
+        The calibrated device with its calibration record (its text the file's).
     text : str
         The device file.
     diff : str
@@ -326,15 +354,18 @@ class Export:
 
     def __init__(self, cal: Calibration, *, campaign: str | Path, date: str | None = None,
                  force: bool = False, out: str = "corrected",
-                 campaign_frame: str | None = None) -> None:
-        self.device = corrected_device(cal, campaign=campaign, date=date, force=force,
-                                       campaign_frame=campaign_frame)
+                 campaign_frame: str | None = None, device: Device | None = None) -> None:
+        source = _source_device(cal, device)
+        corrected = corrected_device(cal, campaign=campaign, date=date, force=force,
+                                     campaign_frame=campaign_frame, device=source)
+        assert corrected.calibration is not None
         header = (f"kinverify device file, calibrated by kinverify {__version__} on "
-                  f"{self.device.provenance['date']} from {campaign}\n"
+                  f"{corrected.calibration.date} from {campaign}\n"
                   f"(the [calibration] table at the end says how; comments give each "
                   "estimate's standard uncertainty)")
-        self.text = _text(self.device, header, _comments(cal))
-        before = device_file_text(cal.mechanism)
+        self.text = device_file_text(corrected, header=header, comments=_comments(cal))
+        self.device = dataclasses.replace(corrected, text=self.text)
+        before = device_file_text(source)
         self.diff = "".join(difflib.unified_diff(
             before.splitlines(keepends=True), self.text.splitlines(keepends=True),
             fromfile=cal.mechanism.source, tofile=out))
@@ -350,15 +381,13 @@ class Export:
         return atomic_write_text(path, self.text)
 
 
-def _text(device: PlanarMechanism, header: str, comments: dict[str, str]) -> str:
-    return device_file_text(device, header=header, comments=comments)
-
-
 def export_calibration(cal: Calibration, out: str | Path, *, campaign: str | Path,
                        date: str | None = None, force: bool = False,
-                       campaign_frame: str | None = None) -> Export:
+                       campaign_frame: str | None = None,
+                       device: Device | None = None) -> Export:
     """Write the corrected device file to ``out``, atomically; return it and its diff
-    (``campaign_frame``: the frame of the campaign's points, default read from ``campaign``).
+    (``campaign_frame``: the frame of the campaign's points, default read from ``campaign``;
+    ``device``: the device calibrated, whose tables the file keeps).
 
     Raises
     ------
@@ -368,6 +397,6 @@ def export_calibration(cal: Calibration, out: str | Path, *, campaign: str | Pat
         ``out`` cannot be written.
     """
     export = Export(cal, campaign=campaign, date=date, force=force, out=str(out),
-                    campaign_frame=campaign_frame)
+                    campaign_frame=campaign_frame, device=device)
     export.write(out)
     return export

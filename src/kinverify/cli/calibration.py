@@ -88,7 +88,7 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
     from ..calibration import calibrate as run
     from ..calibration.export import Export, calibration_date
     from ..campaign.files import load_gauge_study, load_measurements
-    from ..device_file import load_mechanism
+    from ..device import load_device
     from ..errors import CalibrationRefusedError
 
     if out is not None and out.exists() and not force:
@@ -96,7 +96,8 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
                                    "overwrite it")
     if date is not None:
         calibration_date(date)  # a bad date is refused before the work, not after it
-    mech = load_mechanism(device_file)
+    dev = load_device(device_file)
+    mech = dev.mechanism
     data_path = data or example_path(COORDINATES_FILE)
     gauge_path = gauge_file or (example_path(GAUGE_FILE) if data is None else None)
     m = load_measurements(data_path, inputs=mech.inputs)
@@ -110,7 +111,7 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
     if out is not None:
         try:
             export = Export(cal, campaign=data_path, date=date, force=force, out=str(out),
-                            campaign_frame=m.frame)
+                            campaign_frame=m.frame, device=dev)
         except CalibrationRefusedError as e:
             refused = e
     doc = cal.as_dict() | {"data": str(data_path), "device": device_note(mech, device_file),

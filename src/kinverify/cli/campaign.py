@@ -116,13 +116,14 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
     import numpy as np
 
     from ..campaign import store
-    from ..device_file import device_source_text, mechanism_from_text
+    from ..device import device_from_text
+    from ..device_file import device_source_text
 
     if (plan_file is None) == (design is None):
         raise click.UsageError("give --plan PLAN.csv or --design factorial|optimal (one)")
     notes = _text(notes, "--notes") or ""
     text = device_source_text(device_file)
-    mech = mechanism_from_text(text, str(device_file or "<built-in device>"))
+    mech = device_from_text(text, str(device_file or "<built-in device>")).mechanism
     bar = command_bar("campaign new", "steps")
     bar.step("campaign new: " + ("reading the plan" if plan_file else "the design"), 0, 2)
     if plan_file is not None:

@@ -133,9 +133,9 @@ def device(device_file: Path | None, as_json: bool) -> None:
 
     Example: kinverify device --device examples/five_bar.toml
     """
-    from ..device_file import load_mechanism
+    from ..device import load_device
 
-    mech = load_mechanism(device_file)
+    mech = load_device(device_file).mechanism
     doc = mech.describe()
     try:
         ws = mech.workspace()
@@ -198,11 +198,11 @@ def fk(device_file: Path | None, as_json: bool, **given: float | None) -> None:
     """
     import numpy as np
 
-    from ..device_file import load_mechanism
+    from ..device import load_device
     from ..joint_cutter.kinematics import forward
     from ..joint_cutter.mechanism import JointCutter
 
-    mech = load_mechanism(device_file)
+    mech = load_device(device_file).mechanism
     named = {k: v for k, v in given.items() if v is not None}
     sets = _JOINT_CUTTER_SETS if isinstance(mech, JointCutter) else {"inputs": mech.input_names}
     match = [kind for kind, names in sets.items() if set(named) == set(names)]
@@ -258,11 +258,11 @@ def ik(x: float | None, y: float | None, z: float | None, point: str, frame: str
     """
     import numpy as np
 
-    from ..device_file import load_mechanism
+    from ..device import load_device
     from ..joint_cutter.kinematics import inverse
     from ..joint_cutter.mechanism import JointCutter
 
-    mech = load_mechanism(device_file)
+    mech = load_device(device_file).mechanism
     coords = {"x": x, "y": y, "z": z}
     wanted = mech.output_names
     extra = [n for n, v in coords.items() if v is not None and n not in wanted]
@@ -310,13 +310,13 @@ def workspace_cmd(out: Path, device_file: Path | None, as_json: bool) -> None:
 
     Example: kinverify workspace --out workspace.png --device examples/five_bar.toml
     """
-    from ..device_file import load_mechanism
+    from ..device import load_device
     from ..joint_cutter.mechanism import JointCutter
     from ..report.figures import save_figure, workspace_figure
 
     if out.suffix.lower() not in (".png", ".svg"):
         raise click.BadParameter(f"'{out}' must end in .png or .svg", param_hint="--out")
-    mech = load_mechanism(device_file)
+    mech = load_device(device_file).mechanism
     bar = command_bar("workspace", "steps")
     bar.step("workspace: the workspace", 0, 2)
     ws = mech.workspace()

@@ -67,7 +67,7 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
 
     Example: kinverify plan --joint -2,-9 --out setpoints.csv
     """
-    from ..device_file import load_mechanism
+    from ..device import load_device
     from ..joint_cutter.mechanism import JointCutter
     from ..motion.paths import load_path
     from ..motion.profiles import chain
@@ -75,7 +75,7 @@ def plan(path: Path | None, out: Path, joint: Any, scale: float, frame: str | No
 
     refuse_existing(out, force, "--out")   # before the work, not after it
 
-    mech = load_mechanism(device_file)
+    mech = load_device(device_file).mechanism
     if path is None and not isinstance(mech, JointCutter):
         raise click.UsageError(f"give a PATH: the embedded joint-cut template is the joint "
                                f"cutter's, not the {mech.kind_label}'s")
@@ -234,10 +234,10 @@ def design(ctx: click.Context, out: Path, replicates: int, center: int | None, s
 
     from ..campaign.design import design_campaign
     from ..campaign.files import write_plan
-    from ..device_file import load_mechanism
+    from ..device import load_device
 
     refuse_existing(out, force, "--out")
-    mech = load_mechanism(device_file)
+    mech = load_device(device_file).mechanism
     given_by_user = {name for name in ("replicates", "center", "x_levels", "y_levels",
                                        "z_levels", "criterion", "instrument_sigma",
                                        "candidates", "fix", "free")

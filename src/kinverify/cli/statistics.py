@@ -88,14 +88,15 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
     from ..calibration.export import sha256_of
     from ..campaign.files import load_measurements
     from ..campaign.prediction import predicted_campaign
-    from ..device_file import load_mechanism
+    from ..device import load_device
     from ..report.document import analysis_document
     from ..verification.analysis import analyze as run_analysis
     from ..verification.calibrated_frame import calibrated_frame_errors
     from .verify import _print_calibrated_frame
 
     path = data or example_path(COORDINATES_FILE)
-    mech = load_mechanism(device_file)
+    dev = load_device(device_file)
+    mech = dev.mechanism
     import dataclasses
 
     steps = ("reading the campaign", "the prediction", "statistics", "the calibrated frame")
@@ -109,8 +110,9 @@ def analyze(data: Path | None, alpha: float, coverage: float, confidence: float,
         a = run_analysis(prediction.campaign, alpha=alpha, coverage=coverage,
                          confidence=confidence, lock=split_locks(lock), scale=fit_scale)
         bar.step(f"analyze: {steps[3]}", 3, len(steps))
-        cf = calibrated_frame_errors(prediction.campaign, mech,
-                                     sha256_of(path) if mech.calibrated_frame else None)
+        calibrated = dev.calibration is not None and dev.calibration.frame is not None
+        cf = calibrated_frame_errors(prediction.campaign, dev.calibration,
+                                     sha256_of(path) if calibrated else None)
         bar.step("analyze: done", len(steps), len(steps))
     if as_json:
         emit_json(analysis_document(a, prediction, cf))

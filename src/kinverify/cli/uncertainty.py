@@ -88,7 +88,7 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
 
     Example: kinverify uncertainty --at 24.987,25.354 --frame home --monte-carlo
     """
-    from ..device_file import load_mechanism
+    from ..device import load_device
     from ..errors import UnreachableError
     from ..uncertainty.montecarlo import BLOCK, MAX_TRIALS
     from ..uncertainty.study import uncertainty as study_of
@@ -109,7 +109,8 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
         raise click.UsageError(f"--dask needs --trials beyond {MAX_TRIALS:,} (a streamed run)")
     if frame_fit and campaign is None:
         raise click.UsageError("--frame-fit needs --campaign-csv")
-    mech = load_mechanism(device_file)
+    dev = load_device(device_file)
+    mech = dev.mechanism
     mech.frame_origin(frame)  # refuses a frame the device does not know
     m = None
     if campaign is not None:
@@ -138,7 +139,7 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
             return bar
 
         try:
-            study = study_of(mech, at, campaign=m, frame=frame, gauge=gauge,
+            study = study_of(dev, at, campaign=m, frame=frame, gauge=gauge,
                              instrument_sigma=instrument_sigma, inputs=inputs,
                              frame_fit=frame_fit, monte_carlo=with_mc, trials=trials,
                              ndig=ndig, seed=seed, dask=on_dask, progress=point_bar)

@@ -95,12 +95,12 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     """
     import dataclasses
 
-    import_libraries("kinverify.device_file", "kinverify.campaign.files", "kinverify.report.build",
+    import_libraries("kinverify.device", "kinverify.campaign.files", "kinverify.report.build",
                      "kinverify.report.traceability",
                      *(f"kinverify.report.figures.{name}" for name in (
                          "_save", "statistics", "uncertainty", "verification", "workspace")))
     from ..campaign.files import load_gauge_study, load_measurements
-    from ..device_file import load_mechanism
+    from ..device import load_device
     from ..report import build_report
     from ..report.build import report_steps
     from ..report.traceability import traceability
@@ -121,12 +121,14 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
     sigma_from = "--instrument-sigma"
     if db is not None and campaign_id is not None:
         from ..campaign import store
+        from ..device import device_from_text
         from ..device_file import mechanism_from_text
 
         with store.connect(db) as engine:
             info = store.campaign_info(engine, campaign_id)
-            mech = (load_mechanism(device_file) if device_file is not None else
-                    mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device"))
+            dev = (load_device(device_file) if device_file is not None else
+                   device_from_text(info.device_text, f"campaign {campaign_id}'s device"))
+            mech = dev.mechanism
             if mech.kind != info.device_kind:
                 raise click.ClickException(f"--device {device_file} is a {mech.kind}, campaign "
                                            f"{campaign_id} measured a {info.device_kind}")
@@ -141,14 +143,15 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
             instrument_sigma = record.instrument_sigma
             sigma_from = "the store's instrument record"
     else:
-        mech = load_mechanism(device_file)
+        dev = load_device(device_file)
+        mech = dev.mechanism
         data_path = data or example_path(COORDINATES_FILE)
         gauge_path = gauge_file or (example_path(GAUGE_FILE) if data is None else None)
         m = load_measurements(data_path, inputs=mech.inputs)
         data_label = (str(data) if data else
                       f"embedded example: {COORDINATES_FILE} (paper Table 3)")
     gauge = load_gauge_study(gauge_path) if gauge_path else None
-    acceptance = _acceptance(mech, tolerance, device_file)
+    acceptance = _acceptance(dev, tolerance, device_file)
     if fail_on_reject and acceptance is None:
         raise click.UsageError("--fail-on-reject needs a tolerance (--tolerance MM or the "
                                "device file's [acceptance] table)")
@@ -172,7 +175,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
                         fix=split_names(fix), free=split_names(free))
     elif fix or free:
         raise click.UsageError("--fix and --free need --calibrate")
-    report = build_report(m, mech, out, gauge=gauge, alpha=alpha, coverage=coverage,
+    report = build_report(m, dev, out, gauge=gauge, alpha=alpha, coverage=coverage,
                           confidence=confidence, lock=split_locks(lock), scale=fit_scale,
                           progress=step, calibration=cal, acceptance=acceptance,
                           traceability=trace, instrument_sigma=instrument_sigma,
@@ -265,9 +268,8 @@ def _print_calibrated_frame(cf: dict[str, Any] | None, indent: str = "  ") -> No
                       "instrument and the work object stay where they were)")
 
 
-def _acceptance(mech: Any, tolerance: float | None, device_file: Path | None) -> Any:
+def _acceptance(dev: Any, tolerance: float | None, device_file: Path | None) -> Any:
     """The limits to judge by: --tolerance, else the device file's [acceptance] (None)."""
     from ..verification.acceptance import acceptance_for
 
-    return acceptance_for(mech.acceptance_table, tolerance,
-                          f"{device_file or 'the device file'} [acceptance]")
+    return acceptance_for(dev.acceptance, tolerance)

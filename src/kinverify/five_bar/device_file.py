@@ -44,12 +44,15 @@ from ..errors import DeviceFileError, InvalidInputError
 from ..mechanism import ActuatorLimits
 from .mechanism import FiveBar
 
-__all__ = ["KIND", "PARAMETER_KEYS", "from_document", "to_document"]
+__all__ = ["KIND", "MECHANISM_KEYS", "PARAMETER_KEYS", "SECTIONS", "from_document",
+           "to_document"]
 
 KIND = "five_bar"
-_SECTIONS = ("mechanism", "geometry", "encoders", "stroke", "frames", "parameters", "limits",
-             "calibration", "uncertainty", "acceptance")
-_TOP_LEVEL = ("name", "description")
+#: The five-bar's own sections (the seam reads name, description, [mechanism] kind,
+#: [acceptance], [uncertainty] and [calibration]: :mod:`kinverify.device_file`).
+SECTIONS = ("geometry", "encoders", "stroke", "frames", "parameters", "limits")
+#: Its keys of the ``[mechanism]`` table, beside the seam's ``kind``.
+MECHANISM_KEYS = ("working_mode", "leg_modes")
 #: The key of the device file that holds each kinematic parameter (pairs hold two).
 PARAMETER_KEYS = {"a1x": "geometry.a1", "a1y": "geometry.a1", "a2x": "geometry.a2",
                   "a2y": "geometry.a2", "l11": "geometry.proximal", "l12": "geometry.proximal",
@@ -63,19 +66,16 @@ _KEY_OF = {"a1": "geometry.a1", "a2": "geometry.a2", "proximal": "geometry.proxi
 
 
 def from_document(doc: dict[str, Any], source: str) -> FiveBar:
-    """The five-bar of a parsed device file.
+    """The five-bar of its sections of a device file (those of :data:`SECTIONS`, its keys of
+    ``[mechanism]`` and the top-level ``name`` and ``description``, as the seam hands them
+    over: :func:`kinverify._toml.kind_sections`).
 
     Raises
     ------
     DeviceFileError
         An unknown or missing key, a bad value, naming the file, the key and the value.
     """
-    for key, value in doc.items():
-        if key not in _SECTIONS and key not in _TOP_LEVEL:
-            raise DeviceFileError(f"unknown key (expected one of: "
-                                  f"{', '.join(_TOP_LEVEL + _SECTIONS)})", key=key, value=value,
-                                  source=source)
-    mech = _toml.table(doc, "mechanism", source, known=("kind", "working_mode", "leg_modes"))
+    mech = _toml.table(doc, "mechanism", source, known=MECHANISM_KEYS)
     geometry = _toml.table(doc, "geometry", source, known=("a1", "a2", "proximal", "distal"))
     encoders = _toml.table(doc, "encoders", source, known=("offsets", "resolution"))
     stroke = _toml.table(doc, "stroke", source, known=("q1", "q2"))
@@ -107,11 +107,7 @@ def from_document(doc: dict[str, Any], source: str) -> FiveBar:
     frames = _toml.frames_from_table(doc, source, None)
     if "limits" in doc:
         fields["limits"] = _limits(doc["limits"], source)
-    name = doc.get("name", "five-bar")
-    description = doc.get("description", "")
-    for key, text in (("name", name), ("description", description)):
-        if not isinstance(text, str):
-            raise DeviceFileError("must be text", key=key, value=text, source=source)
+    name, description = doc.get("name", "five-bar"), doc.get("description", "")
     try:
         plain = FiveBar(**fields, frames=frames, name=name, description=description,
                         source=source)
@@ -119,10 +115,8 @@ def from_document(doc: dict[str, Any], source: str) -> FiveBar:
         raise DeviceFileError(str(e), key=_KEY_OF.get(e.name, e.name), value=None,
                               source=source) from None
     parameters = _toml.parameters_from_table(doc, source, plain.parameters)
-    fb = FiveBar(**fields, frames=frames, parameters=parameters, name=name,
-                 description=description, source=source)
-    provenance = _toml.provenance_from_table(doc, source)
-    return fb.with_provenance(provenance) if provenance else fb
+    return FiveBar(**fields, frames=frames, parameters=parameters, name=name,
+                   description=description, source=source)
 
 
 def _limits(table: Any, source: str) -> tuple[ActuatorLimits, ActuatorLimits]:
@@ -146,8 +140,7 @@ def to_document(fb: FiveBar) -> tuple[dict[str, Any], dict[str, str]]:
     doc: dict[str, Any] = {"name": fb.name}
     if fb.description:
         doc["description"] = fb.description
-    doc["mechanism"] = {"kind": KIND, "working_mode": fb.working_mode,
-                        "leg_modes": list(fb.leg_modes)}
+    doc["mechanism"] = {"working_mode": fb.working_mode, "leg_modes": list(fb.leg_modes)}
     doc["geometry"] = {"a1": list(fb.a1), "a2": list(fb.a2), "proximal": list(fb.proximal),
                        "distal": list(fb.distal)}
     deg = _toml.degrees
@@ -165,8 +158,6 @@ def to_document(fb: FiveBar) -> tuple[dict[str, Any], dict[str, str]]:
     if fb.limits is not None:
         doc["limits"] = {"speed": [deg(lim.speed) for lim in fb.limits],
                          "acceleration": [deg(lim.acceleration) for lim in fb.limits]}
-    if fb.provenance:
-        doc["calibration"] = fb.provenance
     comments = {"mechanism": "working mode +1: P left of B1 -> B2; leg mode +1: B_i left of "
                              "A_i -> P",
                 "geometry": "mm, device frame", "encoders": "degrees: theta_i = q_i + offset_i",
@@ -174,7 +165,6 @@ def to_document(fb: FiveBar) -> tuple[dict[str, Any], dict[str, str]]:
                 "frames": "origin in the device frame, mm",
                 "parameters": "tolerance = +/- band, uncertainty = standard uncertainty "
                               "(degrees for the offsets)",
-                "limits": "actuator limits [q1, q2]: speed deg/s, acceleration deg/s^2",
-                "calibration": "where the values above come from (kinverify calibrate)"}
+                "limits": "actuator limits [q1, q2]: speed deg/s, acceleration deg/s^2"}
     return doc, comments
 

@@ -632,14 +632,13 @@ class FiveBar(PlanarMechanism):
         modes, strokes and limits stay."""
         values = one_parameter_vector(self._parameters, params)
         a1x, a1y, a2x, a2y, l11, l12, l21, l22, o1, o2 = (float(x) for x in values)
-        twin = FiveBar(a1=(a1x, a1y), a2=(a2x, a2y), proximal=(l11, l12), distal=(l21, l22),
+        return FiveBar(a1=(a1x, a1y), a2=(a2x, a2y), proximal=(l11, l12), distal=(l21, l22),
                        working_mode=self.working_mode, leg_modes=self.leg_modes,
                        offsets=(o1, o2), stroke=self.stroke, resolution=self.resolution,
                        limits=self.limits, parameters=self._parameters.with_vector(values),
                        frames={k: v for k, v in self._frames.items() if k != "device"},
                        name=self.name, description=self.description,
                        source=self.source)
-        return self._keeping_tables(twin)
 
 
 def _first_bad(ok: Mask) -> tuple[int, ...]:

@@ -68,22 +68,22 @@ from pathlib import Path
 from typing import Any
 
 from .. import _toml
+from ..calibration_record import CALIBRATION_TABLE, CalibrationRecord
 from ..errors import DeviceFileError, InvalidInputError
 from ..mechanism import ActuatorLimits
 from .drive import SERVO_KEYS, SERVO_POSITIVE, ServoParameters
 from .geometry import DEFAULT_DEVICE_FILE, DeviceGeometry
 from .mechanism import JointCutter
 
-__all__ = ["KIND", "PARAMETER_KEYS", "default_geometry", "from_document", "load_device",
-           "load_geometry", "to_document"]
+__all__ = ["KIND", "PARAMETER_KEYS", "SECTIONS", "default_geometry", "from_document",
+           "load_device", "load_geometry", "to_document"]
 
 KIND = "joint_cutter"
 _GEOMETRY = ("R", "L", "L2", "R1", "r1_home", "Rc")
 _ENCODERS = ("kappa1", "kappa2", "e1_offset", "e2_offset")
-_SECTIONS = ("mechanism", "geometry", "encoders", "stroke", "frames", "parameters", "limits",
-             "calibration", "uncertainty", "acceptance",
-             "servo")
-_TOP_LEVEL = ("name", "description")
+#: The joint cutter's own sections (the seam reads name, description, [mechanism] kind,
+#: [acceptance], [uncertainty] and [calibration]: :mod:`kinverify.device_file`).
+SECTIONS = ("geometry", "encoders", "stroke", "frames", "parameters", "limits", "servo")
 #: The key of the device file that holds each kinematic parameter.
 PARAMETER_KEYS = {f: f"geometry.{f}" for f in _GEOMETRY} | {f: f"encoders.{f}" for f in _ENCODERS}
 # geometry field -> the key that holds it in a device file
@@ -94,7 +94,9 @@ _KEY_OF = ({f: f"geometry.{f}" for f in _GEOMETRY} | {f: f"encoders.{f}" for f i
 
 # ------------------------------------------------------------------ reading
 def from_document(doc: dict[str, Any], source: str) -> JointCutter:
-    """The joint cutter of a parsed device file.
+    """The joint cutter of its sections of a device file (those of :data:`SECTIONS` and the
+    top-level ``name`` and ``description``, as the seam hands them over:
+    :func:`kinverify._toml.kind_sections`).
 
     Raises
     ------
@@ -102,18 +104,7 @@ def from_document(doc: dict[str, Any], source: str) -> JointCutter:
         An unknown or missing key, a non-numeric, non-positive or inconsistent value; the
         message names the file, the key and the value.
     """
-    for key, value in doc.items():
-        if key not in _SECTIONS and key not in _TOP_LEVEL:
-            raise DeviceFileError(f"unknown key (expected one of: "
-                                  f"{', '.join(_TOP_LEVEL + _SECTIONS)})", key=key, value=value,
-                                  source=source)
-    mechanism = _toml.table(doc, "mechanism", source, known=("kind",))
-    if mechanism.get("kind", KIND) != KIND:
-        raise DeviceFileError(f"must be {KIND!r} in a joint cutter's device file",
-                              key="mechanism.kind", value=mechanism.get("kind"), source=source)
     name = doc.get("name", "unnamed device")
-    if not isinstance(name, str):
-        raise DeviceFileError("must be text", key="name", value=name, source=source)
     fields: dict[str, Any] = {"name": name}
     for section, keys, required in (("geometry", _GEOMETRY, _GEOMETRY),
                                     ("encoders", _ENCODERS, ("kappa1", "kappa2"))):
@@ -150,14 +141,9 @@ def from_document(doc: dict[str, Any], source: str) -> JointCutter:
               if servo is not None else None)
     plain = JointCutter(g, source=source)
     parameters = _toml.parameters_from_table(doc, source, plain.parameters)
-    description = doc.get("description", "")
-    if not isinstance(description, str):
-        raise DeviceFileError("must be text", key="description", value=description,
-                              source=source)
-    jc = JointCutter(g, limits=limits, servo=servo, parameters=parameters,
-                     description=description, source=source, servo_shared=shared)
-    provenance = _toml.provenance_from_table(doc, source)
-    return jc.with_provenance(provenance) if provenance else jc
+    return JointCutter(g, limits=limits, servo=servo, parameters=parameters,
+                       description=doc.get("description", ""), source=source,
+                       servo_shared=shared)
 
 
 def _limits(table: Any, source: str) -> tuple[ActuatorLimits, ActuatorLimits]:
@@ -226,7 +212,13 @@ def load_device(path: str | Path | None = None) -> JointCutter:
     if isinstance(kind, str) and kind != KIND:
         raise DeviceFileError(f"is a {kind} device file; this needs a joint cutter's",
                               key="mechanism.kind", value=kind, source=source)
-    return from_document(doc, source)
+    if kind != KIND:
+        raise DeviceFileError(f"must be {KIND!r} in a joint cutter's device file",
+                              key="mechanism.kind", value=kind, source=source)
+    jc = from_document(_toml.kind_sections(doc, source, SECTIONS), source)
+    if CALIBRATION_TABLE in doc:   # checked as every command checks it
+        CalibrationRecord.from_table(doc[CALIBRATION_TABLE], source, jc.parameters, jc.frames)
+    return jc
 
 
 def load_geometry(path: str | Path | None = None) -> DeviceGeometry:
@@ -279,7 +271,6 @@ def to_document(jc: JointCutter) -> tuple[dict[str, Any], dict[str, str]]:
     doc: dict[str, Any] = {"name": g.name}
     if jc.description:
         doc["description"] = jc.description
-    doc["mechanism"] = {"kind": KIND}
     doc["geometry"] = {k: getattr(g, k) for k in _GEOMETRY}
     doc["encoders"] = {"kappa1": g.kappa1, "kappa2": g.kappa2, "e1_offset": g.e1_offset,
                        "e2_offset": g.e2_offset}
@@ -294,13 +285,10 @@ def to_document(jc: JointCutter) -> tuple[dict[str, Any], dict[str, str]]:
                          "acceleration": [lim.acceleration for lim in jc.limits]}
     if jc.servo is not None:
         doc["servo"] = _servo_table(jc.servo, jc.servo_shared)
-    if jc.provenance:
-        doc["calibration"] = jc.provenance
     comments = {"geometry": "mm", "encoders": "kappa in mm per count, offsets in counts",
                 "stroke": "[min, max] actuator length, mm",
                 "frames": "origin of the home frame in the device frame, mm",
                 "parameters": "tolerance = +/- band, uncertainty = standard uncertainty",
                 "limits": "actuator limits [r1, r2]: speed mm/s, acceleration mm/s^2",
-                "servo": "DC motor + lead screw under a discrete PID, per actuator",
-                "calibration": "where the values above come from (kinverify calibrate)"}
+                "servo": "DC motor + lead screw under a discrete PID, per actuator"}
     return doc, comments

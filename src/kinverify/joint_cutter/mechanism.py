@@ -125,8 +125,7 @@ class JointCutter(PlanarMechanism):
     kind = "joint_cutter"
     kind_label = "joint cutter"
     _parameter_attributes = MappingProxyType({"geometry": PARAMETER_NAMES})
-    _builders = ("with_parameters", "replace", "with_provenance", "with_uncertainty_table",
-                 "with_acceptance_table")
+    _builders = ("with_parameters", "replace")
 
     def __init__(self, geometry: DeviceGeometry, *,
                  limits: tuple[ActuatorLimits, ActuatorLimits] | None = None,
@@ -493,13 +492,9 @@ class JointCutter(PlanarMechanism):
         if "geometry" in changes and "parameters" not in changes:  # tolerances stay
             fields["parameters"] = self._parameters.with_vector(
                 np.array(fields["geometry"].parameter_values))
-        twin = JointCutter(fields["geometry"], limits=fields["limits"], servo=fields["servo"],
+        return JointCutter(fields["geometry"], limits=fields["limits"], servo=fields["servo"],
                            parameters=fields["parameters"], description=fields["description"],
                            source=fields["source"], servo_shared=fields["servo_shared"])
-        twin = self._keeping_tables(twin)
-        if self.provenance and "geometry" not in changes and "parameters" not in changes:
-            return twin.with_provenance(self.provenance)  # the values it describes stay
-        return twin
 
     def with_parameters(self, params: Params) -> JointCutter:
         """A copy whose nominal parameters are ``params`` (one vector or ParameterSet), with the
@@ -516,11 +511,10 @@ class JointCutter(PlanarMechanism):
         if servo is not None:
             old, new = (self.geometry.kappa1, self.geometry.kappa2), (g.kappa1, g.kappa2)
             servo = (_relead(servo[0], old[0], new[0]), _relead(servo[1], old[1], new[1]))
-        twin = JointCutter(g, limits=self.limits, servo=servo,
+        return JointCutter(g, limits=self.limits, servo=servo,
                            parameters=self._parameters.with_vector(values),
                            description=self.description, source=self.source,
                            servo_shared=self.servo_shared)
-        return self._keeping_tables(twin)
 
 
 def _relead(servo: ServoParameters, kappa: float, new_kappa: float) -> ServoParameters:

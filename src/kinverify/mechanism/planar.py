@@ -8,18 +8,15 @@ need a mechanism to be (see :mod:`kinverify.mechanism.protocol`).
 from __future__ import annotations
 
 import abc
-import copy
 import dataclasses
 from collections.abc import Mapping
-from types import MappingProxyType
-from typing import Any, Literal, Self
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .._arrays import real_array
 from ..errors import InvalidInputError, UnreachableError
-from ..measuring_frame import FRAME_TABLE, MeasuringFrame
 from .parameters import Coordinate, ParameterSet, Params, _require_number
 from .protocol import AXES, FrozenMechanism
 from .shapes import Array, Mask, as_points, one_posture
@@ -142,9 +139,10 @@ class PlanarMechanism(FrozenMechanism):
     A mechanism is an **immutable value**: once built, assigning or deleting any attribute
     raises :class:`~kinverify.errors.FrozenMechanismError` (it caches constants derived from
     its parameters, which an assignment would leave stale); its arrays are read-only and its
-    mappings read-only views. A changed mechanism is a new one: :meth:`with_parameters`,
-    :meth:`with_provenance`, :meth:`with_uncertainty_table`, :meth:`with_acceptance_table`.
-    Copies (``copy``, ``deepcopy``, ``pickle``) are frozen too.
+    mappings read-only views. A changed mechanism is a new one: :meth:`with_parameters`.
+    Copies (``copy``, ``deepcopy``, ``pickle``) are frozen too. It is the kinematics only: what
+    its device file says beside them (acceptance, uncertainty, a calibration's record) is the
+    :class:`kinverify.device.Device`'s.
     """
 
     #: The device file's ``[mechanism] kind``.
@@ -306,77 +304,6 @@ class PlanarMechanism(FrozenMechanism):
     def with_parameters(self, params: Params) -> PlanarMechanism:
         """A copy whose nominal parameters are ``params`` (one vector or ParameterSet), every
         other property kept, named frames pinned where they are (a calibrated device)."""
-
-    _provenance: Mapping[str, Any] = MappingProxyType({})
-
-    @property
-    def provenance(self) -> dict[str, Any]:
-        """The device file's ``[calibration]`` table: where its parameter values come from
-        (``{}`` for a file no calibration wrote). A new parameter vector
-        (:meth:`with_parameters`) drops it: it described the old values."""
-        return copy.deepcopy(dict(self._provenance))
-
-    def with_provenance(self, record: Mapping[str, Any]) -> Self:
-        """A copy carrying ``record`` as its :attr:`provenance`."""
-        twin = copy.copy(self)
-        object.__setattr__(twin, "_provenance", MappingProxyType(copy.deepcopy(dict(record))))
-        return twin
-
-    @property
-    def calibrated_frame(self) -> MeasuringFrame | None:
-        """The measuring frame the calibration that wrote this device estimated (its
-        ``[calibration.frame]``), or None: the rigid motion from the campaign frame it names to
-        the instrument's (:mod:`kinverify.measuring_frame`). Dropped with the provenance by
-        :meth:`with_parameters`.
-
-        Raises
-        ------
-        DeviceFileError
-            A malformed table, or a campaign frame this mechanism lacks.
-        """
-        table = self._provenance.get(FRAME_TABLE)
-        if table is None:
-            return None
-        return MeasuringFrame.from_table(table, self.source, self.frames)
-
-    _uncertainty: Mapping[str, Any] = MappingProxyType({})
-
-    @property
-    def uncertainty_table(self) -> dict[str, dict[str, Any]]:
-        """The device file's ``[uncertainty]`` table: the inputs of its uncertainty budget it
-        declares beyond its tolerances ({} when none; see
-        :mod:`kinverify.uncertainty.table`). Kept by :meth:`with_parameters`."""
-        return {k: copy.deepcopy(dict(v)) for k, v in self._uncertainty.items()}
-
-    def with_uncertainty_table(self, table: Mapping[str, Mapping[str, Any]]) -> Self:
-        """A copy carrying ``table`` as its :attr:`uncertainty_table`."""
-        twin = copy.copy(self)
-        object.__setattr__(twin, "_uncertainty", MappingProxyType(
-            {k: copy.deepcopy(dict(v)) for k, v in table.items()}))
-        return twin
-
-    _acceptance: Mapping[str, Any] = MappingProxyType({})
-
-    @property
-    def acceptance_table(self) -> dict[str, Any]:
-        """The device file's ``[acceptance]`` table: the limits its verification is judged by
-        ({} when none; see :mod:`kinverify.verification.acceptance`). Kept by
-        :meth:`with_parameters`."""
-        return copy.deepcopy(dict(self._acceptance))
-
-    def with_acceptance_table(self, table: Mapping[str, Any]) -> Self:
-        """A copy carrying ``table`` as its :attr:`acceptance_table`."""
-        twin = copy.copy(self)
-        object.__setattr__(twin, "_acceptance", MappingProxyType(copy.deepcopy(dict(table))))
-        return twin
-
-    def _keeping_tables(self, twin: Self) -> Self:
-        """``twin`` with this mechanism's [uncertainty] and [acceptance] tables."""
-        if self._uncertainty:
-            twin = twin.with_uncertainty_table(self._uncertainty)
-        if self._acceptance:
-            twin = twin.with_acceptance_table(self._acceptance)
-        return twin
 
     def calibration_gauge(self) -> dict[str, str]:
         """Parameters a calibration holds to make its problem well posed, with the reason.

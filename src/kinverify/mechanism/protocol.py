@@ -123,8 +123,7 @@ class FrozenMechanism(abc.ABC, metaclass=_FrozenOnceBuilt):
     #: Attributes that hold parameters: the parameters to change instead (for the message).
     _parameter_attributes: Mapping[str, tuple[str, ...]] = MappingProxyType({})
     #: The methods that build a changed copy (named by the message).
-    _builders: tuple[str, ...] = ("with_parameters", "with_provenance",
-                                  "with_uncertainty_table", "with_acceptance_table")
+    _builders: tuple[str, ...] = ("with_parameters",)
 
     # -------------------------------------------------------------- an immutable value
     def _freeze(self) -> None:

@@ -32,6 +32,7 @@ from .._json import dumps as json_text
 from .._listing import each_point
 from ..campaign.prediction import predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
+from ..device import Device, as_device
 from ..formatting import plus_minus
 from ..mechanism import PlanarMechanism, PlanarWorkspace
 from ..uncertainty.campaign import (
@@ -41,6 +42,7 @@ from ..uncertainty.campaign import (
     mean_error_U,
     observation_U,
 )
+from ..uncertainty.table import device_budget
 from ..verification.acceptance import Acceptance, Verdict, decide
 from ..verification.analysis import OBSERVATIONS_LISTED, Analysis, analyze
 from ..verification.calibrated_frame import calibrated_frame_errors
@@ -300,7 +302,7 @@ def verdict_of(m: MeasurementSet, a: Analysis, unc: CampaignUncertainty,
     return decide(m.point, a.error, U, acceptance, ap=ap, rp=rp)
 
 
-def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
+def build_report(m: MeasurementSet, device: Device | PlanarMechanism, out: str | Path, *,
                  gauge: GaugeStudy | None = None, data_label: str, gauge_label: str | None,
                  device_label: str, alpha: float = 0.01, coverage: float = 0.99,
                  confidence: float = 0.95, lock: tuple[str, ...] = (), scale: bool = False,
@@ -317,8 +319,10 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     Parameters
     ----------
     m : MeasurementSet
-    mech : PlanarMechanism
-        The device the campaign verifies.
+    device : Device or PlanarMechanism
+        The device the campaign verifies (:func:`kinverify.load_device`: its calibration
+        record and ``[uncertainty]`` table enter the budget, its calibrated measuring frame
+        the errors); a mechanism alone is a device without them.
     out : path
         The report's folder: replaced whole when the run ends, untouched if it fails
         (:func:`.folder.report_folder`, which says what it refuses).
@@ -361,6 +365,8 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
         :data:`~kinverify.verification.analysis.OBSERVATIONS_LISTED`).
     """
     step = progress or (lambda _s: None)
+    dev = as_device(device)
+    mech = dev.mechanism
     out = Path(out)
     if pdf:
         require_chromium()   # before the work, not after it
@@ -375,12 +381,15 @@ def build_report(m: MeasurementSet, mech: PlanarMechanism, out: str | Path, *,
     step("uncertainty")
     unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge,
                                instrument_sigma=instrument_sigma,
-                               instrument_sigma_from=instrument_sigma_from)
+                               instrument_sigma_from=instrument_sigma_from,
+                               budget=device_budget(mech, uncertainty=dev.uncertainty,
+                                                    calibration=dev.calibration))
     data_sha256 = ((traceability or {}).get("sha256") or {}).get("data")
     doc = results_document(a, mech, ws, gres, data_label=data_label, gauge_label=gauge_label,
                            device_label=device_label, prediction=prediction,
                            calibration=calibration, uncertainty=unc,
-                           calibrated_frame=calibrated_frame_errors(prediction.campaign, mech,
+                           calibrated_frame=calibrated_frame_errors(prediction.campaign,
+                                                                    dev.calibration,
                                                                     data_sha256))
     doc["traceability"] = traceability
     doc["record"] = record

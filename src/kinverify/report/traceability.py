@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from .._version import __version__
+from ..device import Device
 from ..mechanism import PlanarMechanism
 
 __all__ = ["traceability"]
@@ -16,7 +17,7 @@ __all__ = ["traceability"]
 
 def traceability(data: str | os.PathLike[str] | Any | None,
                  gauge: str | os.PathLike[str] | None,
-                 device: str | os.PathLike[str] | PlanarMechanism | None,
+                 device: str | os.PathLike[str] | Device | PlanarMechanism | None,
                  date: str | None = None,
                  device_sha256: str | None = None, record: Any = None) -> dict[str, Any]:
     """SHA-256 of every input (full), the kinverify version and the date with whence it came.
@@ -27,8 +28,9 @@ def traceability(data: str | os.PathLike[str] | Any | None,
         The campaign's file; None: the embedded example (its file's hash); anything else (a
         campaign given in memory): no file, no hash, and the document says so.
     gauge : path, optional
-    device : path, PlanarMechanism or None
-        The device file (its text's hash, as the user gave it), a mechanism given in memory
+    device : path, Device, PlanarMechanism or None
+        The device file (its text's hash, as the user gave it), a device (its
+        :attr:`~kinverify.device.Device.sha256`: its file's text), a mechanism given in memory
         (the hash of the device file kinverify writes for it), or None (the built-in one's).
     date : str, optional
         ``YYYY-MM-DD``; else SOURCE_DATE_EPOCH's day, else the day of a store's last
@@ -50,7 +52,9 @@ def traceability(data: str | os.PathLike[str] | Any | None,
         day_from = "--date" if date is not None else "SOURCE_DATE_EPOCH"
     elif record is not None and record.last_day is not None:
         day, day_from = record.last_day, "the last measurement's day (UTC)"
-    if device_sha256 is None:
+    if device_sha256 is None and isinstance(device, Device):
+        device_sha256 = device.sha256
+    if device_sha256 is None and not isinstance(device, Device):
         device_sha256 = text_sha256(
             device_file_text(device) if isinstance(device, PlanarMechanism) else
             device_source_text(None if device is None else Path(device)))

@@ -199,8 +199,8 @@ def _replicate_sigma(m: MeasurementSet) -> tuple[float | None, int]:
 def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
                          gauge: GaugeStudy | None = None,
                          instrument_sigma: float | None = None,
-                         instrument_sigma_from: str = "--instrument-sigma"
-                         ) -> CampaignUncertainty:
+                         instrument_sigma_from: str = "--instrument-sigma",
+                         budget: Budget | None = None) -> CampaignUncertainty:
     """Each point's mean error with its measurement uncertainty, and the device's position
     budget at each point (see the module).
 
@@ -215,6 +215,10 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
         it replaces the gauge study's repeatability and the replicates' scatter.
     instrument_sigma_from : str
         Where the user stated it (the conclusion names it).
+    budget : Budget, optional
+        The device's position budget (:func:`kinverify.uncertainty.table.device_budget` with
+        its device file's calibration record and ``[uncertainty]`` table); default: the
+        mechanism's tolerances and quantisation alone.
     """
     if instrument_sigma is not None and not (math.isfinite(instrument_sigma)
                                              and instrument_sigma > 0):
@@ -247,7 +251,8 @@ def campaign_uncertainty(m: MeasurementSet, mech: PlanarMechanism, *,
         source = (f"the instrument's standard uncertainty as stated, {sigma:g} mm per "
                   f"coordinate ({instrument_sigma_from})"
                   + (", with the gauge study's scale error" if scale_u is not None else ""))
-    budget = device_budget(mech)
+    if budget is None:
+        budget = device_budget(mech)
     g = m.grouping
     names = list(g.names)
     first = g.order[g.bounds[:-1]]              # each point's first observation

@@ -20,9 +20,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._display import Table, Tabular, result_repr
+from ..device import Device
 from ..errors import InvalidInputError
 from ..formatting import with_uncertainty
-from ..loaders import DeviceLike, campaign_of, gauge_of, mechanism_of
+from ..loaders import DeviceLike, campaign_of, device_of, gauge_of
 from ..mechanism import PlanarMechanism
 from ..progress import Progress
 from .budget import Budget, instrument_budget
@@ -147,15 +148,17 @@ def _two(u: float) -> str:
     return with_uncertainty(0.0, u)[1] or f"{u:.4f}"
 
 
-def _budget(mech: PlanarMechanism, inputs: Sequence[str] | Mapping[str, Mapping[str, Any]],
+def _budget(dev: Device, inputs: Sequence[str] | Mapping[str, Mapping[str, Any]],
             gauge: GaugeStudy | None, instrument_sigma: float | None,
             m: MeasurementSet | None, frame_fit: bool) -> Budget:
     """The device's budget, the caller's inputs, the instrument's and the frame's."""
+    mech = dev.mechanism
     if isinstance(inputs, str):
         raise InvalidInputError("inputs must be a sequence of NAME=U[:DIST] texts or a table, "
                                 f"not one text ({inputs!r}): put it in a list", name="inputs")
     table = dict(inputs) if isinstance(inputs, Mapping) else cli_table(list(inputs))
-    budget = device_budget(mech, table)
+    budget = device_budget(mech, table, uncertainty=dev.uncertainty,
+                           calibration=dev.calibration)
     if gauge is not None or instrument_sigma is not None:
         budget = budget.plus(instrument_budget(
             mech, gauge=gauge, instrument_sigma=instrument_sigma,
@@ -191,10 +194,10 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
 
     Parameters
     ----------
-    device : path or PlanarMechanism, optional
-        A device file or a mechanism (default: the built-in joint cutter). Its budget: the
-        tolerances (or a calibration's standard errors), the commanded inputs' quantisation,
-        its ``[uncertainty]`` table.
+    device : path, Device or PlanarMechanism, optional
+        A device file, a device (:func:`kinverify.load_device`) or a mechanism alone
+        (default: the built-in joint cutter). Its budget: the tolerances (or a calibration's
+        standard errors), the commanded inputs' quantisation, its ``[uncertainty]`` table.
     at : array-like, shape (2,) or (n, 2), optional
         The point(s), mm, in ``frame`` (the plane's coordinates: x, z for the joint cutter,
         x, y for the five-bar). Default: the reference posture's point.
@@ -246,7 +249,8 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
     DatasetError, DeviceFileError
         A file that cannot be read.
     """
-    mech = mechanism_of(device)
+    dev = device_of(device)
+    mech = dev.mechanism
     if at is not None and campaign is not None:
         raise InvalidInputError("give at or campaign, not both", name="at")
     m = campaign_of(campaign, mech) if campaign is not None else None
@@ -261,7 +265,7 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
         frame = m.frame
     frame = "device" if frame is None else frame
     mech.frame_origin(frame)  # refuses a frame the device does not know
-    budget = _budget(mech, inputs, gauge_of(gauge), instrument_sigma, m, frame_fit)
+    budget = _budget(dev, inputs, gauge_of(gauge), instrument_sigma, m, frame_fit)
     if m is not None:
         names = tuple(m.points)
         first = [int(m.indices(p)[0]) for p in names]

@@ -30,11 +30,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInputError
+from ..calibration_record import CalibrationRecord
+from ..errors import DeviceFileError, InvalidInputError
 from ..mechanism import PlanarMechanism, display_unit
 from .budget import (
     STEEL_ALPHA,
@@ -46,8 +48,8 @@ from .budget import (
     position_budget,
 )
 
-__all__ = ["FIELDS", "apply_table", "cli_table", "device_budget", "parse_cli_input",
-           "temperature_targets"]
+__all__ = ["FIELDS", "apply_table", "checked_table", "cli_table", "device_budget",
+           "parse_cli_input", "temperature_targets"]
 
 FIELDS = ("u", "half_width", "distribution", "type", "dof", "source", "value", "alpha")
 
@@ -245,12 +247,54 @@ def cli_table(texts: Sequence[str]) -> dict[str, dict[str, Any]]:
     return table
 
 
+def _plain(value: object) -> object:
+    """A read-only table as a dict again (as the message shows it)."""
+    return {k: _plain(v) for k, v in value.items()} if isinstance(value, Mapping) else value
+
+
 def device_budget(mech: PlanarMechanism,
-                  table: Mapping[str, Mapping[str, Any]] | None = None) -> Budget:
-    """A device's position budget (:func:`.budget.position_budget`) with its device file's
-    ``[uncertainty]`` table applied, then ``table`` (e.g. the command line's inputs)."""
-    budget = position_budget(mech)
-    for declared in (mech.uncertainty_table, table or {}):   # the command line has the last word
+                  table: Mapping[str, Mapping[str, Any]] | None = None, *,
+                  uncertainty: Mapping[str, Mapping[str, Any]] | None = None,
+                  calibration: CalibrationRecord | None = None) -> Budget:
+    """A device's position budget (:func:`.budget.position_budget`, with its device file's
+    ``calibration`` record) with its device file's ``[uncertainty]`` table applied
+    (``uncertainty``), then ``table`` (e.g. the command line's inputs: it has the last word).
+
+    A :class:`kinverify.device.Device` holds both: ``device_budget(dev.mechanism, table,
+    uncertainty=dev.uncertainty, calibration=dev.calibration)``.
+    """
+    budget = position_budget(mech, calibration)
+    for declared in (uncertainty or {}, table or {}):
         if declared:
             budget = apply_table(budget, mech, declared)
     return budget
+
+
+def checked_table(value: object, mech: PlanarMechanism, source: str,
+                  calibration: CalibrationRecord | None = None
+                  ) -> Mapping[str, Mapping[str, Any]]:
+    """A device file's ``[uncertainty]`` table, checked by building the budget it declares
+    (on the device's ``calibration`` record): the table itself, read-only.
+
+    Raises
+    ------
+    DeviceFileError
+        Not a table of tables, or an entry :func:`apply_table` refuses; naming the file, the
+        key and the value.
+    """
+    if not isinstance(value, Mapping) or not all(isinstance(v, Mapping)
+                                                 for v in value.values()):
+        raise DeviceFileError("must be a table of inline tables, e.g. R = { u = 0.02 }",
+                              key="uncertainty", value=_plain(value), source=source)
+    try:
+        apply_table(position_budget(mech, calibration), mech, value)
+    except InvalidInputError as e:
+        text = str(e)
+        if text.startswith("uncertainty."):
+            key, _, detail = text.partition(": ")
+        else:
+            key = f"uncertainty.{e.name}" if e.name in value else "uncertainty"
+            detail = text
+        raise DeviceFileError(detail, key=key, value=_plain(value.get(key.split(".", 1)[-1])),
+                              source=source) from None
+    return MappingProxyType({k: MappingProxyType(dict(v)) for k, v in value.items()})

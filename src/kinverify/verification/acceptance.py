@@ -94,19 +94,34 @@ class Acceptance:
         return {"max_position_error_mm": self.max_position_error, "ap_mm": self.ap,
                 "rp_mm": self.rp, "source": self.source}
 
+    def as_table(self) -> dict[str, float]:
+        """The device file's ``[acceptance]`` table of these limits (what
+        :meth:`from_table` reads back)."""
+        table = {"max_position_error_mm": self.max_position_error}
+        for key, value in (("ap_mm", self.ap), ("rp_mm", self.rp)):
+            if value is not None:
+                table[key] = value
+        return table
 
-def acceptance_for(table: Mapping[str, Any], tolerance: float | None, table_source: str,
+
+def acceptance_for(declared: Acceptance | Mapping[str, Any] | None, tolerance: float | None,
+                   table_source: str = "the device file [acceptance]",
                    tolerance_source: str = "--tolerance") -> Acceptance | None:
-    """The limits to judge a device by: ``tolerance`` (mm; with the table's AP and RP limits),
-    else its device file's ``[acceptance]`` ``table``, else None (no verdict).
+    """The limits to judge a device by: ``tolerance`` (mm; with the declared AP and RP
+    limits), else those its device file declares (an :class:`Acceptance`, as
+    :attr:`kinverify.device.Device.acceptance` holds it, or an ``[acceptance]`` table read
+    from ``table_source``), else None (no verdict).
 
     Raises
     ------
     InvalidInputError
         A tolerance or a table's limit that is not a positive length, an unknown key.
     """
+    table = declared.as_table() if isinstance(declared, Acceptance) else dict(declared or {})
     if tolerance is not None:
         return Acceptance(tolerance, table.get("ap_mm"), table.get("rp_mm"), tolerance_source)
+    if isinstance(declared, Acceptance):
+        return declared
     if table:
         return Acceptance.from_table(table, table_source)
     return None

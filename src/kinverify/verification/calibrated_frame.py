@@ -19,14 +19,14 @@ from typing import Any
 
 import numpy as np
 
+from ..calibration_record import CalibrationRecord
 from ..campaign.records import MeasurementSet
-from ..mechanism import PlanarMechanism
 from .analysis import OBSERVATIONS_LISTED
 
 __all__ = ["calibrated_frame_errors"]
 
 
-def calibrated_frame_errors(m: MeasurementSet, mech: PlanarMechanism,
+def calibrated_frame_errors(m: MeasurementSet, calibration: CalibrationRecord | None,
                             data_sha256: str | None = None) -> dict[str, Any] | None:
     """The errors of a campaign with its measured points mapped through the device's
     calibrated frame, JSON-ready; None when the device carries no such frame.
@@ -37,8 +37,9 @@ def calibrated_frame_errors(m: MeasurementSet, mech: PlanarMechanism,
         The campaign, its nominal points those the analysis compares with (mm, in the
         campaign's frame ``m.frame``; the device's prediction where the campaign records the
         commanded inputs).
-    mech : PlanarMechanism
-        The device (its :attr:`~kinverify.mechanism.PlanarMechanism.calibrated_frame`).
+    calibration : CalibrationRecord or None
+        The device file's ``[calibration]`` record
+        (:attr:`kinverify.device.Device.calibration`): its measuring frame.
     data_sha256 : str, optional
         The campaign file's SHA-256: whether it is the calibration's own campaign.
 
@@ -52,16 +53,15 @@ def calibrated_frame_errors(m: MeasurementSet, mech: PlanarMechanism,
         observation, mm, in the campaign's order; empty beyond
         :data:`~kinverify.verification.analysis.OBSERVATIONS_LISTED` observations).
     """
-    frame = mech.calibrated_frame
-    if frame is None:
+    frame = calibration.frame if calibration is not None else None
+    if calibration is None or frame is None:
         return None
-    prov = mech.provenance
-    digest = prov.get("campaign_sha256")
+    digest = calibration.get("campaign_sha256")
     same = None if data_sha256 is None or digest is None else data_sha256 == digest
     doc: dict[str, Any] = {
         "name": frame.name, "campaign_frame": frame.campaign_frame,
         "rotation_deg": list(frame.rotation_deg), "translation_mm": list(frame.translation),
-        "estimated_on": prov.get("campaign"), "same_campaign": same}
+        "estimated_on": calibration.get("campaign"), "same_campaign": same}
     if m.frame != frame.campaign_frame:
         return doc | {"applied": False, "note": (
             f"the device's {frame.name} frame maps the {frame.campaign_frame} frame, this "
@@ -70,9 +70,9 @@ def calibrated_frame_errors(m: MeasurementSet, mech: PlanarMechanism,
     error = np.linalg.norm(mapped - m.nominal, axis=1)
     i = int(np.argmax(error))
     where = ("this campaign" if same else
-             f"{prov.get('campaign', 'another campaign')}; it holds while the instrument and "
-             "the work object stay where they were" if same is False else
-             f"{prov.get('campaign', 'the calibration campaign')}")
+             f"{calibration.get('campaign', 'another campaign')}; it holds while the "
+             "instrument and the work object stay where they were" if same is False else
+             f"{calibration.get('campaign', 'the calibration campaign')}")
     note = (f"errors in the {frame.name} frame: each measured point mapped back through the "
             f"measuring frame the calibration estimated (on {where}), R^T (measured - t), "
             f"against the same nominal points")

@@ -44,8 +44,9 @@ from sqlalchemy import Engine, select
 from ..campaign.prediction import predicted_campaign
 from ..campaign.store.ledger import campaign_info, current_observations, measurement_set
 from ..campaign.store.schema import campaigns, device_versions
-from ..device_file import mechanism_from_text
+from ..device_file import device_document
 from ..errors import StoreError
+from .acceptance import acceptance_for
 from .stats.control import IndividualsChart, individuals_chart
 
 __all__ = ["CampaignSummary", "DeviceHistory", "device_history"]
@@ -205,15 +206,11 @@ def _summary(engine: Engine, cid: int) -> _Measured:
     from .stats.iso9283 import iso9283
 
     info = campaign_info(engine, cid)
-    mech = mechanism_from_text(info.device_text, f"campaign {cid}'s device")
-    prov = mech.provenance
-    calibrated = {}
-    if isinstance(prov.get("estimated"), list):
-        params = mech.parameters
-        calibrated = {n: float(params[n].nominal) for n in prov["estimated"]
-                      if isinstance(n, str) and n in params.names}
-    limit = mech.acceptance_table.get("max_position_error_mm")
-    tolerance = float(limit) if limit is not None else None
+    read = device_document(info.device_text, f"campaign {cid}'s device")
+    mech = read.mechanism
+    calibrated = dict(read.calibration.estimates) if read.calibration is not None else {}
+    declared = acceptance_for(read.acceptance, None, f"campaign {cid}'s device [acceptance]")
+    tolerance = declared.max_position_error if declared is not None else None
     if info.measured == 0:
         return _Measured(CampaignSummary(cid, info.created_at, info.device_sha256, 0,
                                          info.planned, None, None, None, None, None,
