@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
@@ -52,3 +54,57 @@ def random_lengths(n: int, seed: int = 0, g: kv.DeviceGeometry = GEOMETRY):
 def toml_of(g: kv.DeviceGeometry) -> str:
     """Device-file text of a geometry (as the joint cutter's device file writes it)."""
     return device_file_text(JointCutter(g))
+
+
+# ------------------------------------------------------------------ an out-of-tree mechanism
+PLUGINS = Path(__file__).resolve().parent / "plugins"
+
+
+def _distribution(site: Path, name: str, module: str, entry_points: str) -> None:
+    """A package "installed" in ``site`` as pip would leave it for importlib.metadata: its
+    module and a ``NAME-0.1.dist-info`` (METADATA, entry_points.txt)."""
+    import shutil
+
+    if module:
+        shutil.copy(PLUGINS / name / f"{module}.py", site / f"{module}.py")
+    info = site / f"{name}-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name.replace('_', '-')}\n"
+                                   "Version: 0.1\n")
+    (info / "entry_points.txt").write_text(entry_points)
+
+
+@pytest.fixture(scope="session")
+def gantry_site(tmp_path_factory):
+    """A folder holding the skewed-gantry plug-in (tests/plugins/kinverify_gantry) as installed:
+    its module and its dist-info with the entry point ``kinverify.mechanisms: gantry``."""
+    site = tmp_path_factory.mktemp("site")
+    _distribution(site, "kinverify_gantry", "kinverify_gantry",
+                  "[kinverify.mechanisms]\ngantry = kinverify_gantry:KIND\n")
+    return site
+
+
+@pytest.fixture(scope="module")
+def gantry(gantry_site):
+    """The gantry plug-in installed for a module's tests: its folder on sys.path (and on
+    PYTHONPATH, for the command line in a process of its own); afterwards gone again, the
+    registry of kinds as it was. Yields the plug-in's module (not yet imported by kinverify:
+    the first device file naming ``gantry`` loads it)."""
+    import importlib
+    import os
+    import sys
+
+    import kinverify.device_file as device_file
+
+    kinds = dict(device_file._KINDS)
+    path = os.pathsep.join(p for p in (str(gantry_site), os.environ.get("PYTHONPATH")) if p)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.syspath_prepend(str(gantry_site))
+        mp.setenv("PYTHONPATH", path)
+        importlib.invalidate_caches()
+        try:
+            yield importlib.import_module("kinverify_gantry")
+        finally:
+            sys.modules.pop("kinverify_gantry", None)
+            device_file._KINDS.clear()
+            device_file._KINDS.update(kinds)

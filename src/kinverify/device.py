@@ -19,7 +19,7 @@ import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -33,8 +33,9 @@ from .device_file import (
 )
 from .errors import DeviceFileError, InvalidInputError
 from .mechanism import PlanarMechanism
-from .uncertainty.table import checked_table
-from .verification.acceptance import Acceptance
+
+if TYPE_CHECKING:
+    from .verification.acceptance import Acceptance
 
 __all__ = ["Device", "as_device", "device_from_text", "load_device"]
 
@@ -86,7 +87,7 @@ class Device:
         if not isinstance(self.mechanism, PlanarMechanism):
             raise InvalidInputError(f"a Device's mechanism must be a mechanism, got "
                                     f"{type(self.mechanism).__name__}", name="mechanism")
-        if self.acceptance is not None and not isinstance(self.acceptance, Acceptance):
+        if self.acceptance is not None and not _is_acceptance(self.acceptance):
             raise InvalidInputError(f"a Device's acceptance must be an Acceptance or None, got "
                                     f"{type(self.acceptance).__name__}", name="acceptance")
         if self.calibration is not None and not isinstance(self.calibration,
@@ -134,11 +135,20 @@ class Device:
         return device_file_text(self, header=header, comments=comments)
 
 
+def _is_acceptance(value: object) -> bool:
+    from .verification.acceptance import Acceptance
+
+    return isinstance(value, Acceptance)
+
+
 def _checked(read: DeviceDocument) -> Device:
     """The device of a read device file, its tables checked by their owners (the one place
-    that calls them)."""
+    that calls them; each imported only for a file that holds its table: a command that reads
+    a plain device file loads neither)."""
     acceptance = None
     if read.acceptance is not None:
+        from .verification.acceptance import Acceptance
+
         if not isinstance(read.acceptance, Mapping):
             raise DeviceFileError("must be a table, e.g. max_position_error_mm = 2.5",
                                   key="acceptance", value=read.acceptance, source=read.source)
@@ -153,6 +163,8 @@ def _checked(read: DeviceDocument) -> Device:
                                   source=read.source) from None
     uncertainty: Mapping[str, Mapping[str, Any]] = MappingProxyType({})
     if read.uncertainty is not None:
+        from .uncertainty.table import checked_table
+
         uncertainty = checked_table(read.uncertainty, read.mechanism, read.source,
                                     read.calibration)
     return Device(read.mechanism, acceptance, uncertainty, read.calibration, read.source,

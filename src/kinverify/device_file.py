@@ -17,6 +17,13 @@ installed beside kinverify adds one through the entry point group ``kinverify.me
 (its value a :class:`DeviceKind`), loaded the first time a file names a kind not yet
 registered. The whole file reads and writes back: ``device_file_text(load_device(f))`` gives
 every section and value of ``f`` again.
+
+A kind's reader and writer use the same tools as the built-in ones for the tables every kind
+may have (:mod:`kinverify._toml`, re-exported here): :func:`table` (a table, refusing unknown
+keys), :func:`number` and :func:`pair` (finite numbers, naming the key), :func:`degrees` (an
+angle written as it was typed), :func:`frames_from_table` (``[frames]``),
+:func:`parameters_from_table` and :func:`parameters_table` (``[parameters]``: tolerances and
+fixed flags, in units at the user's edge).
 """
 
 from __future__ import annotations
@@ -30,6 +37,15 @@ from typing import Any, Protocol
 
 from . import _toml
 from ._io import atomic_write_text, read_input
+from ._toml import (
+    degrees,
+    frames_from_table,
+    number,
+    pair,
+    parameters_from_table,
+    parameters_table,
+    table,
+)
 from .calibration_record import CALIBRATION_TABLE, CalibrationRecord
 from .errors import DeviceFileError, InvalidInputError
 from .five_bar import device_file as five_bar_file
@@ -39,9 +55,10 @@ from .measuring_frame import FRAME_COMMENT, FRAME_TABLE
 from .mechanism import PlanarMechanism
 
 __all__ = ["DEFAULT_KIND", "ENTRY_POINT_GROUP", "DeviceDocument", "DeviceKind", "DeviceSections",
-           "device_document", "device_file_text", "device_sha256", "device_source_text",
-           "kind_of", "known_kinds", "load_mechanism", "mechanism_from_text", "read_device_file",
-           "register_kind", "write_device_file"]
+           "degrees", "device_document", "device_file_text", "device_sha256",
+           "device_source_text", "frames_from_table", "kind_of", "known_kinds", "load_mechanism",
+           "mechanism_from_text", "number", "pair", "parameters_from_table", "parameters_table",
+           "read_device_file", "register_kind", "table", "write_device_file"]
 
 #: The entry point group through which an installed package adds a mechanism kind: each entry
 #: point's name is the kind, its value a :class:`DeviceKind` (``gantry =
@@ -266,13 +283,10 @@ def _read_only(value: Any) -> Any:
 
 def _document(doc: dict[str, Any], source: str, text: str) -> DeviceDocument:
     """The seam: the generic sections, once, and the kind's own, by its reader."""
-    table = _toml.table(doc, "mechanism", source)
-    kind = kind_of(table.get("kind", DEFAULT_KIND), source)
+    kind = kind_of(table(doc, "mechanism", source).get("kind", DEFAULT_KIND), source)
     own = _toml.kind_sections(doc, source, kind.sections, kind.mechanism_keys)
     try:
         mechanism = kind.read(own, source)
-    except DeviceFileError:
-        raise
     except InvalidInputError as e:   # a kind's reader that let its mechanism's check through
         raise DeviceFileError(str(e), key=e.name or "", value=None, source=source) from None
     calibration = None
@@ -384,10 +398,10 @@ class DeviceSections(Protocol):
     def calibration(self) -> CalibrationRecord | None: ...
 
 
-def _plain(table: Any) -> dict[str, Any]:
-    if hasattr(table, "as_table"):
-        table = table.as_table()
-    return {k: _plain(v) if isinstance(v, Mapping) else v for k, v in table.items()}
+def _plain(given: Any) -> dict[str, Any]:
+    if hasattr(given, "as_table"):
+        given = given.as_table()
+    return {k: _plain(v) if isinstance(v, Mapping) else v for k, v in given.items()}
 
 
 def device_file_text(device: PlanarMechanism | DeviceSections, *, header: str = "",
@@ -414,9 +428,9 @@ def device_file_text(device: PlanarMechanism | DeviceSections, *, header: str = 
                                               if k != "kind"}}
     doc |= {k: v for k, v in body.items() if k not in (*_toml.TOP_LEVEL, "mechanism")}
     notes = dict(notes)
-    for name, table in tables.items():   # the calibration last, its frame last of all
-        if table:
-            doc[name] = _plain(table)
+    for name, given in tables.items():   # the calibration last, its frame last of all
+        if given:
+            doc[name] = _plain(given)
             notes |= {k: v for k, v in _NOTES.items() if k == name or (
                 k.startswith(f"{name}.") and k.split(".", 1)[1] in doc[name])}
     return _toml.dumps(doc, notes | dict(comments or {}), header=header)

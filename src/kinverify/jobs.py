@@ -204,7 +204,8 @@ def calibrate(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     Says what the campaign can and cannot identify (and holds the rest at nominal, with the
     reason), fits the rest with a robust loss and validates on held-out points
     (:func:`kinverify.calibration.fit.calibrate`). The corrected device file is
-    ``kinverify.calibration.export.Export(cal, ...)``'s to write.
+    ``kinverify.calibration.export.Export(cal, campaign=..., device=dev)``'s to write (with
+    ``dev = kv.load_device(...)``, the device's ``[acceptance]`` and ``[uncertainty]`` kept).
 
     Parameters
     ----------

@@ -14,22 +14,24 @@ from __future__ import annotations
 
 from os import PathLike
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Union
 
-from .device import Device
 from .errors import InvalidInputError
 from .examples import COORDINATES_FILE, GAUGE_FILE, example_path
 from .mechanism import PlanarMechanism
 
 if TYPE_CHECKING:
     from .campaign.records import GaugeStudy, MeasurementSet
+    from .device import Device
 
 __all__ = ["DeviceLike", "campaign_of", "device_of", "example_path", "gauge_of",
            "load_gauge_study", "load_measurements", "mechanism_of"]
 
 #: A device as the jobs take it: a device file's path, a device (:func:`kinverify.load_device`),
 #: a mechanism alone (no tables), or None (the built-in joint cutter).
-DeviceLike = str | PathLike[str] | Device | PlanarMechanism | None
+#: (A Union, for the name of the Device imported only when a device is first asked for: the
+#: loaders stay as light to import as they were.)
+DeviceLike = Union[str, PathLike[str], "Device", PlanarMechanism, None]
 
 
 def device_of(device: DeviceLike) -> Device:
@@ -44,7 +46,7 @@ def device_of(device: DeviceLike) -> Device:
     InvalidInputError
         Anything else.
     """
-    from .device import as_device, load_device
+    from .device import Device, as_device, load_device
 
     if isinstance(device, Device | PlanarMechanism):
         return as_device(device)

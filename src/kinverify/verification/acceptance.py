@@ -117,6 +117,9 @@ def acceptance_for(declared: Acceptance | Mapping[str, Any] | None, tolerance: f
     InvalidInputError
         A tolerance or a table's limit that is not a positive length, an unknown key.
     """
+    if declared is not None and not isinstance(declared, Acceptance | Mapping):
+        raise InvalidInputError(f"{table_source} must be a table, e.g. max_position_error_mm = "
+                                f"2.5, got {declared!r}", name="acceptance")
     table = declared.as_table() if isinstance(declared, Acceptance) else dict(declared or {})
     if tolerance is not None:
         return Acceptance(tolerance, table.get("ap_mm"), table.get("rp_mm"), tolerance_source)
