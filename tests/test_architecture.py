@@ -112,8 +112,8 @@ def test_a_cycle_would_be_found():
 #: The house's layers, lowest first: a module imports from its own layer and those below it,
 #: never from one above. An entry names a package (all its modules) or a module; the longest
 #: entry that names a module decides its layer (the uncertainty study is the ``uncertainty``
-#: job, as ``jobs`` is: it turns paths into objects with the loaders); ``kinverify`` names the
-#: top level alone.
+#: job, as ``jobs`` is: it turns paths into objects with the loaders; the report's figures of
+#: its result are drawn above it); ``kinverify`` names the top level alone.
 LAYERS: tuple[tuple[str, ...], ...] = (
     # the base: errors, helpers, the mechanism seam and the records every layer shares
     ("kinverify._version", "kinverify.errors", "kinverify._arrays", "kinverify._blocks",
@@ -125,8 +125,9 @@ LAYERS: tuple[tuple[str, ...], ...] = (
      "kinverify.mechanism"),
     # the mechanisms built in
     ("kinverify.joint_cutter", "kinverify.five_bar"),
-    # the seam between a device file and its kind: the generic sections, the registry of kinds
-    ("kinverify.device_file",),
+    # the seam between a device file and its kind: the generic sections, the registry of kinds;
+    # the kit that checks a mechanism against the seam (its device file's round trip too)
+    ("kinverify.device_file", "kinverify.testing"),
     # campaigns: records, files, designs, the store
     ("kinverify.campaign",),
     # the analyses the others build on
@@ -138,8 +139,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # the calibration writes a calibrated device
     ("kinverify.calibration",),
     ("kinverify.report",),
-    # the edge of the library: the jobs and what turns their arguments into objects
-    ("kinverify.jobs", "kinverify.loaders", "kinverify.uncertainty.study"),
+    # the edge of the library: the jobs, what turns their arguments into objects, and the
+    # figures of the uncertainty job's result
+    ("kinverify.jobs", "kinverify.loaders", "kinverify.verifying", "kinverify.uncertainty.study",
+     "kinverify.report.study_figures"),
     # the command line, and the package's top level (which names every part, lazily)
     ("kinverify.cli", "kinverify.__main__", "kinverify"),
 )

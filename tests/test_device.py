@@ -160,7 +160,8 @@ def test_a_mechanism_alone_is_a_device_without_tables():
 
     odd = Elsewhere(a1=(0, 0), a2=(100, 0), proximal=(120, 120), distal=(150, 150))
     assert as_device(odd).text == ""
-    with pytest.raises(kv.DeviceFileError, match="unknown mechanism"):
+    with pytest.raises(kv.DeviceFileError, match="no device file format for kind 'elsewhere' "
+                                                 r"\(known: joint_cutter, five_bar"):
         kv.device_file_text(odd)
 
 

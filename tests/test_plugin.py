@@ -263,3 +263,16 @@ def test_the_readmes_excerpts_are_the_plug_ins_code():
     shown = tomllib.loads(section.split("```toml\n")[1].split("```")[0])
     assert shown["project"]["entry-points"] == project["project"]["entry-points"]
     assert f"one module of {len(lines)}\nlines" in section
+
+
+def test_the_gantry_passes_check_mechanism(gantry, files):
+    """The kit checks the plug-in as it checks the project's own mechanisms: every check of
+    the contract passes, its device file's round trip through the entry point's kind too."""
+    from kinverify.testing import check_mechanism
+
+    outcome = check_mechanism(kv.load_mechanism(files[0]))
+    assert outcome["device_file_round_trip"] == "passed"
+    assert set(outcome.values()) == {"passed"}, outcome
+    skewed = gantry.Gantry(kappa=(0.001, -0.0012), origin=(5.0, -3.0), skew=0.3,
+                           frames={"home": (1.0, 2.0)})
+    assert set(check_mechanism(skewed).values()) == {"passed"}

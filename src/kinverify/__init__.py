@@ -14,8 +14,10 @@ are in ``docs/conventions.md``.
   :func:`inverse` and the ``a_from_b`` conversions (more in :mod:`kinverify.joint_cutter`);
 - the main jobs, for a script or a notebook, imported when first asked for (``import
   kinverify`` stays fast): :func:`analyze`, :func:`verify`, :func:`calibrate`
-  (:mod:`kinverify.jobs`), ``uncertainty(...)`` (the package :mod:`kinverify.uncertainty`,
-  callable: :func:`kinverify.uncertainty.study.uncertainty`), and the loaders
+  (:mod:`kinverify.jobs`), :func:`verify_campaign` (:mod:`kinverify.verifying`: a campaign
+  from a file, in memory or in a store, with its traceability), ``uncertainty(...)`` (the
+  package :mod:`kinverify.uncertainty`, callable:
+  :func:`kinverify.uncertainty.study.uncertainty`), and the loaders
   :func:`load_measurements`, :func:`load_gauge_study`, :func:`example_path`
   (:mod:`kinverify.loaders`). Their results show a short ``repr``, an HTML table in Jupyter
   and ``to_frame()`` (pandas).
@@ -45,26 +47,35 @@ if _TYPE_CHECKING:
     from .five_bar import FiveBar
     from .jobs import analyze, calibrate, verify
     from .joint_cutter import JointCutter
-    from .joint_cutter.device_file import default_geometry, load_geometry
-    from .joint_cutter.frames import device_from_home, home_from_device
-    from .joint_cutter.geometry import DeviceGeometry
-    from .joint_cutter.kinematics import (
-        Posture,
+    from .joint_cutter.blade_points import (
         angles_from_centre,
         angles_from_edge,
-        angles_from_lengths,
         centre_from_angles,
+        edge_from_angles,
+    )
+    from .joint_cutter.device_file import default_geometry, load_geometry
+    from .joint_cutter.encoders import counts_from_lengths, lengths_from_counts
+    from .joint_cutter.frames import device_from_home, home_from_device
+    from .joint_cutter.geometry import DeviceGeometry
+    from .joint_cutter.joint_angles import angles_from_lengths, lengths_from_angles
+    from .joint_cutter.kinematics import (
+        Posture,
         centre_from_counts,
         counts_from_centre,
-        counts_from_lengths,
-        edge_from_angles,
         forward,
         inverse,
-        lengths_from_angles,
-        lengths_from_counts,
     )
     from .loaders import example_path, load_gauge_study, load_measurements
-    from .mechanism import Coordinate, Mechanism, Parameter, ParameterSet, PlanarMechanism
+    from .mechanism import (
+        Coordinate,
+        Mechanism,
+        MechanismBase,
+        Parameter,
+        ParameterSet,
+        PlanarMechanism,
+        as_mechanism,
+    )
+    from .verifying import StoredCampaign, VerifiedCampaign, verify_campaign
 
 #: The names imported when first asked for, and the module of each (``uncertainty``: the
 #: package itself, callable): every name that needs numpy, so that the command line's start
@@ -78,15 +89,18 @@ _LAZY = {
     **dict.fromkeys(("default_geometry", "load_geometry"), ".joint_cutter.device_file"),
     **dict.fromkeys(("device_from_home", "home_from_device"), ".joint_cutter.frames"),
     "DeviceGeometry": ".joint_cutter.geometry",
-    **dict.fromkeys(("Posture", "angles_from_centre", "angles_from_edge", "angles_from_lengths",
-                     "centre_from_angles", "centre_from_counts", "counts_from_centre",
-                     "counts_from_lengths", "edge_from_angles", "forward", "inverse",
-                     "lengths_from_angles", "lengths_from_counts"), ".joint_cutter.kinematics"),
-    **dict.fromkeys(("Coordinate", "Mechanism", "Parameter", "ParameterSet",
-                     "PlanarMechanism"), ".mechanism"),
+    **dict.fromkeys(("angles_from_centre", "angles_from_edge", "centre_from_angles",
+                     "edge_from_angles"), ".joint_cutter.blade_points"),
+    **dict.fromkeys(("counts_from_lengths", "lengths_from_counts"), ".joint_cutter.encoders"),
+    **dict.fromkeys(("angles_from_lengths", "lengths_from_angles"), ".joint_cutter.joint_angles"),
+    **dict.fromkeys(("Posture", "centre_from_counts", "counts_from_centre", "forward",
+                     "inverse"), ".joint_cutter.kinematics"),
+    **dict.fromkeys(("Coordinate", "Mechanism", "MechanismBase", "Parameter", "ParameterSet",
+                     "PlanarMechanism", "as_mechanism"), ".mechanism"),
     "analyze": ".jobs", "calibrate": ".jobs", "verify": ".jobs",
     "example_path": ".loaders", "load_gauge_study": ".loaders",
     "load_measurements": ".loaders", "uncertainty": None,
+    **dict.fromkeys(("StoredCampaign", "VerifiedCampaign", "verify_campaign"), ".verifying"),
 }
 
 __all__ = [
@@ -100,18 +114,22 @@ __all__ = [
     "JointCutter",
     "KinverifyError",
     "Mechanism",
+    "MechanismBase",
     "Parameter",
     "ParameterSet",
     "PlanarMechanism",
     "Posture",
     "SingularPostureError",
+    "StoredCampaign",
     "StrokeLimitError",
     "UnreachableError",
+    "VerifiedCampaign",
     "__version__",
     "analyze",
     "angles_from_centre",
     "angles_from_edge",
     "angles_from_lengths",
+    "as_mechanism",
     "calibrate",
     "centre_from_angles",
     "centre_from_counts",
@@ -134,6 +152,7 @@ __all__ = [
     "load_mechanism",
     "uncertainty",
     "verify",
+    "verify_campaign",
     "write_device_file",
 ]
 

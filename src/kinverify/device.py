@@ -32,12 +32,12 @@ from .device_file import (
     read_device_file,
 )
 from .errors import DeviceFileError, InvalidInputError
-from .mechanism import PlanarMechanism
+from .mechanism import Mechanism, MechanismBase, as_mechanism
 
 if TYPE_CHECKING:
     from .verification.acceptance import Acceptance
 
-__all__ = ["Device", "as_device", "device_from_text", "load_device"]
+__all__ = ["Device", "as_device", "checked_device", "device_from_text", "load_device"]
 
 
 def _read_only(table: Mapping[str, Mapping[str, Any]]) -> Mapping[str, Mapping[str, Any]]:
@@ -50,8 +50,9 @@ class Device:
 
     Attributes
     ----------
-    mechanism : PlanarMechanism
-        The kinematics (an immutable value too).
+    mechanism : MechanismBase
+        The kinematics (an immutable value too; a mechanism given as any object that
+        implements the protocol is seen through :func:`kinverify.mechanism.as_mechanism`).
     acceptance : Acceptance or None
         The limits a verification judges the device by (``[acceptance]``), mm.
     uncertainty : mapping
@@ -74,7 +75,7 @@ class Device:
         The SHA-256 of :attr:`text`: how campaign stores and reports name the device.
     """
 
-    mechanism: PlanarMechanism
+    mechanism: MechanismBase
     acceptance: Acceptance | None = None
     uncertainty: Mapping[str, Mapping[str, Any]] = dataclasses.field(
         default_factory=lambda: MappingProxyType({}))
@@ -84,9 +85,8 @@ class Device:
     sha256: str = dataclasses.field(init=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.mechanism, PlanarMechanism):
-            raise InvalidInputError(f"a Device's mechanism must be a mechanism, got "
-                                    f"{type(self.mechanism).__name__}", name="mechanism")
+        if not isinstance(self.mechanism, MechanismBase):
+            object.__setattr__(self, "mechanism", as_mechanism(self.mechanism))
         if self.acceptance is not None and not _is_acceptance(self.acceptance):
             raise InvalidInputError(f"a Device's acceptance must be an Acceptance or None, got "
                                     f"{type(self.acceptance).__name__}", name="acceptance")
@@ -117,7 +117,7 @@ class Device:
                 f"{self.source}; {', '.join(tables) or 'no tables'}; sha256 "
                 f"{self.sha256[:12]})")
 
-    def with_mechanism(self, mechanism: PlanarMechanism) -> Device:
+    def with_mechanism(self, mechanism: MechanismBase) -> Device:
         """The device with another mechanism (e.g. ``mech.with_parameters(...)``), built in
         code (``<memory>``, its text written anew): its acceptance and uncertainty table kept,
         its calibration record only while it still describes the mechanism (the same kind,
@@ -141,10 +141,17 @@ def _is_acceptance(value: object) -> bool:
     return isinstance(value, Acceptance)
 
 
-def _checked(read: DeviceDocument) -> Device:
-    """The device of a read device file, its tables checked by their owners (the one place
-    that calls them; each imported only for a file that holds its table: a command that reads
-    a plain device file loads neither)."""
+def checked_device(read: DeviceDocument) -> Device:
+    """The device of a device file as the seam read it (:func:`kinverify.device_file.
+    read_device_file`, a store's :meth:`~kinverify.campaign.store.CampaignInfo.device_document`),
+    its tables checked by their owners: the one place that calls them (each imported only for
+    a file that holds its table: a command that reads a plain device file loads neither).
+
+    Raises
+    ------
+    DeviceFileError
+        A table its owner refuses, naming the file, the key and the value.
+    """
     acceptance = None
     if read.acceptance is not None:
         from .verification.acceptance import Acceptance
@@ -180,7 +187,7 @@ def load_device(path: str | Path | None = None) -> Device:
     DeviceFileError
         Naming the file, the key and the value.
     """
-    return _checked(read_device_file(path))
+    return checked_device(read_device_file(path))
 
 
 def device_from_text(text: str, source: str) -> Device:
@@ -191,10 +198,10 @@ def device_from_text(text: str, source: str) -> Device:
     DeviceFileError
         Not TOML, or any fault of its sections; naming ``source``.
     """
-    return _checked(device_document(text, source))
+    return checked_device(device_document(text, source))
 
 
-def as_device(device: Device | PlanarMechanism) -> Device:
+def as_device(device: Device | Mechanism) -> Device:
     """A device as it is, or a mechanism alone as a device built in code (no tables).
 
     Raises
@@ -204,7 +211,7 @@ def as_device(device: Device | PlanarMechanism) -> Device:
     """
     if isinstance(device, Device):
         return device
-    if isinstance(device, PlanarMechanism):
-        return Device(device)
+    if isinstance(device, Mechanism):
+        return Device(as_mechanism(device))
     raise InvalidInputError(f"device must be a Device or a mechanism, got "
                             f"{type(device).__name__}", name="device")

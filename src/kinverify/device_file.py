@@ -52,7 +52,7 @@ from .five_bar import device_file as five_bar_file
 from .joint_cutter import device_file as joint_cutter_file
 from .joint_cutter.geometry import DEFAULT_DEVICE_FILE
 from .measuring_frame import FRAME_COMMENT, FRAME_TABLE
-from .mechanism import PlanarMechanism
+from .mechanism import MechanismBase, PlanarMechanism
 
 __all__ = ["DEFAULT_KIND", "ENTRY_POINT_GROUP", "DeviceDocument", "DeviceKind", "DeviceSections",
            "degrees", "device_document", "device_file_text", "device_sha256",
@@ -384,7 +384,7 @@ class DeviceSections(Protocol):
     :class:`kinverify.device.Device` or a :class:`DeviceDocument`."""
 
     @property
-    def mechanism(self) -> PlanarMechanism: ...
+    def mechanism(self) -> MechanismBase: ...
 
     @property
     def acceptance(self) -> Any:
@@ -404,7 +404,7 @@ def _plain(given: Any) -> dict[str, Any]:
     return {k: _plain(v) if isinstance(v, Mapping) else v for k, v in given.items()}
 
 
-def device_file_text(device: PlanarMechanism | DeviceSections, *, header: str = "",
+def device_file_text(device: MechanismBase | DeviceSections, *, header: str = "",
                      comments: Mapping[str, str] | None = None) -> str:
     """The device file of a device (:class:`kinverify.device.Device`) or of a mechanism alone:
     every section it holds (``header`` as comment lines; ``comments``: more of them, by table
@@ -413,15 +413,24 @@ def device_file_text(device: PlanarMechanism | DeviceSections, *, header: str = 
     Raises
     ------
     DeviceFileError
-        A mechanism whose kind has no device file format (no :class:`DeviceKind`).
+        A mechanism whose kind has no device file format (no :class:`DeviceKind`: "no device
+        file format for kind ..."), or whose plug-in cannot be loaded.
     """
-    if isinstance(device, PlanarMechanism):
-        mech, tables = device, {}
+    tables: dict[str, Any] = {}
+    if isinstance(device, MechanismBase) or not hasattr(device, "mechanism"):
+        mech: Any = device                  # a mechanism alone (any object of the protocol)
     else:
         mech = device.mechanism
         tables = {"acceptance": device.acceptance, "uncertainty": device.uncertainty,
                   CALIBRATION_TABLE: device.calibration}
-    kind = kind_of(mech.kind, repr(mech))
+    try:
+        kind = kind_of(mech.kind, repr(mech))
+    except DeviceFileError as e:
+        if not e.detail.startswith("unknown mechanism"):
+            raise                           # a plug-in that cannot be loaded, as it said
+        raise DeviceFileError(f"no device file format for kind {mech.kind!r} (known: "
+                              f"{', '.join(known_kinds())})", key="", value=None,
+                              source=repr(mech)) from None
     body, notes = kind.write(mech)
     doc: dict[str, Any] = {k: body[k] for k in _toml.TOP_LEVEL if k in body}
     doc["mechanism"] = {"kind": kind.kind, **{k: v for k, v in body.get("mechanism", {}).items()
@@ -436,7 +445,7 @@ def device_file_text(device: PlanarMechanism | DeviceSections, *, header: str = 
     return _toml.dumps(doc, notes | dict(comments or {}), header=header)
 
 
-def write_device_file(device: PlanarMechanism | DeviceSections, path: str | Path, *,
+def write_device_file(device: MechanismBase | DeviceSections, path: str | Path, *,
                       header: str = "") -> Path:
     """Write a device's (or a mechanism's) device file, atomically."""
     return atomic_write_text(path, device_file_text(device, header=header))

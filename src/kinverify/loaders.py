@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Union
 
 from .errors import InvalidInputError
 from .examples import COORDINATES_FILE, GAUGE_FILE, example_path
-from .mechanism import PlanarMechanism
+from .mechanism import Mechanism, MechanismBase, as_mechanism
 
 if TYPE_CHECKING:
     from .campaign.records import GaugeStudy, MeasurementSet
@@ -31,7 +31,7 @@ __all__ = ["DeviceLike", "campaign_of", "device_of", "example_path", "gauge_of",
 #: a mechanism alone (no tables), or None (the built-in joint cutter).
 #: (A Union, for the name of the Device imported only when a device is first asked for: the
 #: loaders stay as light to import as they were.)
-DeviceLike = Union[str, PathLike[str], "Device", PlanarMechanism, None]
+DeviceLike = Union[str, PathLike[str], "Device", Mechanism, None]
 
 
 def device_of(device: DeviceLike) -> Device:
@@ -48,24 +48,28 @@ def device_of(device: DeviceLike) -> Device:
     """
     from .device import Device, as_device, load_device
 
-    if isinstance(device, Device | PlanarMechanism):
-        return as_device(device)
+    if isinstance(device, Device):
+        return device
     if device is None or isinstance(device, str | PathLike):
         return load_device(None if device is None else Path(device))
+    if isinstance(device, Mechanism):
+        return as_device(device)
     raise InvalidInputError(f"device must be a device file's path, a Device, a mechanism or "
                             f"None, got {type(device).__name__}", name="device")
 
 
-def mechanism_of(device: DeviceLike) -> PlanarMechanism:
-    """The mechanism of what :func:`device_of` takes.
+def mechanism_of(device: DeviceLike) -> MechanismBase:
+    """The mechanism of what :func:`device_of` takes (a mechanism given as any object that
+    implements the protocol: seen through :func:`kinverify.mechanism.as_mechanism`).
 
     Raises
     ------
     DeviceFileError, InvalidInputError
         As :func:`device_of`.
     """
-    if isinstance(device, PlanarMechanism):
-        return device
+    if device is not None and not isinstance(device, str | PathLike) and isinstance(
+            device, Mechanism):
+        return as_mechanism(device)
     return device_of(device).mechanism
 
 
@@ -79,7 +83,7 @@ def load_measurements(path: str | PathLike[str] | None = None,
         The CSV (one row per observation; schema in :mod:`kinverify.campaign.files`). None:
         the embedded example, the seed paper's Table 3 (25 observations of 5 points, home
         frame).
-    device : path or PlanarMechanism, optional
+    device : path or Mechanism, optional
         The device whose commanded inputs the file may carry (the joint cutter's counts
         ``e1, e2`` by default; a five-bar's angles ``q1, q2`` in degrees).
 
@@ -118,7 +122,7 @@ def load_gauge_study(path: str | PathLike[str] | None = None) -> GaugeStudy:
 
 
 def campaign_of(data: str | PathLike[str] | MeasurementSet | None,
-                mech: PlanarMechanism) -> MeasurementSet:
+                mech: MechanismBase) -> MeasurementSet:
     """A campaign from its CSV's path (read with ``mech``'s inputs), itself, or the embedded
     example (None).
 

@@ -15,6 +15,7 @@ import importlib
 import json
 import math
 import os
+import re
 import sys
 import threading
 from collections.abc import Iterator
@@ -28,10 +29,10 @@ from rich.text import Text
 from .._io import not_a_regular_file
 from ..csvfile import MAX_COORDINATE, collector_paused
 from ..errors import ResultFailedError
-from ..formatting import typeset
+from ..formatting import shown_path, typeset
 
 if TYPE_CHECKING:
-    from ..mechanism import PlanarMechanism
+    from ..mechanism import MechanismBase, PlanarMechanism
 
 __all__ = [
     "INSTRUMENT_SIGMA",
@@ -39,11 +40,14 @@ __all__ = [
     "RUN",
     "FloatRange",
     "InputFile",
+    "OutputFile",
+    "OutputFolder",
     "Pair",
     "ProgressBar",
     "Triple",
     "TypesetConsole",
     "analysis_options",
+    "cli_message",
     "command_bar",
     "console",
     "device_note",
@@ -54,7 +58,6 @@ __all__ = [
     "import_libraries",
     "json_option",
     "names_option",
-    "nonempty_path",
     "print_document",
     "progress_bar",
     "refuse_existing",
@@ -109,6 +112,67 @@ class InputFile(click.Path):
         if problem is not None:
             dash = " (give a file, or - for standard input)" if self.allow_dash else ""
             self.fail(f"{click.format_filename(path)}: {problem.strerror}{dash}", param, ctx)
+        return path
+
+
+def _flag(param: click.Parameter | None) -> str:
+    """An option's flag as the user types it (``--out``)."""
+    return param.opts[0] if param is not None and param.opts else "the path"
+
+
+class OutputFile(click.Path):
+    """A file the command writes, checked as the command line is parsed, before any work
+    (:func:`kinverify._io.check_output_file`): an empty path, a folder (click's words), a
+    device (``/dev/null``), a FIFO or a socket, a parent that is a file, a folder where no
+    file can be made (read-only, ``/proc``) are refused at once, in one line naming the path
+    and why. ``suffixes``: the endings the file may have (``.png``, ``.svg``), checked first.
+    With ``allow_dash``, ``-`` is standard output. Whether an existing file may be replaced
+    (``--force``) is the command's to say, before its work too."""
+
+    def __init__(self, *, allow_dash: bool = False, suffixes: tuple[str, ...] = ()) -> None:
+        super().__init__(dir_okay=False, path_type=Path, allow_dash=allow_dash)
+        self.suffixes = suffixes
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> Any:
+        from .._io import check_output_file
+
+        if not str(value).strip():   # pathlib would read "" as the working folder
+            self.fail(f"{_flag(param)} is empty: name a file or folder", param, ctx)
+        path = Path(os.fsdecode(super().convert(value, param, ctx)))
+        if self.allow_dash and str(path) == "-":
+            return path
+        if self.suffixes and path.suffix.lower() not in self.suffixes:
+            self.fail(f"'{value}' must end in {' or '.join(self.suffixes)}", param, ctx)
+        check_output_file(path)   # a WriteError: "cannot write PATH: why", exit 2
+        return path
+
+
+class OutputFolder(click.Path):
+    """A folder the command writes into, checked as the command line is parsed, before any
+    work: an empty path, a file, a device or a place where no file can be made is refused in
+    one line naming the path and why (:func:`kinverify._io.check_output_folder`). ``report``:
+    a report folder, replaced whole at the end of the run, refused also when it holds files no
+    report has, is read-only or is the working folder
+    (:func:`kinverify.report.folder.check_report_folder`)."""
+
+    def __init__(self, *, report: bool = False) -> None:
+        super().__init__(file_okay=False, path_type=Path)
+        self.report = report
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> Any:
+        if not str(value).strip():
+            self.fail(f"{_flag(param)} is empty: name a file or folder", param, ctx)
+        path = Path(os.fsdecode(super().convert(value, param, ctx)))
+        if self.report:
+            from ..report.folder import check_report_folder
+
+            check_report_folder(path)
+        else:
+            from .._io import check_output_folder
+
+            check_output_folder(path)
         return path
 
 
@@ -176,26 +240,6 @@ def import_libraries(*modules: str) -> None:
         for name in modules:
             importlib.import_module(name)
     gc.freeze()
-
-
-def shown_path(label: str) -> str:
-    """A path as results.json may show it: relative to the working folder when inside it,
-    else its name (never an absolute path)."""
-    p = Path(label)
-    if not p.is_absolute():
-        return label
-    try:
-        return str(p.relative_to(Path.cwd()))
-    except ValueError:
-        return p.name
-
-
-def nonempty_path(value: str, flag: str) -> Path:
-    """A path option's value, refused when empty (pathlib would read "" as the current
-    folder)."""
-    if not str(value).strip():
-        raise click.BadParameter(f"{flag} is empty: name a file or folder")
-    return Path(value)
 
 
 def analysis_options(f: Any) -> Any:
@@ -269,7 +313,29 @@ def result_failure(message: str) -> ResultFailedError:
     return ResultFailedError(message, command=ctx.command_path if ctx is not None else "kinverify")
 
 
-def device_note(mech: PlanarMechanism, device_file: Path | None) -> str:
+def device_mechanism(device_file: Path | None) -> PlanarMechanism:
+    """The mechanism of ``--device`` (the built-in joint cutter without it): its whole file
+    read and each of its tables checked by its owner (:func:`kinverify.load_device`), as every
+    command reads a device file, for a command that draws or commands a planar mechanism.
+
+    Raises
+    ------
+    DeviceFileError
+        A device file that cannot be read (its file, key and value).
+    click.UsageError
+        A mechanism that is not planar.
+    """
+    from ..device import load_device
+    from ..mechanism import PlanarMechanism
+
+    mech = load_device(device_file).mechanism
+    if not isinstance(mech, PlanarMechanism):
+        raise click.UsageError(f"--device {device_file} is a {mech.kind_label or mech.kind}, "
+                               "not a planar mechanism: this command needs one")
+    return mech
+
+
+def device_note(mech: MechanismBase, device_file: Path | None) -> str:
     """``device: NAME (FILE)`` or ``device: NAME (built-in)``."""
     return f"device: {mech.name}" + (f" ({device_file})" if device_file else " (built-in)")
 
@@ -311,6 +377,33 @@ class Pair(click.ParamType):
         if max(abs(v) for v in nums) > MAX_COORDINATE:
             self.fail(f"'{value}' has a value beyond +-1e6 (mm or deg)", param, ctx)
         return nums[0], nums[1]
+
+
+#: The library's parameters as the command line names them. A library message names a
+#: parameter between backquotes (`instrument_sigma`, as numpy and scipy do) and never a
+#: command-line option; the command line's one line names the option instead
+#: (:func:`cli_message`). The same table names the options where a report says whence a value
+#: came (``tolerance from --tolerance``).
+OPTIONS = {
+    "at": "--at", "calibrate": "--calibrate", "campaign": "--campaign-csv",
+    "campaign_id": "--campaign", "candidates": "--candidates", "dask": "--dask",
+    "date": "--date", "db": "--db", "device": "--device", "fix": "--fix", "force": "--force",
+    "frame": "--frame", "frame_fit": "--frame-fit", "free": "--free", "gauge": "--gauge",
+    "gross_mm": "--gross", "inputs": "--input", "instrument": "--instrument",
+    "instrument_sigma": "--instrument-sigma", "monte_carlo": "--monte-carlo",
+    "ndig": "--ndig", "operator": "--operator", "optimal": "--optimal", "out": "--out",
+    "pdf": "--pdf", "reason": "--reason", "seed": "--seed", "temperature_c": "--temperature",
+    "tolerance": "--tolerance", "trials": "--trials", "verdict_required": "--fail-on-reject",
+}
+
+_PARAMETER = re.compile(r"`([A-Za-z_][A-Za-z0-9_]*)`")
+
+
+def cli_message(text: str) -> str:
+    """A library message as the command line says it: each backquoted parameter its option
+    (:data:`OPTIONS`: `instrument_sigma` -> --instrument-sigma), any other backquoted name
+    without its quotes."""
+    return _PARAMETER.sub(lambda m: OPTIONS.get(m[1], m[1]), text)
 
 
 def fail(message: str, code: int = 2, prefix: str = "kinverify: error: ") -> int:

@@ -27,6 +27,8 @@ from ..errors import KinverifyError, ResultFailedError
 from . import (
     calibration,
     campaign,
+    campaign_session,
+    history,
     kinematics,
     metrology,
     motion,
@@ -34,7 +36,7 @@ from . import (
     uncertainty,
     verify,
 )
-from ._common import RUN, fail, print_document
+from ._common import RUN, cli_message, fail, print_document
 
 __all__ = ["cli", "main"]
 
@@ -55,8 +57,10 @@ for _command in (kinematics.device, kinematics.fk, kinematics.ik, kinematics.wor
                  verify.verify, statistics.gauge, statistics.analyze, metrology.tcp,
                  metrology.frame, metrology.frame_check_cmd, metrology.repeatability_cmd,
                  motion.plan, motion.simulate, motion.design, calibration.calibrate,
-                 uncertainty.uncertainty, campaign.campaign, campaign.history):
+                 uncertainty.uncertainty, campaign.campaign, history.history):
     cli.add_command(_command)
+for _command in (campaign_session.measure, campaign_session.resume):
+    campaign.campaign.add_command(_command)   # the group's other commands: in cli/campaign.py
 
 
 def _tidy_help(command: click.Command) -> None:
@@ -147,8 +151,8 @@ def _run(args: list[str]) -> int:
         return fail(f"{e.format_message()}{hint}")
     except click.ClickException as e:
         return fail(e.format_message())
-    except KinverifyError as e:
-        return fail(str(e))
+    except KinverifyError as e:   # the library names its parameters; the line, the options
+        return fail(cli_message(str(e)))
     except OSError as e:  # an output kinverify did not write through its own checks
         where = f"{e.filename}: " if e.filename else ""
         return fail(f"{where}{e.strerror or e}")

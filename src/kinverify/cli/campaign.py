@@ -1,79 +1,25 @@
 """kinverify campaign ...: a measuring campaign in a store (SQLite file or PostgreSQL), from
-plan to export; kinverify history: a device's campaigns over time."""
+plan to export: the group, and its commands new, status, correct, list and export (measure and
+resume, the guided session: :mod:`.campaign_session`)."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-from typing import Any, TextIO
 
 import click
 
 from ._common import (
-    INSTRUMENT_SIGMA,
     FloatRange,
     InputFile,
-    TypesetConsole,
+    OutputFile,
     command_bar,
     console,
     device_option,
     emit_json,
     json_option,
-    nonempty_path,
     styled,
 )
-
-db_option = click.option(
-    "--db", required=True, metavar="FILE|URL",
-    help="The campaign store: a SQLite file, or postgresql://user@host/dbname.")
-MAX_ID = 2**31 - 1
-campaign_option = click.option("--campaign", "campaign_id", type=click.IntRange(1, MAX_ID),
-                               required=True, metavar="ID", help="The campaign's id.")
-who_options = [
-    click.option("--operator", default=None, help="Who measures (recorded with each "
-                                                  "observation)."),
-    click.option("--instrument", default=None, help="The measuring instrument's name."),
-    click.option("--serial", default="", help="With --instrument: its serial number."),
-    click.option("--certificate", default="", help="With --instrument: its calibration "
-                                                   "certificate."),
-    click.option("--instrument-sigma", "instrument_u", type=INSTRUMENT_SIGMA,
-                 default=None, metavar="MM",
-                 help="With --instrument: its standard uncertainty per coordinate, mm."),
-]
-
-
-def _text(value: str | None, flag: str) -> str | None:
-    """A text option, refused when it is not UTF-8 (a shell passes bytes through)."""
-    if value is None:
-        return None
-    try:
-        value.encode("utf-8")
-    except UnicodeEncodeError:
-        raise click.BadParameter(f"{flag} is not UTF-8 text") from None
-    if len(value) > 10_000:
-        raise click.BadParameter(f"{flag} is {len(value):,} characters long (at most 10,000)")
-    return value
-
-
-session_options = [
-    click.option("--from", "source", type=InputFile(allow_dash=True), default=None,
-                 help="Readings, one 'x y z' line each, from a file or - (stdin), for an "
-                      "automated instrument (default: typed at a prompt)."),
-    click.option("--gross", type=FloatRange(0, 1e4, min_open=True), default=5.0,
-                 show_default=True, metavar="MM",
-                 help="A reading farther than this from the prediction asks for a repeat."),
-    click.option("--repeat", type=FloatRange(0, 1e4, min_open=True), default=0.5,
-                 show_default=True, metavar="MM",
-                 help="A repeat within this of a gross reading confirms it."),
-]
-
-
-def _with(options: list[Any]) -> Any:
-    def wrap(f: Any) -> Any:
-        for option in reversed(options):
-            f = option(f)
-        return f
-    return wrap
+from ._store_options import MAX_ID, _text, campaign_option, db_option
 
 
 @click.group()
@@ -116,14 +62,16 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
     import numpy as np
 
     from ..campaign import store
-    from ..device import device_from_text
-    from ..device_file import device_source_text
+    from ..device import checked_device
+    from ..device_file import device_document, device_source_text
 
     if (plan_file is None) == (design is None):
         raise click.UsageError("give --plan PLAN.csv or --design factorial|optimal (one)")
     notes = _text(notes, "--notes") or ""
     text = device_source_text(device_file)
-    mech = device_from_text(text, str(device_file or "<built-in device>")).mechanism
+    read = device_document(text, str(device_file or "<built-in device>"))
+    checked_device(read)        # the whole device file, as every command reads one
+    mech = read.mechanism
     bar = command_bar("campaign new", "steps")
     bar.step("campaign new: " + ("reading the plan" if plan_file else "the design"), 0, 2)
     if plan_file is not None:
@@ -158,212 +106,6 @@ def new(db: str, device_file: Path | None, plan_file: Path | None, design: str |
                          f"({info.design}); device {mech.name} (version "
                          f"{info.device_sha256[:12]})"))
     console.print(f"  measure it: kinverify campaign measure --db {db} --campaign {cid}")
-
-
-def _lines(source: Path | None) -> tuple[TextIO | None, bool]:
-    """Where readings come from, and whether a person types them at a prompt."""
-    if source is None:
-        return (None, True) if sys.stdin.isatty() else (sys.stdin, False)
-    if str(source) == "-":
-        return sys.stdin, False
-    try:
-        return source.open(encoding="utf-8"), False
-    except OSError as e:
-        raise click.ClickException(f"cannot read {source}: {e.strerror or e}") from None
-
-
-def _measure(db: str, campaign_id: int, device_file: Path | None, source: Path | None,
-             gross: float, repeat: float, who: dict[str, Any], resuming: bool,
-             as_json: bool) -> None:
-    """Check the session's options, open its feed, run it, close the feed."""
-    for key, flag in (("operator", "--operator"), ("instrument", "--instrument"),
-                      ("serial", "--serial"), ("certificate", "--certificate")):
-        who[key] = _text(who[key], flag)
-    if who["instrument"] is None and (who["serial"] or who["certificate"] or
-                                      who["instrument_u"] is not None):
-        raise click.UsageError("--serial, --certificate and --instrument-sigma describe an "
-                               "--instrument: name it")
-    stream, interactive = _lines(source)
-    try:
-        doc = _session(db, campaign_id, device_file, stream, interactive, gross, repeat, who,
-                       resuming, _session_console(as_json, interactive))
-    finally:
-        if stream is not None and stream is not sys.stdin:
-            stream.close()
-    if as_json:
-        emit_json({"db": str(db)} | doc)
-
-
-def _session_console(as_json: bool, interactive: bool) -> Any:
-    """Where a session speaks: stdout; under --json stderr when a person types the readings
-    (the prompts), nowhere when they are fed (the document says it all)."""
-    if not as_json:
-        return console
-    return TypesetConsole(stderr=True, highlight=False, soft_wrap=True, markup=False,
-                          emoji=False, quiet=not interactive)
-
-
-def _session(db: str, campaign_id: int, device_file: Path | None, stream: TextIO | None,
-             interactive: bool, gross: float, repeat: float, who: dict[str, Any],
-             resuming: bool, say: Any) -> dict[str, Any]:
-    """Run the session, telling ``say`` (a console) what happens; return its document (the
-    JSON of ``campaign measure --json``)."""
-    from rich.progress_bar import ProgressBar
-    from rich.table import Table
-
-    from ..campaign import store
-    from ..device_file import device_source_text, mechanism_from_text
-    from ..errors import StoreError
-    from .campaign_io import readings
-
-    log: list[dict[str, Any]] = []
-    # the campaign's lock first, before the session reads or writes anything: of two
-    # sessions started at once, one runs and the other is refused having changed nothing
-    with store.connect(db) as engine, store.campaign_lock(engine, campaign_id,
-                                                          operator=who["operator"]):
-        info = store.campaign_info(engine, campaign_id)
-        if device_file is not None:
-            given = store.ledger.device_sha256(device_source_text(device_file))
-            if given != info.device_sha256:
-                raise StoreError(f"{device_file} is not the device version campaign "
-                                 f"{campaign_id} started with (sha256 {given[:12]} against "
-                                 f"{info.device_sha256[:12]}): a changed device is a new "
-                                 "campaign (kinverify campaign new); never mixed")
-        mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
-        with engine.begin() as conn:   # the instrument's record, once, before the first reading
-            store.ledger.instrument_id(conn, who["instrument"], serial=who["serial"],
-                                       certificate=who["certificate"], u=who["instrument_u"])
-        session = store.MeasuringSession(engine, campaign_id, operator=who["operator"],
-                                         instrument=who["instrument"], gross_mm=gross,
-                                         repeat_mm=repeat, serial=who["serial"] or "")
-        done = info.measured
-        first = None if session.current is None else session.current.run_order
-
-        def document(ended: str, committed: int) -> dict[str, Any]:
-            nxt = session.current
-            return {"campaign": campaign_id, "started_at": first, "ended": ended,
-                    "committed": committed, "measured": done, "planned": info.planned,
-                    "left": info.planned - done, "complete": nxt is None,
-                    "next_run_order": None if nxt is None else nxt.run_order,
-                    "readings": log}
-
-        if session.current is None:
-            say.print(f"campaign {campaign_id}: all {info.planned} planned "
-                      "observations are measured; nothing to do")
-            return document("nothing to do", 0)
-        if resuming or done:
-            say.print(f"campaign {campaign_id}: resuming at observation "
-                      f"{session.current.run_order} ({done} of {info.planned} "
-                      "measured)")
-        committed = 0
-        ended = "end of the readings"
-        try:
-            for text in readings(stream, interactive,
-                                 lambda: _prompt(session, mech, info.planned, info.frame),
-                                 say):
-                p = session.current
-                assert p is not None   # the loop ends when the last one is committed
-                out = session.offer(text)
-                log.append({"run_order": p.run_order, "point": p.point,
-                            "replicate": p.replicate, "outcome": out.kind,
-                            "message": out.message, "observation_id": out.observation_id,
-                            "deviation_mm": out.deviation})
-                if out.kind == "committed":
-                    committed += 1
-                    done += 1
-                    grid = Table.grid(padding=(0, 1))
-                    grid.add_row(f"  {out.message}", ProgressBar(
-                        total=info.planned, completed=done, width=20),
-                        f"{done}/{info.planned}")
-                    say.print(grid)
-                    if session.current is None:
-                        break
-                elif out.kind == "gross":
-                    say.print(styled("  ", ("not committed", "yellow"), f": {out.message}"))
-                else:
-                    if not interactive:
-                        raise StoreError(f"{out.message}; the session stops here "
-                                         f"({committed} committed)")
-                    say.print(styled("  ", ("not a reading", "red"), f": {out.message}"))
-        except KeyboardInterrupt:
-            # the store, not the loop's counter, says what is committed: Ctrl-C may land
-            # between a commit and the counter's increment
-            now = store.campaign_info(engine, campaign_id).measured
-            committed = now - info.measured
-            done = now
-            ended = "interrupted"
-            session.current = store.next_unmeasured(engine, campaign_id)
-            say.print(f"\nsession ended: {committed} observation(s) committed this "
-                      "session, nothing half-written")
-        if session.current is None:
-            ended = "complete"
-            say.print(f"campaign {campaign_id}: complete ({info.planned} observations)."
-                      f" Verify it: kinverify verify --db {db} --campaign "
-                      f"{campaign_id}", markup=False)
-        else:
-            left = info.planned - done
-            say.print(f"campaign {campaign_id}: {left} observation(s) left; go on with "
-                      f"kinverify campaign resume --db {db} --campaign {campaign_id}",
-                      markup=False)
-        return document(ended, committed)
-
-
-def _prompt(session: Any, mech: Any, planned: int, frame: str) -> str:
-    """What the operator sees before each reading: the next planned observation and the
-    inputs to command."""
-    from ..campaign.files import input_cell
-
-    p = session.current
-    cmd = ", ".join(f"{c.name} = {input_cell(c, p.inputs[i])}"
-                    + ("" if c.unit == "count" else f" {c.display_unit}")
-                    for i, c in enumerate(mech.inputs))
-    n = p.nominal
-    again = ", the repeat" if session.awaiting_repeat else ""
-    return (f"[{p.run_order}/{planned}] point {p.point}, replicate {p.replicate}{again}: "
-            f"command {cmd}; expect ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f}) mm, {frame} frame")
-
-
-@campaign.command("measure")
-@db_option
-@campaign_option
-@_with(who_options)
-@device_option
-@_with(session_options)
-@json_option
-def measure(db: str, campaign_id: int, operator: str | None, instrument: str | None,
-            serial: str, certificate: str, instrument_u: float | None,
-            device_file: Path | None, source: Path | None, gross: float,
-            repeat: float, as_json: bool) -> None:
-    """The guided session: the next planned observation, its commanded inputs, the reading;
-    each checked and committed at once. Ctrl-C ends it; resume goes on.
-
-    Example: kinverify campaign measure --db line3.db --campaign 1 --operator ann
-    """
-    _measure(db, campaign_id, device_file, source, gross, repeat,
-             {"operator": operator, "instrument": instrument, "serial": serial,
-              "certificate": certificate, "instrument_u": instrument_u}, resuming=False,
-             as_json=as_json)
-
-
-@campaign.command("resume")
-@db_option
-@campaign_option
-@_with(who_options)
-@device_option
-@_with(session_options)
-@json_option
-def resume(db: str, campaign_id: int, operator: str | None, instrument: str | None,
-           serial: str, certificate: str, instrument_u: float | None,
-           device_file: Path | None, source: Path | None, gross: float,
-           repeat: float, as_json: bool) -> None:
-    """Go on measuring at the first unmeasured planned observation.
-
-    Example: kinverify campaign resume --db line3.db --campaign 1 --operator ann
-    """
-    _measure(db, campaign_id, device_file, source, gross, repeat,
-             {"operator": operator, "instrument": instrument, "serial": serial,
-              "certificate": certificate, "instrument_u": instrument_u}, resuming=True,
-             as_json=as_json)
 
 
 @campaign.command("status")
@@ -498,8 +240,7 @@ def list_cmd(db: str, as_json: bool) -> None:
 @campaign.command("export")
 @db_option
 @campaign_option
-@click.option("--out", type=click.Path(dir_okay=False, allow_dash=True), required=True,
-              callback=lambda _c, _p, v: nonempty_path(v, "--out"),
+@click.option("--out", type=OutputFile(allow_dash=True), required=True,
               help="The CSV to write (refused if it exists, unless --force); - for stdout.")
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
 @json_option
@@ -512,7 +253,6 @@ def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> 
 
     from .._io import atomic_write_text
     from ..campaign import store
-    from ..device_file import mechanism_from_text
 
     to_stdout = str(out) == "-"
     if to_stdout and as_json:
@@ -527,7 +267,7 @@ def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> 
     bar.step("campaign export: reading the store", 0, 2)
     with store.connect(db) as engine:
         info = store.campaign_info(engine, campaign_id)
-        mech = mechanism_from_text(info.device_text, f"campaign {campaign_id}'s device")
+        mech = info.mechanism()
         text, n, left = store.export_csv(engine, campaign_id, mech)
     bar.step("campaign export: writing the CSV", 1, 2)
     if to_stdout:
@@ -542,77 +282,3 @@ def export(db: str, campaign_id: int, out: Path, force: bool, as_json: bool) -> 
         return
     console.print(f"wrote {out}: {n} observation(s) of campaign {campaign_id}"
                   + (f"; {left} not measured yet" if left else ""), highlight=False)
-
-
-@click.command()
-@db_option
-@click.option("--device-name", "device_name", required=True, metavar="NAME",
-              help="The device's name (its device file's name = ...); every version counts.")
-@click.option("--out-dir", "out", type=click.Path(file_okay=False),
-              default="kinverify-history", show_default=True,
-              callback=lambda _c, _p, v: nonempty_path(v, "--out-dir"),
-              help="Folder for the page and its charts (history.html, history_imr.png, "
-                   "history_ewma.png).")
-@click.option("--tolerance", type=FloatRange(0, 1e4, min_open=True), default=None,
-              metavar="MM", help="The tolerance on the position error to draw (default: the "
-                                 "newest device file's [acceptance]).")
-@click.option("--lambda", "lam", type=FloatRange(0, 1, min_open=True), default=0.2,
-              show_default=True, help="The EWMA's weight of the newest campaign.")
-@click.option("--limit", "width", type=FloatRange(0, 10, min_open=True), default=3.0,
-              show_default=True, metavar="L", help="The control limits' width, in sigmas.")
-@click.option("--baseline", type=click.IntRange(min=2), default=3, show_default=True,
-              help="Campaigns that set the EWMA's centre line and sigma (the first ones).")
-@json_option
-def history(db: str, device_name: str, out: Path, tolerance: float | None, lam: float,
-            width: float, baseline: int, as_json: bool) -> None:
-    """A device's campaigns over time: mean and largest error, AP/RP, calibrated parameters;
-    an I-MR chart with the run rules and an EWMA chart that says when it drifted, on a page
-    (history.html).
-
-    Example: kinverify history --db line3.db --device-name "line 3 cutter"
-    """
-    from rich.table import Table
-
-    from ..campaign import store
-    from ..report.history_page import write_history
-    from ..verification.history import device_history
-
-    bar = command_bar("history", "steps")
-    bar.step("history: reading the store", 0, 2)
-    with store.connect(db) as engine:
-        h = device_history(engine, device_name, lam=lam, width=width, baseline=baseline,
-                           tolerance=tolerance, tolerance_from="--tolerance")
-    bar.step("history: the page and its charts", 1, 2)
-    files = write_history(h, out, store=db)
-    written = [files.page, *files.figures.values()]
-    bar.close()
-    if as_json:
-        emit_json(h.as_dict() | {"page": str(files.page),
-                                 "figures": {k: str(v) for k, v in files.figures.items()}})
-        return
-    t = Table(title=f"{device_name}: campaigns", title_justify="left")
-    for col in ("id", "date", "version", "obs.", "mean mm", "max mm", "AP mm", "RP mm",
-                "EWMA mm", "limits mm", "rules", "calibrated"):
-        t.add_column(col, justify="left" if col in ("date", "version", "rules", "calibrated")
-                     else "right")
-    z = dict(zip([c.campaign for c in h.charted], zip(h.ewma, h.lower, h.upper, strict=True),
-                 strict=False))
-    rules = {c.campaign: ", ".join(sorted({part.split(":")[0].removeprefix("rule ")
-                                           if part.startswith("rule") else "MR"
-                                           for part in text.split("; ")}))
-             for c, text in h.flagged}
-
-    def f(v: float | None) -> str:
-        return "-" if v is None else f"{v:.3f}"
-
-    for c in h.campaigns:
-        e = z.get(c.campaign)
-        t.add_row(str(c.campaign), c.date, c.device_sha256[:8],
-                  f"{c.observations}/{c.planned}", f(c.mean_error), f(c.max_error), f(c.ap),
-                  f(c.rp), f(e[0]) if e else "-", f"{e[1]:.3f}-{e[2]:.3f}" if e else "-",
-                  rules.get(c.campaign, ""),
-                  ", ".join(f"{k} {v:.6g}" for k, v in c.calibrated.items()))
-    console.print(t)
-    console.print(f"  {h.conclusion}", highlight=False, markup=False)
-    console.print(f"  {h.imr_conclusion}", highlight=False, markup=False)
-    console.print(f"  wrote {', '.join(map(str, written))}", markup=False, highlight=False)

@@ -16,8 +16,10 @@ from rich.table import Table
 
 from ..errors import UnreachableError
 from ._common import (
+    OutputFile,
     command_bar,
     console,
+    device_mechanism,
     device_note,
     device_option,
     emit_json,
@@ -133,9 +135,8 @@ def device(device_file: Path | None, as_json: bool) -> None:
 
     Example: kinverify device --device examples/five_bar.toml
     """
-    from ..device import load_device
 
-    mech = load_device(device_file).mechanism
+    mech = device_mechanism(device_file)
     doc = mech.describe()
     try:
         ws = mech.workspace()
@@ -198,11 +199,10 @@ def fk(device_file: Path | None, as_json: bool, **given: float | None) -> None:
     """
     import numpy as np
 
-    from ..device import load_device
     from ..joint_cutter.kinematics import forward
     from ..joint_cutter.mechanism import JointCutter
 
-    mech = load_device(device_file).mechanism
+    mech = device_mechanism(device_file)
     named = {k: v for k, v in given.items() if v is not None}
     sets = _JOINT_CUTTER_SETS if isinstance(mech, JointCutter) else {"inputs": mech.input_names}
     match = [kind for kind, names in sets.items() if set(named) == set(names)]
@@ -258,11 +258,10 @@ def ik(x: float | None, y: float | None, z: float | None, point: str, frame: str
     """
     import numpy as np
 
-    from ..device import load_device
     from ..joint_cutter.kinematics import inverse
     from ..joint_cutter.mechanism import JointCutter
 
-    mech = load_device(device_file).mechanism
+    mech = device_mechanism(device_file)
     coords = {"x": x, "y": y, "z": z}
     wanted = mech.output_names
     extra = [n for n, v in coords.items() if v is not None and n not in wanted]
@@ -301,7 +300,7 @@ def ik(x: float | None, y: float | None, z: float | None, point: str, frame: str
 
 # ------------------------------------------------------------------ workspace
 @click.command(name="workspace")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+@click.option("--out", type=OutputFile(suffixes=(".png", ".svg")), required=True,
               help="Figure to write (.png or .svg).")
 @device_option
 @json_option
@@ -310,13 +309,10 @@ def workspace_cmd(out: Path, device_file: Path | None, as_json: bool) -> None:
 
     Example: kinverify workspace --out workspace.png --device examples/five_bar.toml
     """
-    from ..device import load_device
     from ..joint_cutter.mechanism import JointCutter
     from ..report.figures import save_figure, workspace_figure
 
-    if out.suffix.lower() not in (".png", ".svg"):
-        raise click.BadParameter(f"'{out}' must end in .png or .svg", param_hint="--out")
-    mech = load_device(device_file).mechanism
+    mech = device_mechanism(device_file)
     bar = command_bar("workspace", "steps")
     bar.step("workspace: the workspace", 0, 2)
     ws = mech.workspace()

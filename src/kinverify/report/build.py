@@ -30,11 +30,11 @@ from .._display import Table, Tabular, result_repr
 from .._io import atomic_write_bytes, atomic_write_text
 from .._json import dumps as json_text
 from .._listing import each_point
-from ..campaign.prediction import predicted_campaign
+from ..campaign.prediction import CampaignPoints, campaign_points, predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..device import Device, as_device
 from ..formatting import plus_minus
-from ..mechanism import PlanarMechanism, PlanarWorkspace
+from ..mechanism import Mechanism, MechanismBase, PlanarMechanism, PlanarWorkspace, as_mechanism
 from ..uncertainty.campaign import (
     CampaignUncertainty,
     PointBudgets,
@@ -48,7 +48,7 @@ from ..verification.analysis import OBSERVATIONS_LISTED, Analysis, analyze
 from ..verification.calibrated_frame import calibrated_frame_errors
 from ..verification.instrument import assess_instrument
 from ..verification.stats.gauge import gauge_study
-from .document import first_observations, observations_table, results_document
+from .document import observations_table, results_document
 from .folder import report_folder
 from .html import page_template, render_html
 from .pdf import print_pdf, require_chromium
@@ -140,44 +140,49 @@ class Report(Tabular):
                      notes=doc["data_notes"] + doc["device_notes"])
 
 
-def _outline_in_frame(ws: PlanarWorkspace, mech: PlanarMechanism, a: Analysis
+def _outline_in_frame(ws: PlanarWorkspace | None, mech: MechanismBase, a: Analysis
                       ) -> np.ndarray | None:
-    """The workspace outline in the campaign's frame, when the campaign's plane is the
-    mechanism's and its frame one the mechanism knows."""
+    """The workspace outline in the campaign's frame, when the mechanism is planar, the
+    campaign's plane is the mechanism's and its frame one the mechanism knows."""
     m = a.measurements
+    if ws is None or not isinstance(mech, PlanarMechanism):
+        return None
     plane = tuple(AXES.index(p) for p in a.predictors[:2])
     if m.frame not in mech.frames or plane != mech.plane_axes:
         return None
     return ws.boundary - mech.frame_origin(m.frame)
 
 
-def figure_frame(m: MeasurementSet, mech: PlanarMechanism) -> str:
+def figure_frame(m: MeasurementSet, mech: Mechanism) -> str:
     """The one frame every figure and table of a report is drawn in: the campaign's (the
     frame its coordinates were measured in), else, when the device does not know it, the
     device frame (then the device's figures cannot show the campaign's points)."""
+    mech = as_mechanism(mech)
     return m.frame if m.frame in mech.frames else "device"
 
 
-def _figures(a: Analysis, mech: PlanarMechanism, ws: PlanarWorkspace,
-             judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None
-             ) -> dict[str, tuple[str, Any]]:
+def _figures(a: Analysis, mech: MechanismBase, ws: PlanarWorkspace | None,
+             judged: tuple[float, np.ndarray | None, tuple[str, ...]] | None = None, *,
+             points: CampaignPoints | None = None) -> dict[str, tuple[str, Any]]:
     """name -> (caption, function drawing the Figure) for every figure that applies
     (``judged``: the tolerance, each observation's U or None, and its decision, for the
-    error-by-order figure). Each figure is drawn by the process that encodes it
-    (:func:`.figures._save.encode_figures`)."""
+    error-by-order figure; ``points``: the campaign's, when computed already,
+    :func:`~kinverify.campaign.prediction.campaign_points`). Each figure is drawn by the
+    process that encodes it (:func:`.figures._save.encode_figures`)."""
     from . import figures as fg
 
     outline = _outline_in_frame(ws, mech, a)
     m = a.measurements
     frame = figure_frame(m, mech)
-    pts = None
-    if m.frame in mech.frames:
-        pts = mech.project(m.nominal[first_observations(m)])     # the campaign's frame
-    out: dict[str, tuple[str, Any]] = {
+    points = campaign_points(m, mech) if points is None else points
+    pts = points.planar if points.known else None     # the campaign's frame
+    out: dict[str, tuple[str, Any]] = {} if ws is None or not isinstance(
+        mech, PlanarMechanism) else {
         "workspace": ("The device (at its reference posture), its workspace, and the condition "
                       "number of d(point)/d(inputs) over it. Squares: the campaign's points.",
                       partial(fg.workspace_figure, ws, mech, points=pts,
-                              points_label="campaign points", frame=frame)),
+                              points_label="campaign points", frame=frame))}
+    out |= {
         "error_order": ("Position error against observation order (the paper's Fig. 12)"
                         + ("" if judged is None else
                            ", with the tolerance and each error's U (bars), coloured by its "
@@ -250,25 +255,29 @@ def _calibration_figures(cal: Calibration) -> dict[str, tuple[str, Any]]:
     }
 
 
-def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: PlanarWorkspace,
-                         m: MeasurementSet) -> dict[str, tuple[str, Any]]:
+def _uncertainty_figures(unc: CampaignUncertainty, mech: MechanismBase,
+                         ws: PlanarWorkspace | None, m: MeasurementSet,
+                         points: CampaignPoints | None = None
+                         ) -> dict[str, tuple[str, Any]]:
+    """The uncertainty's figures: its map over the workspace and the coverage ellipses (where
+    the mechanism is planar), the budget of the least certain point."""
     from ..uncertainty import gum_map
     from .figures import uncertainty as fu
 
-    grid, result = gum_map(mech, unc.budget, 101)          # device frame
+    points = campaign_points(m, mech) if points is None else points
     frame = figure_frame(m, mech)
-    g = m.grouping
-    reached = [k for k, p in enumerate(g.names) if p in unc.position]   # when frame is m.frame
-    names = [g.names[k] for k in reached]
-    pts = None
-    if names:
-        pts = mech.project(m.nominal[g.order[g.bounds[:-1]][reached]])   # the campaign's frame
-    out: dict[str, tuple[str, Any]] = {
-        "uncertainty_map": ("The device's expanded uncertainty (k = 2) in its least certain "
-                            "direction over the workspace, from its position budget "
-                            "(tolerances, quantisation). Squares: the campaign's points.",
-                            partial(fu.uncertainty_map_figure, mech, ws, grid, result, pts,
-                                    frame=frame))}
+    reached = [k for k, p in enumerate(points.names) if p in unc.position]
+    names = [points.names[k] for k in reached]
+    pts = points.planar[reached] if names else None     # the campaign's frame
+    out: dict[str, tuple[str, Any]] = {}
+    planar = ws if isinstance(mech, PlanarMechanism) else None
+    if planar is not None and isinstance(mech, PlanarMechanism):
+        grid, result = gum_map(mech, unc.budget, 101)          # device frame
+        out["uncertainty_map"] = (
+            "The device's expanded uncertainty (k = 2) in its least certain direction over the "
+            "workspace, from its position budget (tolerances, quantisation). Squares: the "
+            "campaign's points.",
+            partial(fu.uncertainty_map_figure, mech, planar, grid, result, pts, frame=frame))
     if names and pts is not None:
         results: list[GumResult] | GumResult
         batch = unc.position.batch if isinstance(unc.position, PointBudgets) else None
@@ -283,12 +292,14 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: PlanarMechanism, ws: Pl
                                      "input's share of the variance.",
                                      partial(fu.budget_figure, unc.position[names[worst]],
                                              names[worst]))
+        if planar is None or not isinstance(mech, PlanarMechanism):
+            return out
         out["uncertainty_ellipses"] = (("The 95 % coverage ellipse of the device's point at "
                                         "each of the campaign's points, magnified."
                                         if each_point(len(names)) else
                                         "The 95 % coverage ellipses of the device's point, "
                                         "magnified."),
-                                       partial(fu.ellipses_figure, mech, ws, pts, results,
+                                       partial(fu.ellipses_figure, mech, planar, pts, results,
                                                names, frame=frame))
     return out
 
@@ -302,7 +313,7 @@ def verdict_of(m: MeasurementSet, a: Analysis, unc: CampaignUncertainty,
     return decide(m.point, a.error, U, acceptance, ap=ap, rp=rp)
 
 
-def build_report(m: MeasurementSet, device: Device | PlanarMechanism, out: str | Path, *,
+def build_report(m: MeasurementSet, device: Device | Mechanism, out: str | Path, *,
                  gauge: GaugeStudy | None = None, data_label: str, gauge_label: str | None,
                  device_label: str, alpha: float = 0.01, coverage: float = 0.99,
                  confidence: float = 0.95, lock: tuple[str, ...] = (), scale: bool = False,
@@ -310,7 +321,7 @@ def build_report(m: MeasurementSet, device: Device | PlanarMechanism, out: str |
                  calibration: Calibration | None = None,
                  acceptance: Acceptance | None = None,
                  instrument_sigma: float | None = None,
-                 instrument_sigma_from: str = "--instrument-sigma",
+                 instrument_sigma_from: str = "the instrument_sigma argument",
                  record: dict[str, Any] | None = None,
                  traceability: dict[str, Any] | None = None, pdf: bool = False,
                  paper: str = "A4", observations_csv: bool = False) -> Report:
@@ -319,7 +330,7 @@ def build_report(m: MeasurementSet, device: Device | PlanarMechanism, out: str |
     Parameters
     ----------
     m : MeasurementSet
-    device : Device or PlanarMechanism
+    device : Device or Mechanism
         The device the campaign verifies (:func:`kinverify.load_device`: its calibration
         record and ``[uncertainty]`` table enter the budget, its calibrated measuring frame
         the errors); a mechanism alone is a device without them.
@@ -365,7 +376,7 @@ def build_report(m: MeasurementSet, device: Device | PlanarMechanism, out: str |
         :data:`~kinverify.verification.analysis.OBSERVATIONS_LISTED`).
     """
     step = progress or (lambda _s: None)
-    dev = as_device(device)
+    dev = as_device(device)       # a mechanism alone: a device without tables
     mech = dev.mechanism
     out = Path(out)
     if pdf:
@@ -377,11 +388,12 @@ def build_report(m: MeasurementSet, device: Device | PlanarMechanism, out: str |
     a = analyze(prediction.campaign, alpha=alpha, coverage=coverage, confidence=confidence,
                 lock=lock, scale=scale)
     step("workspace")
-    ws = mech.workspace()
+    ws = mech.workspace() if isinstance(mech, PlanarMechanism) else None
     step("uncertainty")
+    points = campaign_points(prediction.campaign, mech)     # once: the uncertainty's, the figures'
     unc = campaign_uncertainty(prediction.campaign, mech, gauge=gauge,
                                instrument_sigma=instrument_sigma,
-                               instrument_sigma_from=instrument_sigma_from,
+                               instrument_sigma_from=instrument_sigma_from, points=points,
                                budget=device_budget(mech, uncertainty=dev.uncertainty,
                                                     calibration=dev.calibration))
     data_sha256 = ((traceability or {}).get("sha256") or {}).get("data")
@@ -417,8 +429,8 @@ def build_report(m: MeasurementSet, device: Device | PlanarMechanism, out: str |
     judged = None
     if acceptance is not None:
         judged = (acceptance.max_position_error, U_obs, verdict.decisions)
-    drawn = (_figures(a, mech, ws, judged)
-             | _uncertainty_figures(unc, mech, ws, prediction.campaign))
+    drawn = (_figures(a, mech, ws, judged, points=points)
+             | _uncertainty_figures(unc, mech, ws, prediction.campaign, points))
     if calibration is not None:
         drawn |= _calibration_figures(calibration)
     frame = figure_frame(pc, mech)

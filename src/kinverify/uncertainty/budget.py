@@ -24,6 +24,13 @@ gives them at the user's edge (degrees).
 Distributions and their standard uncertainty from a half-width a (GUM 4.3.7, 4.3.9, JCGM 101
 6.4): rectangular a / sqrt(3), triangular a / sqrt(6), U-shaped (arcsine) a / sqrt(2); normal
 takes u itself.
+
+This module holds the budget's data model: the distributions, :class:`Input` and
+:class:`Budget` (its correlations, combining two budgets, changing an input), and the
+registration's covariance in the units of the ``frame`` inputs (:func:`frame_covariance_of`).
+A mechanism's budgets are built in :mod:`.position` (:func:`~.position.position_budget`) and
+:mod:`.measurement` (:func:`~.measurement.instrument_budget`,
+:func:`~.measurement.measurement_inputs`).
 """
 
 from __future__ import annotations
@@ -37,9 +44,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._display import Table, Tabular, result_repr
-from ..calibration_record import CalibrationRecord
 from ..errors import InvalidInputError
-from ..mechanism import PlanarMechanism, display_unit
+from ..mechanism import display_unit
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -49,9 +55,6 @@ __all__ = [
     "Input",
     "frame_covariance_of",
     "half_width_factor",
-    "instrument_budget",
-    "measurement_inputs",
-    "position_budget",
 ]
 
 Array = NDArray[np.float64]
@@ -65,7 +68,6 @@ DISTRIBUTIONS: dict[str, float | None] = {"normal": None, "rectangular": math.sq
 KINDS: tuple[Kind, ...] = ("parameter", "input", "temperature", "instrument", "scale", "frame")
 #: Linear expansion of steel per kelvin, the default ``alpha`` of a temperature input.
 STEEL_ALPHA = 11.5e-6
-_FRAME_UNITS = {"rx": "rad", "ry": "rad", "rz": "rad", "tx": "mm", "ty": "mm", "tz": "mm"}
 
 
 #: The largest |value| or standard uncertainty an input may have, in its unit: beyond it the
@@ -328,152 +330,6 @@ class Budget(Tabular):
                 "correlation": self.correlation.tolist() if self.correlated else None}
 
 
-def _parameter_input(p: Any, source: str) -> Input | None:
-    if p.tolerance is None or not p.tolerance > 0:
-        return None
-    if p.tolerance_kind == "band":
-        return Input(p.name, "parameter", p.name, p.nominal, p.tolerance / math.sqrt(3.0),
-                     p.unit, "rectangular", "B", math.inf,
-                     f"{source}: tolerance +/- {_shown(p.tolerance, p.unit)}, rectangular")
-    return Input(p.name, "parameter", p.name, p.nominal, p.tolerance, p.unit, "normal", "B",
-                 math.inf, f"{source}: standard uncertainty {_shown(p.tolerance, p.unit)}")
-
-
-def _shown(value: float, unit: str) -> str:
-    name, factor = display_unit(unit)
-    return f"{value * factor:.4g} {name}"
-
-
-def position_budget(mech: PlanarMechanism,
-                    calibration: CalibrationRecord | None = None) -> Budget:
-    """The position budget of a device's point: its parameters' uncertainties, its commanded
-    inputs' quantisation, and (when stated) the temperature.
-
-    By default each parameter with a tolerance in the device file's ``[parameters]`` enters
-    (a +/- band as rectangular, a standard uncertainty as normal), and after a calibration
-    (its ``[calibration]`` table) the estimated parameters enter with their standard errors,
-    correlated. A calibration holds some parameters at nominal and the estimates absorb part
-    of a held one's true deviation: the two are correlated (``held_correlation``, G Sigma_h
-    over the standard uncertainties), and such a held parameter enters correlated with the
-    estimates, as **normal** with its tolerance's standard uncertainty (a correlated input
-    must be normal: the GUM's result is the same, a Monte Carlo's coverage interval a little
-    wider than a rectangular one's would be). Each input with a command resolution enters as
-    +/- half a step, rectangular. The device file's ``[uncertainty]`` table and the command
-    line's inputs come on top: :func:`kinverify.uncertainty.table.device_budget` (an input
-    they declare replaces the calibration's, and its correlations).
-
-    ``calibration`` is the device file's ``[calibration]`` record
-    (:attr:`kinverify.device.Device.calibration`), read and checked with the file.
-    """
-    params = mech.parameters
-    cal = calibration if calibration is not None and calibration.covariance_known else None
-    inputs: list[Input] = []
-    calibrated_names: tuple[str, ...] = ()
-    held: tuple[str, ...] = ()
-    when = (calibration.date if calibration is not None else None) or "?"
-    if cal is not None:
-        assert cal.std_errors is not None
-        for name, s in zip(cal.estimated, cal.std_errors, strict=True):
-            p = params[name]
-            inputs.append(Input(name, "parameter", name, p.nominal, float(s), p.unit, "normal",
-                                "A", math.inf, f"calibration of {when}: standard uncertainty "
-                                f"{_shown(float(s), p.unit)} (correlated)"))
-        calibrated_names, held = cal.estimated, cal.held_correlated
-    for p in params:
-        if p.name in calibrated_names:
-            continue
-        item = _parameter_input(p, "device file [parameters]")
-        if item is not None and p.name in held:
-            kind = "tolerance +/-" if p.tolerance_kind == "band" else "standard uncertainty"
-            item = dataclasses.replace(item, distribution="normal", source=(
-                f"device file [parameters]: {kind} {_shown(p.tolerance or 0.0, p.unit)}, held by "
-                f"the calibration of {when}: normal, correlated with "
-                "its estimates"))
-            u_hold = cal.held_uncertainty.get(p.name) if cal is not None else None
-            if u_hold is not None and not math.isclose(u_hold, item.u, rel_tol=1e-5):
-                item = dataclasses.replace(item, u=u_hold, source=(
-                    f"held by the calibration of {when} with the "
-                    f"standard uncertainty {_shown(u_hold, p.unit)}: its tolerance's "
-                    "and the part of its change the noise does not explain; normal, "
-                    "correlated with its estimates"))
-        if item is not None:
-            inputs.append(item)
-    for c, step in zip(mech.inputs, mech.command_resolution, strict=True):
-        if step is not None and step > 0:
-            inputs.append(Input(f"{c.name} step", "input", c.name, 0.0,
-                                step / 2.0 / math.sqrt(3.0), c.unit, "rectangular", "B",
-                                math.inf, f"commanded in steps of {_shown(step, c.unit)}: "
-                                "+/- half a step, rectangular"))
-    correlation = np.eye(len(inputs))
-    if cal is not None:
-        where = [i.name for i in inputs]
-        at = np.array([where.index(x) for x in (*cal.estimated, *cal.held_correlated)],
-                      dtype=np.intp)
-        correlation[np.ix_(at, at)] = cal.correlation
-    return Budget(tuple(inputs), correlation)
-
-
-def instrument_budget(mech: PlanarMechanism, *, gauge: Any = None,
-                      instrument_sigma: float | None = None,
-                      measurement_frame: str | None = None) -> Budget:
-    """The instrument's inputs: its repeatability on each coordinate and, from a gauge study,
-    its scale error.
-
-    From a gauge study (known distances d_j measured n_j times): the repeatability per
-    coordinate is the pooled standard deviation of the measured distances over sqrt(2) (a
-    distance is the difference of two points), type A with sum(n_j - 1) degrees of freedom;
-    the scale error is the least-squares slope s of the mean deviations b_j on d_j through the
-    origin, with its standard error u_s, uncorrected (the measurements are taken as read) and
-    so counted as uncertainty: u = sqrt(s^2 + u_s^2) (as ISO 15530-3 counts a bias).
-    ``instrument_sigma`` (mm) overrides the gauge's repeatability (type B).
-    ``measurement_frame`` is the frame the instrument measures in (its work object): the
-    scale error pivots about its origin, whatever frame the results are given in (default:
-    ``home`` where the device has one, else ``device``).
-    """
-    pivot = measurement_frame or ("home" if "home" in mech.frames else "device")
-    mech.frame_origin(pivot)
-    sigma = None
-    dof = math.inf
-    source = ""
-    scale_u = None
-    scale_source = ""
-    if gauge is not None:
-        dev = np.asarray(gauge.deviations, dtype=np.float64)            # (n, k)
-        actual = np.asarray(gauge.actual, dtype=np.float64).reshape(-1)  # (k,)
-        n = dev.shape[0]
-        pooled = float(np.sqrt(np.mean(np.var(dev, axis=0, ddof=1))))
-        if not pooled > 0:
-            from ..errors import DatasetError
-
-            raise DatasetError("the gauge study's measured distances do not vary (their "
-                               "standard deviation is 0, a display's resolution?): state the "
-                               "instrument's repeatability with --instrument-sigma",
-                               path=gauge.source)
-        sigma = pooled / math.sqrt(2.0)
-        dof = float(actual.size * (n - 1))
-        source = (f"gauge study {gauge.source.rsplit('/', 1)[-1]}: pooled standard deviation "
-                  f"{pooled:.4g} mm of {actual.size} distances over sqrt(2)")
-        b = dev.mean(axis=0)
-        s = float(np.dot(actual, b) / np.dot(actual, actual))
-        resid = b - s * actual
-        se = (float(np.sqrt(np.sum(resid**2) / max(actual.size - 1, 1) / np.dot(actual, actual)))
-              if actual.size > 1 else 0.0)
-        scale_u = math.hypot(s, se)
-        scale_source = (f"gauge study: the instrument reads {abs(s):.3%} "
-                        f"{'short' if s < 0 else 'long'} (+/- {se:.2%}), uncorrected: counted "
-                        "as uncertainty")
-    if instrument_sigma is not None:
-        if isinstance(instrument_sigma, bool) or not isinstance(instrument_sigma, int | float) \
-                or not (math.isfinite(instrument_sigma) and instrument_sigma > 0):
-            raise InvalidInputError(f"the instrument's standard uncertainty must be a positive "
-                                    f"length in mm, got {instrument_sigma!r}",
-                                    name="instrument_sigma")
-        sigma, dof, source = float(instrument_sigma), math.inf, "stated: --instrument-sigma"
-    return measurement_inputs(mech, instrument_sigma=sigma, instrument_dof=dof,
-                              instrument_source=source, scale_u=scale_u,
-                              scale_source=scale_source, scale_frame=pivot)
-
-
 def frame_covariance_of(registration: Any) -> Array:
     """A registration's covariance of the frame's six DOFs in rad and mm, (6, 6), in the order
     rx, ry, rz, tx, ty, tz (a locked DOF, or the scale, contributes nothing)."""
@@ -490,45 +346,3 @@ def frame_covariance_of(registration: Any) -> Array:
         raise InvalidInputError("the registration's covariance is not finite (its points do not "
                                 "determine the frame)", name="frame_covariance")
     return out
-
-
-def measurement_inputs(mech: PlanarMechanism, *, instrument_sigma: float | None = None,
-                       instrument_dof: float = math.inf, instrument_source: str = "",
-                       scale_u: float | None = None, scale_source: str = "",
-                       scale_frame: str = "device", frame_covariance: Array | None = None,
-                       frame_source: str = "") -> Budget:
-    """The measurement budget: the instrument's repeatability on each coordinate of the
-    mechanism's plane, its relative scale error, and the measuring frame's six DOFs with
-    their covariance (rad and mm, the registration's order rx, ry, rz, tx, ty, tz). The scale
-    error pivots about the origin of ``scale_frame``, the frame the instrument measures in."""
-    inputs: list[Input] = []
-    if instrument_sigma is not None:
-        for axis in mech.output_names:
-            inputs.append(Input(f"instrument {axis}", "instrument", axis, 0.0, instrument_sigma,
-                                "mm", "normal", "A" if math.isfinite(instrument_dof) else "B",
-                                instrument_dof, instrument_source))
-    if scale_u is not None:
-        inputs.append(Input("instrument scale", "scale", scale_frame, 0.0, scale_u, "1",
-                            "normal", "B", math.inf,
-                            f"{scale_source} (about the {scale_frame} frame's origin)"))
-    n0 = len(inputs)
-    correlation_block = None
-    if frame_covariance is not None:
-        cov = np.asarray(frame_covariance, dtype=np.float64)
-        if cov.shape != (6, 6):
-            raise InvalidInputError(f"a frame covariance is 6 x 6, got {cov.shape}",
-                                    name="frame_covariance")
-        sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-        keep = [k for k in range(6) if sd[k] > 0]
-        for k in keep:
-            dof = ("rx", "ry", "rz", "tx", "ty", "tz")[k]
-            inputs.append(Input(f"frame {dof}", "frame", dof, 0.0, float(sd[k]),
-                                _FRAME_UNITS[dof], "normal", "A", math.inf, frame_source))
-        with np.errstate(all="ignore"):
-            full = cov / np.outer(sd, sd)
-        correlation_block = np.clip(full[np.ix_(keep, keep)], -1.0, 1.0)
-        np.fill_diagonal(correlation_block, 1.0)
-    correlation = np.eye(len(inputs))
-    if correlation_block is not None:
-        correlation[n0:, n0:] = correlation_block
-    return Budget(tuple(inputs), correlation)

@@ -20,14 +20,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._display import Table, Tabular, result_repr
+from ..campaign.prediction import CampaignPoints, campaign_points
 from ..device import Device
-from ..errors import InvalidInputError
+from ..errors import InvalidInputError, UnreachableError
 from ..formatting import with_uncertainty
 from ..loaders import DeviceLike, campaign_of, device_of, gauge_of
-from ..mechanism import PlanarMechanism
+from ..mechanism import MechanismBase
 from ..progress import Progress
-from .budget import Budget, instrument_budget
-from .gum import COVERAGE, GumResult, gum
+from .budget import Budget
+from .campaign import point_budgets
+from .gum import COVERAGE, GumResult
+from .measurement import instrument_budget
 from .montecarlo import MAX_TRIALS, MonteCarloResult, Validation, monte_carlo, validate
 from .table import cli_table, device_budget
 
@@ -45,7 +48,7 @@ class UncertaintyStudy(Tabular):
 
     Attributes
     ----------
-    mechanism : PlanarMechanism
+    mechanism : Mechanism
     budget : Budget
         The inputs propagated (the same at every point).
     frame : str
@@ -62,13 +65,17 @@ class UncertaintyStudy(Tabular):
         The Monte Carlo at each point, when asked for.
     validation : tuple of Validation, or None
         The GUM against each Monte Carlo (JCGM 101 section 8).
+    device_points : ndarray, shape (n, 2), or None
+        The points, mm, in the device frame.
+    of_campaign : bool
+        The points are a campaign's (else points asked for, ``at``).
 
     In a notebook: a short ``repr``, an HTML table and ``to_frame()``, one row per point
     (its u and U per coordinate, U in the least certain direction, and the Monte Carlo's).
     The budget's own table at a point: ``study.gum[k].to_frame()``.
     """
 
-    mechanism: PlanarMechanism
+    mechanism: MechanismBase
     budget: Budget
     frame: str
     names: tuple[str, ...]
@@ -77,10 +84,12 @@ class UncertaintyStudy(Tabular):
     gum: tuple[GumResult, ...]
     monte_carlo: tuple[MonteCarloResult, ...] | None = None
     validation: tuple[Validation, ...] | None = None
+    device_points: Array | None = None
+    of_campaign: bool = False
 
     @property
-    def axes(self) -> tuple[str, str]:
-        """The point's coordinates (``x, z`` or ``x, y``)."""
+    def axes(self) -> tuple[str, ...]:
+        """The point's coordinates (``x, z`` or ``x, y`` in a plane, ``x, y, z`` in space)."""
         return self.gum[0].axes
 
     @property
@@ -97,6 +106,29 @@ class UncertaintyStudy(Tabular):
     def U_max(self) -> Array:
         """Expanded uncertainty in each point's least certain direction, (n,), mm."""
         return np.array([float(r.U_max) for r in self.gum])
+
+    def point_dicts(self) -> list[dict[str, Any]]:
+        """Each point's GUM, JSON-ready, with its name (``point_id``), the point asked for
+        (``nominal_point``, mm, ``frame``), its commanded inputs in their display units and,
+        with a Monte Carlo, its result and the GUM's validation against it."""
+        docs = []
+        for k, (name, r) in enumerate(zip(self.names, self.gum, strict=True)):
+            doc: dict[str, Any] = {"point_id": name} | r.as_dict() | {
+                "nominal_point": [float(v) for v in self.nominal[k]],
+                "inputs": {c.name: float(c.to_display(self.inputs[k, i]))
+                           for i, c in enumerate(self.mechanism.inputs)}}
+            if self.monte_carlo is not None and self.validation is not None:
+                v = self.validation[k]
+                doc |= {"monte_carlo": self.monte_carlo[k].as_dict(), "gum_valid": v.valid,
+                        "validation": v.as_dict()}
+            docs.append(doc)
+        return docs
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready (the document of ``kinverify uncertainty --json``): a single point's
+        :meth:`point_dicts` entry, or ``{"points": [...]}`` for a campaign's (or several)."""
+        docs = self.point_dicts()
+        return {"points": docs} if self.of_campaign or len(docs) != 1 else docs[0]
 
     def __repr__(self) -> str:
         a, b = self.axes
@@ -168,7 +200,8 @@ def _budget(dev: Device, inputs: Sequence[str] | Mapping[str, Mapping[str, Any]]
             raise InvalidInputError("frame_fit needs a campaign (its registration gives the "
                                     "measuring frame's covariance)", name="frame_fit")
         from ..verification.registration import register
-        from .budget import frame_covariance_of, measurement_inputs
+        from .budget import frame_covariance_of
+        from .measurement import measurement_inputs
 
         reg = register(m.nominal, m.measured)
         budget = budget.plus(measurement_inputs(
@@ -194,7 +227,7 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
 
     Parameters
     ----------
-    device : path, Device or PlanarMechanism, optional
+    device : path, Device or Mechanism, optional
         A device file, a device (:func:`kinverify.load_device`) or a mechanism alone
         (default: the built-in joint cutter). Its budget: the tolerances (or a calibration's
         standard errors), the commanded inputs' quantisation, its ``[uncertainty]`` table.
@@ -257,31 +290,20 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
     if m is not None:
         if m.frame not in mech.frames:
             raise InvalidInputError(f"the campaign's frame {m.frame!r} is not one of the "
-                                    f"device's ({', '.join(mech.frames)}): is the device the "
-                                    "campaign's?", name="campaign")
+                                    f"device's ({', '.join(mech.frames)}): is `device` the "
+                                    "campaign's device?", name="campaign")
         if frame is not None and frame != m.frame:
             raise InvalidInputError(f"the campaign's points are in its {m.frame!r} frame, not "
-                                    f"{frame!r}", name="frame")
+                                    f"{frame!r}: `frame` is for `at`", name="frame")
         frame = m.frame
     frame = "device" if frame is None else frame
     mech.frame_origin(frame)  # refuses a frame the device does not know
     budget = _budget(dev, inputs, gauge_of(gauge), instrument_sigma, m, frame_fit)
-    if m is not None:
-        names = tuple(m.points)
-        first = [int(m.indices(p)[0]) for p in names]
-        targets = mech.project(m.nominal[first])
-    elif at is not None:
-        targets = np.atleast_2d(np.asarray(at, dtype=np.float64))
-        if targets.ndim != 2 or targets.shape[-1] != 2:
-            raise InvalidInputError(f"at must be a point (a, b) or points (n, 2), mm, got shape "
-                                    f"{np.shape(at)}", name="at")
-        names = ("point",) if len(targets) == 1 else tuple(f"point {k + 1}"
-                                                           for k in range(len(targets)))
-    else:
-        names = ("point",)
-        targets = mech.from_device(mech.forward(mech.home_inputs)[0], frame)[None, :]
-    q = mech.checked_inverse(targets, frame)
-    results = tuple(gum(mech, budget, q[k], frame=frame) for k in range(len(q)))
+    points = _asked_points(mech, at, m, frame)
+    budgets = point_budgets(mech, budget, points)       # the GUM at every point, one batch
+    names, targets = points.names, points.planar
+    results = tuple(budgets[name] for name in names)
+    q = np.asarray(points.inputs, dtype=np.float64)
     mcs = checks = None
     if monte_carlo:
         mcs = tuple(_monte_carlo(mech, budget, q[k], frame, trials, ndig, seed, dask,
@@ -292,10 +314,53 @@ def uncertainty(device: DeviceLike = None, at: ArrayLike | None = None, *,
         raise InvalidInputError("trials and dask are the Monte Carlo's: give monte_carlo=True",
                                 name="trials" if trials is not None else "dask")
     return UncertaintyStudy(mech, budget, frame, names, np.asarray(targets, dtype=np.float64),
-                            np.asarray(q, dtype=np.float64), results, mcs, checks)
+                            np.asarray(q, dtype=np.float64), results, mcs, checks,
+                            device_points=points.device, of_campaign=m is not None)
 
 
-def _monte_carlo(mech: PlanarMechanism, budget: Budget, q: Array, frame: str,
+def _asked_points(mech: MechanismBase, at: ArrayLike | None, m: MeasurementSet | None,
+                  frame: str) -> CampaignPoints:
+    """The points asked for, in ``frame`` and in the device frame, with the inputs that put
+    the device there: a campaign's (each point's first nominal), ``at``, or the reference
+    posture's point. Refuses a point out of reach."""
+    if m is not None:
+        points = campaign_points(m, mech)
+        if points.reached is not None and not points.reached.all():
+            _unreached(mech, points)
+        return points
+    if at is not None:
+        targets = np.atleast_2d(np.asarray(at, dtype=np.float64))
+        if targets.ndim != 2 or targets.shape[-1] != 2:
+            raise InvalidInputError(f"at must be a point (a, b) or points (n, 2), mm, got shape "
+                                    f"{np.shape(at)}", name="at")
+        names = ("point",) if len(targets) == 1 else tuple(f"point {k + 1}"
+                                                           for k in range(len(targets)))
+    else:
+        names = ("point",)
+        targets = mech.from_device(mech.forward(mech.home_inputs)[0], frame)[None, :]
+    q = mech.checked_inverse(targets, frame)
+    return CampaignPoints(names, np.arange(len(q), dtype=np.intp), frame,
+                          np.asarray(targets, dtype=np.float64), mech.to_device(targets, frame),
+                          q, np.ones(len(q), dtype=bool))
+
+
+def _unreached(mech: MechanismBase, points: CampaignPoints) -> None:
+    """Raise the campaign's first point out of the device's reach (as checked_inverse names
+    it), saying that the device may not be the campaign's."""
+    try:
+        mech.checked_inverse(points.planar, points.frame)
+    except UnreachableError as e:
+        e.args = (f"the campaign's points are not all within this device's reach (is `device` "
+                  f"the campaign's device?): {e}",)
+        raise
+    k = int(np.argmin(np.asarray(points.reached)))   # inverse and checked twin disagree
+    raise UnreachableError(f"point {points.names[k]} of the campaign is not within this "
+                           "device's reach (is `device` the campaign's device?)",
+                           point=tuple(float(v) for v in points.planar[k]),
+                           limit="the device's workspace", excess=0.0, index=(k,))
+
+
+def _monte_carlo(mech: MechanismBase, budget: Budget, q: Array, frame: str,
                  trials: int | None, ndig: int, seed: int, dask: bool,
                  progress: Progress | None) -> MonteCarloResult:
     if trials is not None and not isinstance(trials, bool) and isinstance(trials, int) \

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..calibration_record import CalibrationRecord
 from ..errors import DeviceFileError, InvalidInputError
-from ..mechanism import PlanarMechanism, display_unit
+from ..mechanism import MechanismBase, display_unit
 from .budget import (
     STEEL_ALPHA,
     Budget,
@@ -45,8 +45,8 @@ from .budget import (
     Input,
     canonical_distribution,
     half_width_factor,
-    position_budget,
 )
+from .position import position_budget
 
 __all__ = ["FIELDS", "apply_table", "checked_table", "cli_table", "device_budget",
            "parse_cli_input", "temperature_targets"]
@@ -54,7 +54,7 @@ __all__ = ["FIELDS", "apply_table", "checked_table", "cli_table", "device_budget
 FIELDS = ("u", "half_width", "distribution", "type", "dof", "source", "value", "alpha")
 
 
-def temperature_targets(mech: PlanarMechanism) -> tuple[str, ...]:
+def temperature_targets(mech: MechanismBase) -> tuple[str, ...]:
     """The parameters a temperature stretches: every length (mm) and lead (mm/count)."""
     return tuple(p.name for p in mech.parameters if p.unit in ("mm", "mm/count"))
 
@@ -123,7 +123,7 @@ def _with_source(common: dict[str, Any], source: str) -> dict[str, Any]:
     return {"source": source, **common}
 
 
-def apply_table(budget: Budget, mech: PlanarMechanism,
+def apply_table(budget: Budget, mech: MechanismBase,
                 table: Mapping[str, Mapping[str, Any]]) -> Budget:
     """The budget with the table's entries applied (see the module).
 
@@ -216,7 +216,7 @@ def parse_cli_input(text: str) -> tuple[str, dict[str, Any]]:
     name, sep, rest = text.partition("=")
     name = name.strip()
     if not sep or not name or not rest.strip():
-        raise InvalidInputError(f"--input must be NAME=U[:DISTRIBUTION] or "
+        raise InvalidInputError(f"`inputs` must be NAME=U[:DISTRIBUTION] or "
                                 f"NAME=+-A[:DISTRIBUTION], got {text!r}", name="input")
     value, _, dist = rest.strip().partition(":")
     half = value.startswith(("+-", "±"))
@@ -224,13 +224,13 @@ def parse_cli_input(text: str) -> tuple[str, dict[str, Any]]:
     try:
         number = float(number_text)
     except ValueError:
-        raise InvalidInputError(f"--input {name}: {value!r} is not a number", name="input") \
+        raise InvalidInputError(f"`inputs` {name}: {value!r} is not a number", name="input") \
             from None
     entry: dict[str, Any] = {"half_width" if half else "u": number,
                              "source": f"--input {text}"}
     if _:
         if not dist.strip():
-            raise InvalidInputError(f"--input {name}: a distribution after ':' (normal, "
+            raise InvalidInputError(f"`inputs` {name}: a distribution after ':' (normal, "
                                     "rectangular, triangular, u-shaped)", name="input")
         entry["distribution"] = dist.strip()
     return name, entry
@@ -242,7 +242,7 @@ def cli_table(texts: Sequence[str]) -> dict[str, dict[str, Any]]:
     for text in texts:
         name, entry = parse_cli_input(text)
         if name in table:
-            raise InvalidInputError(f"--input {name} given twice", name="input")
+            raise InvalidInputError(f"`inputs` {name} given twice", name="input")
         table[name] = entry
     return table
 
@@ -252,11 +252,11 @@ def _plain(value: object) -> object:
     return {k: _plain(v) for k, v in value.items()} if isinstance(value, Mapping) else value
 
 
-def device_budget(mech: PlanarMechanism,
+def device_budget(mech: MechanismBase,
                   table: Mapping[str, Mapping[str, Any]] | None = None, *,
                   uncertainty: Mapping[str, Mapping[str, Any]] | None = None,
                   calibration: CalibrationRecord | None = None) -> Budget:
-    """A device's position budget (:func:`.budget.position_budget`, with its device file's
+    """A device's position budget (:func:`.position.position_budget`, with its device file's
     ``calibration`` record) with its device file's ``[uncertainty]`` table applied
     (``uncertainty``), then ``table`` (e.g. the command line's inputs: it has the last word).
 
@@ -270,7 +270,7 @@ def device_budget(mech: PlanarMechanism,
     return budget
 
 
-def checked_table(value: object, mech: PlanarMechanism, source: str,
+def checked_table(value: object, mech: MechanismBase, source: str,
                   calibration: CalibrationRecord | None = None
                   ) -> Mapping[str, Mapping[str, Any]]:
     """A device file's ``[uncertainty]`` table, checked by building the budget it declares

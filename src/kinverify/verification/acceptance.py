@@ -58,7 +58,7 @@ class Acceptance:
     max_position_error: float
     ap: float | None = None
     rp: float | None = None
-    source: str = "--tolerance"
+    source: str = "the tolerance argument"
 
     def __post_init__(self) -> None:
         _limit(self.max_position_error, "tolerance")
@@ -106,7 +106,7 @@ class Acceptance:
 
 def acceptance_for(declared: Acceptance | Mapping[str, Any] | None, tolerance: float | None,
                    table_source: str = "the device file [acceptance]",
-                   tolerance_source: str = "--tolerance") -> Acceptance | None:
+                   tolerance_source: str = "the tolerance argument") -> Acceptance | None:
     """The limits to judge a device by: ``tolerance`` (mm; with the declared AP and RP
     limits), else those its device file declares (an :class:`Acceptance`, as
     :attr:`kinverify.device.Device.acceptance` holds it, or an ``[acceptance]`` table read

@@ -44,7 +44,6 @@ from sqlalchemy import Engine, select
 from ..campaign.prediction import predicted_campaign
 from ..campaign.store.ledger import campaign_info, current_observations, measurement_set
 from ..campaign.store.schema import campaigns, device_versions
-from ..device_file import device_document
 from ..errors import StoreError
 from .acceptance import acceptance_for
 from .stats.control import IndividualsChart, individuals_chart
@@ -206,7 +205,7 @@ def _summary(engine: Engine, cid: int) -> _Measured:
     from .stats.iso9283 import iso9283
 
     info = campaign_info(engine, cid)
-    read = device_document(info.device_text, f"campaign {cid}'s device")
+    read = info.device_document()
     mech = read.mechanism
     calibrated = dict(read.calibration.estimates) if read.calibration is not None else {}
     declared = acceptance_for(read.acceptance, None, f"campaign {cid}'s device [acceptance]")
