@@ -3,10 +3,11 @@ and ``kv.calibrate`` (``kv.uncertainty`` is :func:`kinverify.uncertainty.study.u
 
 Each takes what its command takes, as a path or as an object already loaded: the campaign
 (a measurement CSV, a :class:`~kinverify.campaign.records.MeasurementSet`, or None: the seed
-paper's embedded Table 3), the device (a device file, a mechanism, or None: the built-in
-joint cutter) and, where it applies, the gauge study; it returns the result object the
-command prints from, and prints nothing. The heavy libraries (statsmodels, scipy.optimize,
-matplotlib) are imported when a job runs, never by ``import kinverify``.
+paper's embedded Table 3), the device (a device file, a :class:`~kinverify.device.Device`, a
+mechanism alone, or None: the built-in joint cutter) and, where it applies, the gauge study;
+it returns the result object the command prints from, and prints nothing. The heavy
+libraries (statsmodels, scipy.optimize, matplotlib) are imported when a job runs, never by
+``import kinverify``.
 """
 
 from __future__ import annotations
@@ -55,8 +56,9 @@ def analyze(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     ----------
     data : path or MeasurementSet, optional
         The campaign (mm, in its frame); None: the embedded example (the paper's Table 3).
-    device : path or Mechanism, optional
-        A device file or a mechanism; None: the built-in joint cutter.
+    device : path, Device or Mechanism, optional
+        A device file, a device (:func:`kinverify.load_device`) or a mechanism alone; None:
+        the built-in joint cutter.
     alpha : float
         Significance level of the tests.
     coverage, confidence : float
@@ -108,8 +110,10 @@ def verify(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     data : path or MeasurementSet, optional
         The campaign; None: the embedded example (the paper's Table 3, with its gauge study,
         Table 1, unless ``gauge`` says otherwise).
-    device : path or Mechanism, optional
-        A device file or a mechanism; None: the built-in joint cutter.
+    device : path, Device or Mechanism, optional
+        A device file, a device (:func:`kinverify.load_device`: its [acceptance] table is the
+        default tolerance, its calibration record and [uncertainty] table enter the budget)
+        or a mechanism alone; None: the built-in joint cutter.
     gauge : path or GaugeStudy, optional
         The instrument's gauge study.
     out : path
@@ -170,7 +174,8 @@ def calibrate(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     Says what the campaign can and cannot identify (and holds the rest at nominal, with the
     reason), fits the rest with a robust loss and validates on held-out points
     (:func:`kinverify.calibration.fit.calibrate`). The corrected device file is
-    ``kinverify.calibration.export.Export(cal, ...)``'s to write.
+    ``kinverify.calibration.export.Export(cal, campaign=..., device=dev)``'s to write (with
+    ``dev = kv.load_device(...)``, the device's ``[acceptance]`` and ``[uncertainty]`` kept).
 
     Parameters
     ----------
@@ -178,8 +183,9 @@ def calibrate(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
         The campaign (mm, in any frame of the instrument's: the calibration fits it); None:
         the embedded example (the paper's 5 points, with its gauge study unless ``gauge``
         says otherwise: little can be identified, and the result says so).
-    device : path or Mechanism, optional
-        A device file or a mechanism; None: the built-in joint cutter.
+    device : path, Device or Mechanism, optional
+        A device file, a device (:func:`kinverify.load_device`) or a mechanism alone; None:
+        the built-in joint cutter.
     gauge : path or GaugeStudy, optional
         The instrument's gauge study: its standard uncertainty.
     instrument_sigma : float, optional

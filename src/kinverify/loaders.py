@@ -5,16 +5,16 @@
   seed paper's Table 3);
 - :func:`load_gauge_study`: a gauge CSV; with no path, the embedded example (Table 1);
 - :func:`example_path`: an embedded example file (:mod:`kinverify.examples`);
-- :func:`mechanism_of`, :func:`campaign_of`, :func:`gauge_of`: a path or an object already
-  loaded, as the jobs take them (``kv.analyze("campaign.csv", device="device.toml")`` and
-  ``kv.analyze(m, device=mech)`` are the same job).
+- :func:`device_of`, :func:`mechanism_of`, :func:`campaign_of`, :func:`gauge_of`: a path or
+  an object already loaded, as the jobs take them (``kv.analyze("campaign.csv",
+  device="device.toml")`` and ``kv.analyze(m, device=mech)`` are the same job).
 """
 
 from __future__ import annotations
 
 from os import PathLike
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Union
 
 from .errors import InvalidInputError
 from .examples import COORDINATES_FILE, GAUGE_FILE, example_path
@@ -22,18 +22,22 @@ from .mechanism import Mechanism, MechanismBase, as_mechanism
 
 if TYPE_CHECKING:
     from .campaign.records import GaugeStudy, MeasurementSet
+    from .device import Device
 
-__all__ = ["DeviceLike", "campaign_of", "example_path", "gauge_of", "load_gauge_study",
-           "load_measurements", "mechanism_of"]
+__all__ = ["DeviceLike", "campaign_of", "device_of", "example_path", "gauge_of",
+           "load_gauge_study", "load_measurements", "mechanism_of"]
 
-#: A device as the jobs take it: a device file's path, a mechanism, or None (the built-in
-#: joint cutter).
-DeviceLike = str | PathLike[str] | Mechanism | None
+#: A device as the jobs take it: a device file's path, a device (:func:`kinverify.load_device`),
+#: a mechanism alone (no tables), or None (the built-in joint cutter).
+#: (A Union, for the name of the Device imported only when a device is first asked for: the
+#: loaders stay as light to import as they were.)
+DeviceLike = Union[str, PathLike[str], "Device", Mechanism, None]
 
 
-def mechanism_of(device: DeviceLike) -> MechanismBase:
-    """The mechanism of a device file's path, a mechanism itself, or the built-in joint
-    cutter (None).
+def device_of(device: DeviceLike) -> Device:
+    """The device of a device file's path (read whole, every table checked), a device
+    itself, a mechanism alone (a device without tables), or the built-in joint cutter
+    (None).
 
     Raises
     ------
@@ -42,14 +46,31 @@ def mechanism_of(device: DeviceLike) -> MechanismBase:
     InvalidInputError
         Anything else.
     """
-    from .device_file import load_mechanism
+    from .device import Device, as_device, load_device
 
+    if isinstance(device, Device):
+        return device
     if device is None or isinstance(device, str | PathLike):
-        return load_mechanism(None if device is None else Path(device))
+        return load_device(None if device is None else Path(device))
     if isinstance(device, Mechanism):
+        return as_device(device)
+    raise InvalidInputError(f"device must be a device file's path, a Device, a mechanism or "
+                            f"None, got {type(device).__name__}", name="device")
+
+
+def mechanism_of(device: DeviceLike) -> MechanismBase:
+    """The mechanism of what :func:`device_of` takes (a mechanism given as any object that
+    implements the protocol: seen through :func:`kinverify.mechanism.as_mechanism`).
+
+    Raises
+    ------
+    DeviceFileError, InvalidInputError
+        As :func:`device_of`.
+    """
+    if device is not None and not isinstance(device, str | PathLike) and isinstance(
+            device, Mechanism):
         return as_mechanism(device)
-    raise InvalidInputError(f"device must be a device file's path, a mechanism or None, got "
-                            f"{type(device).__name__}", name="device")
+    return device_of(device).mechanism
 
 
 def load_measurements(path: str | PathLike[str] | None = None,

@@ -25,12 +25,13 @@ from typing import TYPE_CHECKING, Any, Literal
 from ._display import Table, Tabular
 from .errors import InvalidInputError
 from .formatting import shown_path
-from .loaders import DeviceLike, campaign_of, gauge_of, mechanism_of
+from .loaders import DeviceLike, campaign_of, device_of, gauge_of
 
 if TYPE_CHECKING:
     from .calibration.fit import Calibration
     from .campaign.records import GaugeStudy, MeasurementSet
     from .campaign.store import CampaignRecord
+    from .device import Device
     from .mechanism import MechanismBase
     from .report.build import Report
     from .verification.acceptance import Acceptance, Verdict
@@ -63,7 +64,7 @@ class _Inputs:
     """What a verification reads, loaded, and how the report names it."""
 
     measurements: MeasurementSet
-    mechanism: MechanismBase
+    device: Device
     gauge: GaugeStudy | None
     data_label: str
     gauge_label: str | None
@@ -72,6 +73,10 @@ class _Inputs:
     record: CampaignRecord | None = None
     instrument_sigma: float | None = None
     instrument_sigma_from: str | None = None
+
+    @property
+    def mechanism(self) -> MechanismBase:
+        return self.device.mechanism
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,22 +195,27 @@ def _from_store(source: StoredCampaign, device: DeviceLike, gauge: Any, date: st
     """A stored campaign: its observations, its device version (unless ``device`` says
     otherwise: of the same kind), its record and the instrument it recorded."""
     from .campaign import store
+    from .device import checked_device
     from .report.traceability import traceability
 
     cid = source.campaign
     with store.connect(str(source.db)) as engine:
         info = store.campaign_info(engine, cid)
-        own = info.mechanism()                       # the campaign's device, from the store
-        mech = own if device is None else mechanism_of(device)
+        # the campaign's device, from the store (its tables checked by their owners)
+        read = info.device_document()
+        own = checked_device(read)
+        dev = own if device is None else device_of(device)
+        mech = dev.mechanism
         if mech.kind != info.device_kind:
             raise InvalidInputError(f"`device` {device} is a {mech.kind}, campaign {cid} "
                                     f"measured a {info.device_kind}", name="device")
         m = store.measurement_set(engine, cid)
-        record = store.campaign_record(engine, cid, store.export_csv(engine, cid, own)[0])
+        record = store.campaign_record(engine, cid,
+                                       store.export_csv(engine, cid, read.mechanism)[0])
     gauge_study = gauge_of(gauge)
     given = isinstance(device, str | PathLike)
     return _Inputs(
-        m, mech, gauge_study,
+        m, dev, gauge_study,
         shown_path(f"campaign {cid} of {source.db}, {info.measured} of {info.planned} "
                    "planned observations measured"),
         _gauge_label(gauge, gauge_study),
@@ -235,14 +245,15 @@ def _from_files(source: Any, device: DeviceLike, gauge: Any, date: str | None,
     from .examples import COORDINATES_FILE, GAUGE_FILE, example_path
     from .report.traceability import traceability
 
-    mech = mechanism_of(device)
+    dev = device_of(device)
+    mech = dev.mechanism
     m = campaign_of(source, mech)
     gauge_given = example_path(GAUGE_FILE) if gauge is None and source is None else gauge
     gauge_study = gauge_of(gauge_given)
     data_label = (f"embedded example: {COORDINATES_FILE} (paper Table 3)" if source is None
                   else str(source) if isinstance(source, str | PathLike) else m.source)
     return _Inputs(
-        dataclasses.replace(m, source=shown_path(m.source)), mech, gauge_study,
+        dataclasses.replace(m, source=shown_path(m.source)), dev, gauge_study,
         shown_path(data_label), _gauge_label(gauge, gauge_study),
         mech.name + (f" ({shown_path(str(device))})" if isinstance(device, str | PathLike)
                      else " (built-in)" if device is None else ""),
@@ -250,12 +261,11 @@ def _from_files(source: Any, device: DeviceLike, gauge: Any, date: str | None,
                      device, date, date_name=date_name))
 
 
-def _acceptance(mech: MechanismBase, tolerance: float | None,
-                acceptance: Acceptance | None, device: DeviceLike,
+def _acceptance(dev: Device, tolerance: float | None, acceptance: Acceptance | None,
                 names: Mapping[str, str] | None) -> Acceptance | None:
     """The limits to judge by: ``acceptance`` as given, else ``tolerance`` (with the device
-    file's AP and RP limits), else the device file's ``[acceptance]`` table, else None. The
-    one place the device's acceptance table is read."""
+    file's AP and RP limits), else the device file's ``[acceptance]`` (the device's
+    :attr:`~kinverify.device.Device.acceptance`, named by its file), else None."""
     from .verification.acceptance import acceptance_for
 
     if acceptance is not None:
@@ -263,11 +273,8 @@ def _acceptance(mech: MechanismBase, tolerance: float | None,
             raise InvalidInputError("give `tolerance` or `acceptance`, not both",
                                     name="acceptance")
         return acceptance
-    where = (f"{device} [acceptance]" if isinstance(device, str | PathLike) else
-             "the device file [acceptance]" if device is None else
-             "the device's [acceptance] table")
-    return acceptance_for(getattr(mech, "acceptance_table", {}), tolerance, where,
-                          _named(names, "tolerance"))
+    return acceptance_for(dev.acceptance, tolerance,
+                          tolerance_source=_named(names, "tolerance"))
 
 
 def verify_campaign(source: str | PathLike[str] | MeasurementSet | StoredCampaign | None = None,
@@ -360,7 +367,7 @@ def verify_campaign(source: str | PathLike[str] | MeasurementSet | StoredCampaig
     read = _from_store if isinstance(source, StoredCampaign) else _from_files
     inputs = read(source, device, gauge, date, _named(names, "date"))  # type: ignore[arg-type]
     mech, m = inputs.mechanism, inputs.measurements
-    limits = _acceptance(mech, tolerance, acceptance, device, names)
+    limits = _acceptance(inputs.device, tolerance, acceptance, names)
     if verdict_required and limits is None:
         raise InvalidInputError("`verdict_required` needs a tolerance (`tolerance` MM or the "
                                 "device file's [acceptance] table)", name="verdict_required")
@@ -375,7 +382,7 @@ def verify_campaign(source: str | PathLike[str] | MeasurementSet | StoredCampaig
         step("calibrating")
         cal = run_calibration(mech, m, gauge=inputs.gauge, instrument_sigma=sigma,
                               fix=tuple(fix), free=tuple(free))
-    report = build_report(m, mech, Path(out), gauge=inputs.gauge, alpha=alpha,
+    report = build_report(m, inputs.device, Path(out), gauge=inputs.gauge, alpha=alpha,
                           coverage=coverage, confidence=confidence, lock=tuple(lock),
                           scale=scale, progress=step, calibration=cal, acceptance=limits,
                           traceability=trace, instrument_sigma=sigma,

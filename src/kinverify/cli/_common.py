@@ -32,7 +32,7 @@ from ..errors import ResultFailedError
 from ..formatting import shown_path, typeset
 
 if TYPE_CHECKING:
-    from ..mechanism import MechanismBase
+    from ..mechanism import MechanismBase, PlanarMechanism
 
 __all__ = [
     "INSTRUMENT_SIGMA",
@@ -311,6 +311,28 @@ def result_failure(message: str) -> ResultFailedError:
     """A :class:`~kinverify.errors.ResultFailedError` of the command running now."""
     ctx = click.get_current_context(silent=True)
     return ResultFailedError(message, command=ctx.command_path if ctx is not None else "kinverify")
+
+
+def device_mechanism(device_file: Path | None) -> PlanarMechanism:
+    """The mechanism of ``--device`` (the built-in joint cutter without it): its whole file
+    read and each of its tables checked by its owner (:func:`kinverify.load_device`), as every
+    command reads a device file, for a command that draws or commands a planar mechanism.
+
+    Raises
+    ------
+    DeviceFileError
+        A device file that cannot be read (its file, key and value).
+    click.UsageError
+        A mechanism that is not planar.
+    """
+    from ..device import load_device
+    from ..mechanism import PlanarMechanism
+
+    mech = load_device(device_file).mechanism
+    if not isinstance(mech, PlanarMechanism):
+        raise click.UsageError(f"--device {device_file} is a {mech.kind_label or mech.kind}, "
+                               "not a planar mechanism: this command needs one")
+    return mech
 
 
 def device_note(mech: MechanismBase, device_file: Path | None) -> str:

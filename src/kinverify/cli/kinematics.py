@@ -19,6 +19,7 @@ from ._common import (
     OutputFile,
     command_bar,
     console,
+    device_mechanism,
     device_note,
     device_option,
     emit_json,
@@ -134,9 +135,8 @@ def device(device_file: Path | None, as_json: bool) -> None:
 
     Example: kinverify device --device examples/five_bar.toml
     """
-    from ..device_file import load_mechanism
 
-    mech = load_mechanism(device_file)
+    mech = device_mechanism(device_file)
     doc = mech.describe()
     try:
         ws = mech.workspace()
@@ -199,11 +199,10 @@ def fk(device_file: Path | None, as_json: bool, **given: float | None) -> None:
     """
     import numpy as np
 
-    from ..device_file import load_mechanism
     from ..joint_cutter.kinematics import forward
     from ..joint_cutter.mechanism import JointCutter
 
-    mech = load_mechanism(device_file)
+    mech = device_mechanism(device_file)
     named = {k: v for k, v in given.items() if v is not None}
     sets = _JOINT_CUTTER_SETS if isinstance(mech, JointCutter) else {"inputs": mech.input_names}
     match = [kind for kind, names in sets.items() if set(named) == set(names)]
@@ -259,11 +258,10 @@ def ik(x: float | None, y: float | None, z: float | None, point: str, frame: str
     """
     import numpy as np
 
-    from ..device_file import load_mechanism
     from ..joint_cutter.kinematics import inverse
     from ..joint_cutter.mechanism import JointCutter
 
-    mech = load_mechanism(device_file)
+    mech = device_mechanism(device_file)
     coords = {"x": x, "y": y, "z": z}
     wanted = mech.output_names
     extra = [n for n, v in coords.items() if v is not None and n not in wanted]
@@ -311,11 +309,10 @@ def workspace_cmd(out: Path, device_file: Path | None, as_json: bool) -> None:
 
     Example: kinverify workspace --out workspace.png --device examples/five_bar.toml
     """
-    from ..device_file import load_mechanism
     from ..joint_cutter.mechanism import JointCutter
     from ..report.figures import save_figure, workspace_figure
 
-    mech = load_mechanism(device_file)
+    mech = device_mechanism(device_file)
     bar = command_bar("workspace", "steps")
     bar.step("workspace: the workspace", 0, 2)
     ws = mech.workspace()

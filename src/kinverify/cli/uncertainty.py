@@ -87,13 +87,14 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
 
     Example: kinverify uncertainty --at 24.987,25.354 --frame home --monte-carlo
     """
-    from ..loaders import load_measurements, mechanism_of
+    from ..loaders import device_of, load_measurements
     from ..uncertainty.study import uncertainty as study_of
 
     given = {name for name in ("frame", "ndig", "seed")
              if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE}
     streamed = _refuse_combinations(at, campaign, frame_fit, with_mc, trials, on_dask, given)
-    mech = mechanism_of(device_file)
+    dev = device_of(device_file)    # the whole file: its [uncertainty] and [calibration] too
+    mech = dev.mechanism
     m = None if campaign is None else load_measurements(campaign, device=mech)
     with progress_bar("Monte Carlo", "trials", passes=3 if streamed else 1,
                       show=with_mc) as bar:
@@ -103,7 +104,7 @@ def uncertainty(ctx: click.Context, at: tuple[float, float] | None, campaign: Pa
                                          if m is not None else ""))
             return bar
 
-        study = study_of(mech, at, campaign=m, frame=frame if m is None or "frame" in given
+        study = study_of(dev, at, campaign=m, frame=frame if m is None or "frame" in given
                          else None, gauge=gauge_file, instrument_sigma=instrument_sigma,
                          inputs=inputs, frame_fit=frame_fit, monte_carlo=with_mc,
                          trials=trials, ndig=ndig, seed=seed, dask=on_dask, progress=point_bar)

@@ -92,7 +92,7 @@ def verify(data: Path | None, gauge_file: Path | None, device_file: Path | None,
 
     Example: kinverify verify --db line3.db --campaign 1
     """
-    import_libraries("kinverify.device_file", "kinverify.campaign.files", "kinverify.report.build",
+    import_libraries("kinverify.device", "kinverify.campaign.files", "kinverify.report.build",
                      "kinverify.report.traceability", "kinverify.verifying",
                      *(f"kinverify.report.figures.{name}" for name in (
                          "_save", "statistics", "uncertainty", "verification", "workspace")))

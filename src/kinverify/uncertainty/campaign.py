@@ -223,7 +223,8 @@ def campaign_uncertainty(m: MeasurementSet, mech: Mechanism, *,
                          gauge: GaugeStudy | None = None,
                          instrument_sigma: float | None = None,
                          instrument_sigma_from: str = "the instrument_sigma argument",
-                         points: CampaignPoints | None = None) -> CampaignUncertainty:
+                         points: CampaignPoints | None = None,
+                         budget: Budget | None = None) -> CampaignUncertainty:
     """Each point's mean error with its measurement uncertainty, and the device's position
     budget at each point (see the module).
 
@@ -241,6 +242,10 @@ def campaign_uncertainty(m: MeasurementSet, mech: Mechanism, *,
     points : CampaignPoints, optional
         The campaign's points in the device frame and their inputs, when the caller has them
         already (:func:`kinverify.campaign.prediction.campaign_points` of ``m`` and ``mech``).
+    budget : Budget, optional
+        The device's position budget (:func:`kinverify.uncertainty.table.device_budget` with
+        its device file's calibration record and ``[uncertainty]`` table); default: the
+        mechanism's tolerances and quantisation alone.
     """
     mech = as_mechanism(mech)
     if instrument_sigma is not None and not (math.isfinite(instrument_sigma)
@@ -274,7 +279,8 @@ def campaign_uncertainty(m: MeasurementSet, mech: Mechanism, *,
         source = (f"the instrument's standard uncertainty as stated, {sigma:g} mm per "
                   f"coordinate ({instrument_sigma_from})"
                   + (", with the gauge study's scale error" if scale_u is not None else ""))
-    budget = device_budget(mech)
+    if budget is None:
+        budget = device_budget(mech)
     g = m.grouping
     cp = campaign_points(m, mech) if points is None else points
     names = list(cp.names)

@@ -25,7 +25,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import aliased
 
 from ..._version import __version__
-from ...device_file import device_sha256, mechanism_from_text
+from ...device_file import DeviceDocument, device_document, device_sha256
 from ...errors import StoreError
 from ..records import MeasurementSet, Plan
 from .schema import campaigns, device_versions, instruments, observations, operators, planned
@@ -66,16 +66,29 @@ class CampaignInfo:
     planned: int
     measured: int
 
-    def mechanism(self) -> PlanarMechanism:
-        """The device version the campaign was measured with, as its mechanism: the one place
-        a stored campaign's device is read back (its device file's text, as stored).
+    def device_document(self) -> DeviceDocument:
+        """The device version the campaign was measured with, as its device file reads (the
+        mechanism, the tables as stored): the one place a stored campaign's device is read
+        back (its device file's text, as stored; :func:`kinverify.device.checked_device`
+        checks its tables).
 
         Raises
         ------
         DeviceFileError
             A stored text this kinverify cannot read, naming the campaign.
         """
-        return mechanism_from_text(self.device_text, f"campaign {self.id}'s device")
+        return device_document(self.device_text, f"campaign {self.id}'s device")
+
+    def mechanism(self) -> PlanarMechanism:
+        """The device version the campaign was measured with, as its mechanism (the
+        kinematics of :meth:`device_document`).
+
+        Raises
+        ------
+        DeviceFileError
+            A stored text this kinverify cannot read, naming the campaign.
+        """
+        return self.device_document().mechanism
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (the device file's text left out)."""
