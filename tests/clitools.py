@@ -34,3 +34,16 @@ def commands(group: click.Group = cli,
             yield from commands(cmd, (*prefix, name))
         else:
             yield (*prefix, name), cmd
+
+
+def signals_as_at_a_terminal() -> None:
+    """A child's start (``preexec_fn``): Ctrl-C, hang-up and quit as a terminal delivers them.
+
+    A process started in the background by a non-interactive shell (``cmd &``, as a CI script
+    or ``nohup`` may run the suite) ignores SIGINT and SIGQUIT, and every child inherits that:
+    a Python child would then never turn Ctrl-C into KeyboardInterrupt, and a test of what
+    Ctrl-C does would test nothing."""
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGHUP, signal.SIGQUIT):
+        signal.signal(sig, signal.SIG_DFL)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clitools import run
+from clitools import run, signals_as_at_a_terminal
 from kinverify.errors import ReportBusyError, WriteError
 from kinverify.report import folder
 from kinverify.report.folder import report_folder
@@ -211,7 +211,7 @@ def test_a_signal_while_figures_are_encoded_leaves_one_line_and_no_process(tmp_p
     out = tmp_path / "report"
     proc = subprocess.Popen([sys.executable, "-m", "kinverify", "verify", "--out-dir", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=signals_as_at_a_terminal)
     deadline = time.monotonic() + 120
     kids: list[int] = []
     while proc.poll() is None and not kids:
@@ -227,4 +227,5 @@ def test_a_signal_while_figures_are_encoded_leaves_one_line_and_no_process(tmp_p
         os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, err
+    assert proc.returncode != 0, "the signal did not stop the run"
     _no_process_outlives_it(out)

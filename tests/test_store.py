@@ -22,7 +22,7 @@ from sqlalchemy.exc import DBAPIError
 
 import kinverify as kv
 import kinverify.campaign.store as kv_store
-from clitools import run, run_json
+from clitools import run, run_json, signals_as_at_a_terminal
 from kinverify.campaign.design import design_campaign
 from kinverify.campaign.files import load_measurements
 from kinverify.campaign.store import (
@@ -420,7 +420,8 @@ def test_ctrl_c_ends_a_session_cleanly(tmp_path, capsys):
     readings = _readings_for(db, cid)
     proc = subprocess.Popen([KINVERIFY, "campaign", "measure", "--db", str(db), "--campaign",
                              str(cid), "--from", "-"], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=signals_as_at_a_terminal)
     assert proc.stdin is not None
     proc.stdin.write(" ".join(map(repr, readings[1])) + "\n")
     proc.stdin.flush()
