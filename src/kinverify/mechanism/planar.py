@@ -16,11 +16,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._arrays import real_array
-from ..errors import InvalidInputError, UnreachableError
+from ..errors import InvalidInputError
 from .base import MechanismBase
-from .parameters import Coordinate, ParameterSet, Params, _require_number
-from .protocol import AXES
-from .shapes import Array, Mask, as_points, one_posture
+from .parameters import Params, _require_number
+from .shapes import Array, Mask, one_posture
 
 
 # ------------------------------------------------------------------ planar devices
@@ -130,12 +129,15 @@ def frame_name(name: object) -> str:
 class PlanarMechanism(MechanismBase):
     """A mechanism with two inputs placing a point in a plane (the base of both built-in ones).
 
-    Besides the :class:`Mechanism` protocol it knows: its kind (the device file's
-    ``[mechanism] kind``), which two axes of a 3-D measuring frame its plane occupies (its
-    outputs' names), named frames (translations of the device frame, e.g. the joint cutter's
-    home frame), its workspace, a sketch of the linkage, and the inputs a controller can
-    command. Frames are fixed when the mechanism is built and never move with ``params``: the
-    frame a campaign is expressed in does not follow estimated parameters.
+    What every analysis needs comes from :class:`~kinverify.mechanism.base.MechanismBase` (the
+    protocol, its embedding in the measuring frame, frames, commands, the checked calls); a
+    planar mechanism adds the capability the report and the motion commands draw on: which
+    two axes of a 3-D measuring frame its plane occupies (its outputs' names), its workspace
+    polygon, the region a plan may use, a sketch of the linkage, the single-point path, the
+    actuators' limits and the setpoint file's columns. Named frames (translations of the
+    device frame, e.g. the joint cutter's home frame) are fixed when the mechanism is built and
+    never move with ``params``: the frame a campaign is expressed in does not follow estimated
+    parameters.
 
     A mechanism is an **immutable value**: once built, assigning or deleting any attribute
     raises :class:`~kinverify.errors.FrozenMechanismError` (it caches constants derived from
@@ -144,64 +146,34 @@ class PlanarMechanism(MechanismBase):
     Copies (``copy``, ``deepcopy``, ``pickle``) are frozen too. It is the kinematics only: what
     its device file says beside them (acceptance, uncertainty, a calibration's record) is the
     :class:`kinverify.device.Device`'s.
+
+    A subclass gives the protocol's members, ``inverse``, ``with_parameters``, and
+    :meth:`workspace`, :meth:`sketch`, :meth:`admissible_region`, :meth:`setpoint_columns`;
+    it may override any default (``frames``, ``home_inputs``, ``command``, ``describe``,
+    ``summary_rows``, ``posture_details``, ``admissible``, ``checked_forward``,
+    ``checked_inverse``, ``calibration_gauge``) with what it knows better.
     """
-
-    #: The device file's ``[mechanism] kind``.
-    kind: str = ""
-    #: The device file it was read from, or ``<memory>``.
-    source: str = "<memory>"
-    #: The device file's free text.
-    description: str = ""
-    #: The kind as people write it ("joint cutter", "five-bar").
-    kind_label: str = ""
-
-    # -------------------------------------------------------------- the protocol
-    @property
-    @abc.abstractmethod
-    def name(self) -> str:
-        """A label shown in reports."""
-
-    @property
-    @abc.abstractmethod
-    def parameters(self) -> ParameterSet:
-        """The model's parameters."""
-
-    @property
-    @abc.abstractmethod
-    def inputs(self) -> tuple[Coordinate, ...]:
-        """The commanded inputs."""
-
-    @property
-    @abc.abstractmethod
-    def outputs(self) -> tuple[Coordinate, ...]:
-        """The placed point's coordinates: two of ``x, y, z``."""
-
-    @abc.abstractmethod
-    def forward(self, q: ArrayLike, params: Params = None) -> tuple[Array, Mask]:
-        """Points (..., 2), mm, device frame, and ``valid`` from inputs (..., 2)."""
 
     @abc.abstractmethod
     def inverse(self, points: ArrayLike, params: Params = None) -> tuple[Array, Mask]:
         """Inputs (..., 2) and ``valid`` that place the point at ``points`` (device frame)."""
 
     @abc.abstractmethod
-    def jacobian_params(self, q: ArrayLike, params: Params = None) -> Array:
-        """d(point)/d(parameters), shape (..., 2, n_params)."""
+    def with_parameters(self, params: Params) -> PlanarMechanism:
+        """A copy whose nominal parameters are ``params`` (one vector or ParameterSet), every
+        other property kept, named frames pinned where they are (a calibrated device)."""
 
-    @abc.abstractmethod
-    def jacobian_inputs(self, q: ArrayLike, params: Params = None) -> Array:
-        """d(point)/d(inputs), shape (..., 2, 2)."""
-
-    # -------------------------------------------------------------- what a device adds
+    # -------------------------------------------------------------- the plane
     @property
-    @abc.abstractmethod
-    def frames(self) -> Mapping[str, tuple[float, float]]:
-        """Named frames: each one's origin, mm in the device frame (``device`` is (0, 0))."""
+    def plane_axes(self) -> tuple[int, int]:
+        """Indices into (x, y, z) of the mechanism's plane: (0, 2) for x-z, (0, 1) for x-y."""
+        a, b = self.space_axes
+        return a, b
 
     @property
-    @abc.abstractmethod
-    def home_inputs(self) -> Array:
-        """Inputs of the reference posture drawn in sketches, shape (2,)."""
+    def normal_axis(self) -> int:
+        """Index into (x, y, z) of the axis out of the mechanism's plane."""
+        return 3 - sum(self.plane_axes)
 
     @abc.abstractmethod
     def workspace(self) -> PlanarWorkspace:
@@ -212,32 +184,34 @@ class PlanarMechanism(MechanismBase):
         """The linkage at inputs ``q`` (default :attr:`home_inputs`), device frame."""
 
     @abc.abstractmethod
-    def command(self, q: ArrayLike) -> Array:
-        """The inputs a controller can command nearest to ``q`` (e.g. whole counts)."""
+    def admissible_region(self, margin: float) -> Array:
+        """Outline (N, 2), mm in the device frame, of the largest region of admissible points
+        (:meth:`admissible` with ``margin``, in :attr:`margin_unit`).
 
-    @property
-    def command_resolution(self) -> tuple[float | None, float | None]:
-        """The step of each commanded input, in input units (one count; the five-bar's
-        resolution), or None where the inputs are continuous: an uncertainty budget's
-        quantisation (+/- half a step, rectangular)."""
-        return (None, None)
+        Raises
+        ------
+        InvalidInputError
+            A margin that leaves no region.
+        """
 
-    @abc.abstractmethod
-    def describe(self) -> dict[str, Any]:
-        """The geometry and its derived values, JSON-ready (the ``device`` command)."""
+    # -------------------------------------------------------------- the single-point path
+    def forward_one(self, q1: float, q2: float) -> tuple[float, float]:
+        """The point (two floats, mm, device frame) of one posture's inputs, with the nominal
+        parameters: the single-point path, raising as :meth:`checked_forward` does.
 
-    @abc.abstractmethod
-    def summary_rows(self) -> list[tuple[str, str, str]]:
-        """Derived values worth showing beside the parameters: (quantity, value, meaning)."""
+        A mechanism may answer faster than a batch of one (the joint cutter does, in about
+        half a microsecond); this default goes through :meth:`checked_forward`.
+        """
+        u, v = self.checked_forward(one_posture("forward_one", q1=q1, q2=q2))
+        return float(u), float(v)
 
-    @abc.abstractmethod
-    def posture_details(self, q: ArrayLike) -> dict[str, tuple[Array, str, str]]:
-        """Other coordinates of postures ``q`` (..., 2) worth showing: ``{key: (values,
-        unit, label)}`` (e.g. the joint cutter's joint angles and actuator lengths)."""
+    def inverse_one(self, u: float, v: float) -> tuple[float, float]:
+        """The inputs (two floats) that place the point at (u, v), mm in the device frame, with
+        the nominal parameters: the single-point path, raising as :meth:`checked_inverse`."""
+        q1, q2 = self.checked_inverse(one_posture("inverse_one", u=u, v=v))
+        return float(q1), float(q2)
 
-    #: What a design margin keeps clear, in words (e.g. "mm of actuator stroke").
-    margin_unit: str = ""
-
+    # -------------------------------------------------------------- its actuators
     #: Speed and acceleration limits of the two actuators, in :attr:`actuator_units`.
     limits: tuple[ActuatorLimits, ActuatorLimits] | None = None
 
@@ -258,134 +232,3 @@ class PlanarMechanism(MechanismBase):
         """The setpoint file's columns after ``t``: ``{name: (values (n,), format)}`` from the
         path's points (n, 2, device frame), the inverse kinematics' inputs (n, 2) and the
         commanded inputs (n, 2); the format is a Python format spec (``.6f``, ``d``)."""
-
-    @abc.abstractmethod
-    def admissible(self, points: ArrayLike, margin: float) -> Mask:
-        """Whether points (..., 2), mm in the device frame, are reachable with ``margin`` (in
-        :attr:`margin_unit`) to spare from every limit: where a measurement plan may go."""
-
-    @abc.abstractmethod
-    def admissible_region(self, margin: float) -> Array:
-        """Outline (N, 2), mm in the device frame, of the largest region of admissible points.
-
-        Raises
-        ------
-        InvalidInputError
-            A margin that leaves no region.
-        """
-
-    @abc.abstractmethod
-    def checked_forward(self, q: ArrayLike) -> Array:
-        """:meth:`forward` with the nominal parameters that raises, naming the input and the
-        limit, where a posture is invalid (for the command line)."""
-
-    @abc.abstractmethod
-    def checked_inverse(self, points: ArrayLike, frame: str = "device") -> Array:
-        """:meth:`inverse` of points (..., 2) given in ``frame``, with the nominal parameters,
-        that raises, naming the point (in that frame) and the limit, where a target is
-        unreachable (for the command line)."""
-
-    def forward_one(self, q1: float, q2: float) -> tuple[float, float]:
-        """The point (two floats, mm, device frame) of one posture's inputs, with the nominal
-        parameters: the single-point path, raising as :meth:`checked_forward` does.
-
-        A mechanism may answer faster than a batch of one (the joint cutter does, in about
-        half a microsecond); this default goes through :meth:`checked_forward`.
-        """
-        u, v = self.checked_forward(one_posture("forward_one", q1=q1, q2=q2))
-        return float(u), float(v)
-
-    def inverse_one(self, u: float, v: float) -> tuple[float, float]:
-        """The inputs (two floats) that place the point at (u, v), mm in the device frame, with
-        the nominal parameters: the single-point path, raising as :meth:`checked_inverse`."""
-        q1, q2 = self.checked_inverse(one_posture("inverse_one", u=u, v=v))
-        return float(q1), float(q2)
-
-    @abc.abstractmethod
-    def with_parameters(self, params: Params) -> PlanarMechanism:
-        """A copy whose nominal parameters are ``params`` (one vector or ParameterSet), every
-        other property kept, named frames pinned where they are (a calibrated device)."""
-
-    def calibration_gauge(self) -> dict[str, str]:
-        """Parameters a calibration holds to make its problem well posed, with the reason.
-
-        A calibration estimates the measuring frame (a rigid motion) with the parameters: a
-        parameter whose change is itself a rigid motion of the whole mechanism (e.g. where the
-        base sits in the plane) cannot be told apart from the frame at any postures, and is
-        held by this gauge. None by default.
-        """
-        return {}
-
-    # -------------------------------------------------------------- shared behaviour
-    @property
-    def input_names(self) -> tuple[str, ...]:
-        """Names of the commanded inputs."""
-        return tuple(c.name for c in self.inputs)
-
-    @property
-    def output_names(self) -> tuple[str, ...]:
-        """Names of the placed point's coordinates."""
-        return tuple(c.name for c in self.outputs)
-
-    @property
-    def plane_axes(self) -> tuple[int, int]:
-        """Indices into (x, y, z) of the mechanism's plane: (0, 2) for x-z, (0, 1) for x-y."""
-        a, b = (AXES.index(n) for n in self.output_names)
-        return a, b
-
-    @property
-    def normal_axis(self) -> int:
-        """Index into (x, y, z) of the axis out of the mechanism's plane."""
-        return 3 - sum(self.plane_axes)
-
-    def embed(self, points: ArrayLike) -> Array:
-        """Planar points (..., 2) as 3-D points (..., 3): out-of-plane coordinate 0."""
-        p = as_points(points, 2, self.output_names)
-        out = np.zeros((*p.shape[:-1], 3))
-        out[..., list(self.plane_axes)] = p
-        return out
-
-    def project(self, points: ArrayLike) -> Array:
-        """3-D points (..., 3) onto the mechanism's plane, (..., 2) (drops the normal axis)."""
-        p = as_points(points, 3, AXES)
-        return p[..., list(self.plane_axes)]
-
-    def frame_origin(self, frame: str) -> Array:
-        """The origin of a named frame, shape (2,), mm in the device frame.
-
-        Raises
-        ------
-        InvalidInputError
-            A frame this mechanism does not know.
-        """
-        origins = self.frames
-        if frame not in origins:
-            raise InvalidInputError(f"frame must be one of {', '.join(origins)} for the "
-                                    f"{self.kind_label} \"{self.name}\", got {frame!r}",
-                                    name="frame")
-        return np.asarray(origins[frame], dtype=np.float64)
-
-    def to_device(self, points: ArrayLike, frame: str) -> Array:
-        """Points (..., 2) given in ``frame`` into the device frame (a translation)."""
-        return as_points(points, 2, self.output_names) + self.frame_origin(frame)
-
-    def from_device(self, points: ArrayLike, frame: str) -> Array:
-        """Points (..., 2) in the device frame into ``frame``."""
-        return as_points(points, 2, self.output_names) - self.frame_origin(frame)
-
-    def commands_for(self, points: ArrayLike, frame: str = "device") -> tuple[Array, Array,
-                                                                                Mask]:
-        """What to command to reach points (..., 2) given in ``frame``: the commandable inputs
-        (:meth:`command` of the inverse), the point they actually place (device frame), and
-        ``valid``."""
-        q, ok = self.inverse(self.to_device(points, frame))
-        with np.errstate(invalid="ignore"):
-            qc = np.where(ok[..., None], self.command(np.where(ok[..., None], q, 0.0)), np.nan)
-        placed, ok2 = self.forward(qc)
-        return qc, placed, ok & ok2
-
-    def unreachable(self, message: str, point: ArrayLike, limit: str,
-                    excess: float) -> UnreachableError:
-        """An :class:`UnreachableError` for one point or posture (for :meth:`checked_inverse`)."""
-        return UnreachableError(message, point=tuple(float(v) for v in np.ravel(point)),
-                                limit=limit, excess=max(float(excess), 0.0))
