@@ -90,6 +90,29 @@ def gantry(gantry_site):
     PYTHONPATH, for the command line in a process of its own); afterwards gone again, the
     registry of kinds as it was. Yields the plug-in's module (not yet imported by kinverify:
     the first device file naming ``gantry`` loads it)."""
+    yield from _installed(gantry_site, "kinverify_gantry")
+
+
+@pytest.fixture(scope="session")
+def spatial_site(tmp_path_factory):
+    """A folder holding the spatial-gantry plug-in (tests/plugins/kinverify_spatial) as
+    installed: its module and its dist-info with the entry point ``kinverify.mechanisms:
+    spatial_gantry``."""
+    site = tmp_path_factory.mktemp("spatial-site")
+    _distribution(site, "kinverify_spatial", "kinverify_spatial",
+                  "[kinverify.mechanisms]\nspatial_gantry = kinverify_spatial:KIND\n")
+    return site
+
+
+@pytest.fixture(scope="module")
+def spatial(spatial_site):
+    """The spatial-gantry plug-in installed for a module's tests (as :func:`gantry`)."""
+    yield from _installed(spatial_site, "kinverify_spatial")
+
+
+def _installed(site: Path, module: str):
+    """A plug-in's folder on sys.path and PYTHONPATH while a module's tests run; afterwards
+    gone again, the registry of kinds as it was. Yields the plug-in's module."""
     import importlib
     import os
     import sys
@@ -97,14 +120,14 @@ def gantry(gantry_site):
     import kinverify.device_file as device_file
 
     kinds = dict(device_file._KINDS)
-    path = os.pathsep.join(p for p in (str(gantry_site), os.environ.get("PYTHONPATH")) if p)
+    path = os.pathsep.join(p for p in (str(site), os.environ.get("PYTHONPATH")) if p)
     with pytest.MonkeyPatch.context() as mp:
-        mp.syspath_prepend(str(gantry_site))
+        mp.syspath_prepend(str(site))
         mp.setenv("PYTHONPATH", path)
         importlib.invalidate_caches()
         try:
-            yield importlib.import_module("kinverify_gantry")
+            yield importlib.import_module(module)
         finally:
-            sys.modules.pop("kinverify_gantry", None)
+            sys.modules.pop(module, None)
             device_file._KINDS.clear()
             device_file._KINDS.update(kinds)

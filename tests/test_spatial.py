@@ -1,17 +1,20 @@
 """The seam generalised: a mechanism whose point moves in space, written against the protocol
-alone (tests/spatial.py), through design, calibration, GUM, Monte Carlo and the report; with
-and without an analytic inverse."""
+alone (the plug-in tests/plugins/kinverify_spatial), through design, calibration, GUM, Monte
+Carlo and the report, with and without an analytic inverse; from the library and, installed
+beside kinverify, from the command line."""
 
 from __future__ import annotations
 
 import json
 import math
+import sys
 
 import numpy as np
 import pytest
 
 import kinverify as kv
 from calsim import campaign
+from conftest import PLUGINS
 from kinverify.calibration.design import candidate_postures
 from kinverify.campaign.design import design_campaign
 from kinverify.errors import InvalidInputError, UnreachableError
@@ -27,7 +30,9 @@ from kinverify.testing import CHECK_NAMES, mechanism_checks
 from kinverify.uncertainty import position_budget
 from kinverify.uncertainty.gum import coverage_chi2, gum
 from kinverify.uncertainty.montecarlo import monte_carlo
-from spatial import NAMES, BlindGantry, SpatialGantry
+
+sys.path.insert(0, str(PLUGINS / "kinverify_spatial"))   # the plug-in's module, as a library
+from kinverify_spatial import NAMES, BlindGantry, SpatialGantry
 
 TRUE = np.array([1.0005, 0.9997, 1.0002, 0.3, -0.2, 0.1, 4e-4, -3e-4, 2e-4])
 
@@ -171,5 +176,5 @@ def test_several_points_per_posture_are_refused_by_the_analyses_in_one_line():
                                   lambda: as_mechanism(SpatialGantry()),
                                   lambda: as_mechanism(BlindGantry())],
                          ids=["analytic", "numeric", "analytic, adapted", "numeric, adapted"])
-def test_the_spatial_gantry_keeps_the_contract(make, check):
+def test_the_spatial_gantry_keeps_the_contract(spatial, make, check):
     dict(mechanism_checks(make()))[check]()

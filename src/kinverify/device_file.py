@@ -52,7 +52,7 @@ from .five_bar import device_file as five_bar_file
 from .joint_cutter import device_file as joint_cutter_file
 from .joint_cutter.geometry import DEFAULT_DEVICE_FILE
 from .measuring_frame import FRAME_COMMENT, FRAME_TABLE
-from .mechanism import MechanismBase, PlanarMechanism
+from .mechanism import Mechanism, MechanismBase, as_mechanism
 
 __all__ = ["DEFAULT_KIND", "ENTRY_POINT_GROUP", "DeviceDocument", "DeviceKind", "DeviceSections",
            "degrees", "device_document", "device_file_text", "device_sha256",
@@ -77,7 +77,7 @@ _NOTES = {"acceptance": "the limits kinverify verify judges the device by, mm "
 
 
 # ------------------------------------------------------------------ the registry of kinds
-Reader = Callable[[dict[str, Any], str], PlanarMechanism]
+Reader = Callable[[dict[str, Any], str], Mechanism]
 Writer = Callable[[Any], tuple[dict[str, Any], dict[str, str]]]
 
 
@@ -244,7 +244,9 @@ class DeviceDocument:
 
     Attributes
     ----------
-    mechanism : PlanarMechanism
+    mechanism : MechanismBase
+        What the kind's reader gives, seen through :func:`~kinverify.mechanism.as_mechanism`
+        (a reader may return any object with the protocol's members).
     acceptance : object
         The ``[acceptance]`` value as read (a table read-only), None when absent; not checked
         here (:meth:`kinverify.verification.acceptance.Acceptance.from_table` does, from
@@ -261,7 +263,7 @@ class DeviceDocument:
         campaign store records it).
     """
 
-    mechanism: PlanarMechanism
+    mechanism: MechanismBase
     acceptance: Any
     uncertainty: Any
     calibration: CalibrationRecord | None
@@ -286,7 +288,7 @@ def _document(doc: dict[str, Any], source: str, text: str) -> DeviceDocument:
     kind = kind_of(table(doc, "mechanism", source).get("kind", DEFAULT_KIND), source)
     own = _toml.kind_sections(doc, source, kind.sections, kind.mechanism_keys)
     try:
-        mechanism = kind.read(own, source)
+        mechanism = as_mechanism(kind.read(own, source), source=source)
     except InvalidInputError as e:   # a kind's reader that let its mechanism's check through
         raise DeviceFileError(str(e), key=e.name or "", value=None, source=source) from None
     calibration = None
@@ -333,7 +335,7 @@ def device_document(text: str, source: str) -> DeviceDocument:
     return _document(doc, source, text)
 
 
-def load_mechanism(path: str | Path | None = None) -> PlanarMechanism:
+def load_mechanism(path: str | Path | None = None) -> MechanismBase:
     """The mechanism of a device file of any kind; with no path, the built-in joint cutter.
 
     The kinematics only: the file's ``[acceptance]`` and ``[uncertainty]`` tables are not
@@ -347,7 +349,7 @@ def load_mechanism(path: str | Path | None = None) -> PlanarMechanism:
     return read_device_file(path).mechanism
 
 
-def mechanism_from_text(text: str, source: str) -> PlanarMechanism:
+def mechanism_from_text(text: str, source: str) -> MechanismBase:
     """The mechanism of a device file's text (e.g. as a campaign store keeps it).
 
     Raises
@@ -431,7 +433,8 @@ def device_file_text(device: MechanismBase | DeviceSections, *, header: str = ""
         raise DeviceFileError(f"no device file format for kind {mech.kind!r} (known: "
                               f"{', '.join(known_kinds())})", key="", value=None,
                               source=repr(mech)) from None
-    body, notes = kind.write(mech)
+    # the kind's writer takes its own object (the one its reader gave), not the seam's view
+    body, notes = kind.write(getattr(mech, "wrapped", mech))
     doc: dict[str, Any] = {k: body[k] for k in _toml.TOP_LEVEL if k in body}
     doc["mechanism"] = {"kind": kind.kind, **{k: v for k, v in body.get("mechanism", {}).items()
                                               if k != "kind"}}

@@ -193,7 +193,7 @@ def candidate_postures(mech: Mechanism, count: int = 2000, *, margin: float = 5.
     Returns
     -------
     inputs : ndarray, shape (m, 2)
-        Commandable inputs (:meth:`~kinverify.mechanism.PlanarMechanism.command`).
+        Commandable inputs (:meth:`~kinverify.mechanism.MechanismBase.command`).
     points : ndarray, shape (m, 2)
         Where they put the point, mm, device frame (nominal parameters).
     """

@@ -8,7 +8,7 @@
    error a better measuring frame alone would leave ("before"; the least-squares frame gives
    the nominal device its smallest rms, so that the gain is not flattered by the baseline);
 3. the candidates: every parameter not held by the device file (``fixed``), by ``fix``, by the
-   mechanism's gauge (:meth:`~kinverify.mechanism.PlanarMechanism.calibration_gauge`) or by a
+   mechanism's gauge (:meth:`~kinverify.mechanism.MechanismBase.calibration_gauge`) or by a
    tolerance of 0;
 4. their identifiability (:mod:`.identifiability`): what the campaign cannot tell apart is held
    at nominal, with the reason;

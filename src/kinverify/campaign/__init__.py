@@ -3,7 +3,8 @@
 - :mod:`.records`: :class:`MeasurementSet` (nominal vs measured points), :class:`GaugeStudy`,
   :class:`Plan`;
 - :mod:`.files`: the measurement CSV schema (read), the gauge CSV (read), the plan CSV (write);
-- :mod:`.design`: the randomized 2^2 factorial plan with centre points.
+- :mod:`.design`: the randomized 2^k factorial plan with centre points (k = 2 in a plane, 3 in
+  space).
 """
 
 from __future__ import annotations

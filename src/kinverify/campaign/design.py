@@ -206,4 +206,5 @@ def design_campaign(mech: Mechanism, *, replicates: int = 5, center: int | None 
     return Plan(run_order=np.arange(1, len(rows) + 1), point=tuple(r[0] for r in rows),
                 role=tuple(r[1] for r in rows), description=tuple(r[2] for r in rows),
                 replicate=np.array([r[3] for r in rows]), nominal=nominal[index],
-                inputs=commanded[index], input_columns=mech.inputs, levels=ordered, frame=frame)
+                inputs=commanded[index], input_columns=mech.inputs, levels=ordered, frame=frame,
+                kind=f"2^{len(axes)} factorial with centre points")

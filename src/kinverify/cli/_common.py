@@ -313,6 +313,21 @@ def result_failure(message: str) -> ResultFailedError:
     return ResultFailedError(message, command=ctx.command_path if ctx is not None else "kinverify")
 
 
+def device_model(device_file: Path | None) -> MechanismBase:
+    """The mechanism of ``--device`` (the built-in joint cutter without it), of any kind,
+    planar or not: its whole file read and each of its tables checked by its owner
+    (:func:`kinverify.load_device`).
+
+    Raises
+    ------
+    DeviceFileError
+        A device file that cannot be read (its file, key and value).
+    """
+    from ..device import load_device
+
+    return load_device(device_file).mechanism
+
+
 def device_mechanism(device_file: Path | None) -> PlanarMechanism:
     """The mechanism of ``--device`` (the built-in joint cutter without it): its whole file
     read and each of its tables checked by its owner (:func:`kinverify.load_device`), as every
@@ -361,22 +376,28 @@ class Triple(click.ParamType):
 
 
 class Pair(click.ParamType):
-    """Two comma-separated numbers, e.g. ``--joint -2.5,-9``."""
+    """Two comma-separated numbers, e.g. ``--joint -2.5,-9`` (or, with ``upto=3``, two or
+    three: a point in a plane or in space, e.g. ``--at 100,200,300``)."""
 
     name = "A,B"
 
-    def convert(self, value: Any, param: Any, ctx: Any) -> tuple[float, float]:
+    def __init__(self, upto: int = 2) -> None:
+        self.upto = upto
+
+    def convert(self, value: Any, param: Any, ctx: Any) -> tuple[float, ...]:
         if isinstance(value, tuple):
             return value
         try:
             nums = tuple(float(v) for v in str(value).split(","))
         except ValueError:
             nums = ()
-        if len(nums) != 2 or not all(math.isfinite(v) for v in nums):
-            self.fail(f"'{value}' is not two finite numbers a,b", param, ctx)
+        if not 2 <= len(nums) <= self.upto or not all(math.isfinite(v) for v in nums):
+            what = "two finite numbers a,b" if self.upto == 2 else \
+                "two or three finite numbers a,b[,c]"
+            self.fail(f"'{value}' is not {what}", param, ctx)
         if max(abs(v) for v in nums) > MAX_COORDINATE:
             self.fail(f"'{value}' has a value beyond +-1e6 (mm or deg)", param, ctx)
-        return nums[0], nums[1]
+        return nums
 
 
 #: The library's parameters as the command line names them. A library message names a

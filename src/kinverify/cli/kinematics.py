@@ -1,8 +1,10 @@
 """Kinematics commands: device, fk, ik, workspace, for a device file of any mechanism.
 
 ``fk`` takes the mechanism's inputs by name (the joint cutter's counts ``--e1 --e2``, lengths
-``--r1 --r2`` or angles ``--theta1 --theta2``; the five-bar's ``--q1 --q2``), ``ik`` the
-coordinates of its plane by name (``--x --z``; ``--x --y``); angles in degrees.
+``--r1 --r2`` or angles ``--theta1 --theta2``; the five-bar's ``--q1 --q2``; any mechanism's
+``--input NAME=VALUE``, once per input), ``ik`` the coordinates of its point by name
+(``--x --z``; ``--x --y``; ``--x --y --z`` in space); angles in degrees. ``workspace`` draws
+a planar mechanism's.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from ._common import (
     command_bar,
     console,
     device_mechanism,
+    device_model,
     device_note,
     device_option,
     emit_json,
@@ -31,7 +34,7 @@ if TYPE_CHECKING:   # the library is imported by each command, not by the comman
 
     from ..joint_cutter.kinematics import Posture
     from ..joint_cutter.mechanism import JointCutter
-    from ..mechanism import PlanarMechanism
+    from ..mechanism import MechanismBase
 
 __all__ = ["device", "fk", "ik", "workspace_cmd"]
 
@@ -47,7 +50,7 @@ def _key(name: str, unit: str) -> str:
     return f"{name}_deg" if unit == "deg" else name
 
 
-def _seam_doc(mech: PlanarMechanism, q: np.ndarray, point: np.ndarray) -> dict[str, Any]:
+def _seam_doc(mech: MechanismBase, q: np.ndarray, point: np.ndarray) -> dict[str, Any]:
     """What every mechanism's fk and ik print: inputs, position (device frame), other frames."""
     return {
         "kind": mech.kind, "valid": True,
@@ -103,7 +106,7 @@ def _joint_cutter_doc(jc: JointCutter, p: Posture) -> dict[str, Any]:
         [float(p.cx), float(p.cz)]))
 
 
-def _generic_table(mech: PlanarMechanism, doc: dict[str, Any], title: str) -> Table:
+def _generic_table(mech: MechanismBase, doc: dict[str, Any], title: str) -> Table:
     t = Table(title=title, title_justify="left")
     t.add_column("quantity")
     t.add_column("value", justify="right")
@@ -119,7 +122,7 @@ def _generic_table(mech: PlanarMechanism, doc: dict[str, Any], title: str) -> Ta
     return t
 
 
-def _generic_doc(mech: PlanarMechanism, q: np.ndarray, point: np.ndarray) -> dict[str, Any]:
+def _generic_doc(mech: MechanismBase, q: np.ndarray, point: np.ndarray) -> dict[str, Any]:
     details = {k: (float(v), unit, label) for k, (v, unit, label)
                in mech.posture_details(q).items()}
     return ({"device": mech.name} | _seam_doc(mech, q, point)
@@ -136,17 +139,22 @@ def device(device_file: Path | None, as_json: bool) -> None:
     Example: kinverify device --device examples/five_bar.toml
     """
 
-    mech = device_mechanism(device_file)
+    from ..mechanism import PlanarMechanism
+
+    mech = device_model(device_file)
     doc = mech.describe()
-    try:
-        ws = mech.workspace()
-        doc |= {"workspace_area_mm2": ws.area,
-                "workspace_bbox_device": [list(ws.bbox[0]), list(ws.bbox[1])],
-                "workspace": ws.as_dict()}
-    except UnreachableError as e:  # the geometry is still worth showing
-        ws = None
-        doc |= {"workspace_area_mm2": None, "workspace_bbox_device": None,
-                "workspace_error": str(e)}
+    ws = None
+    if not isinstance(mech, PlanarMechanism):   # no workspace polygon to state
+        doc |= {"workspace_area_mm2": None, "workspace_bbox_device": None, "workspace": None}
+    else:
+        try:
+            ws = mech.workspace()
+            doc |= {"workspace_area_mm2": ws.area,
+                    "workspace_bbox_device": [list(ws.bbox[0]), list(ws.bbox[1])],
+                    "workspace": ws.as_dict()}
+        except UnreachableError as e:  # the geometry is still worth showing
+            doc |= {"workspace_area_mm2": None, "workspace_bbox_device": None,
+                    "workspace_error": str(e)}
     if as_json:
         emit_json(doc)
         return
@@ -169,7 +177,7 @@ def device(device_file: Path | None, as_json: bool) -> None:
         t.add_row(f"workspace {a}", f"[{x0:.2f}, {x1:.2f}]", "mm", "", "device frame")
         t.add_row(f"workspace {b}", f"[{z0:.2f}, {z1:.2f}]", "mm", "", "device frame")
     console.print(t)
-    if ws is None:
+    if "workspace_error" in doc:
         console.print(f"workspace: {doc['workspace_error']}")
 
 
@@ -187,13 +195,18 @@ _JOINT_CUTTER_SETS = {"counts": ("e1", "e2"), "lengths": ("r1", "r2"),
 @click.option("--theta2", type=float, help="Joint cutter: handle angle XPC, degrees.")
 @click.option("--q1", type=float, help="Five-bar: actuated angle at A1, degrees.")
 @click.option("--q2", type=float, help="Five-bar: actuated angle at A2, degrees.")
+@click.option("--input", "pairs", multiple=True, metavar="NAME=VALUE",
+              help="Any mechanism: one input by its name (repeat for each; angles in "
+                   "degrees), e.g. --input q3=120.")
 @device_option
 @json_option
-def fk(device_file: Path | None, as_json: bool, **given: float | None) -> None:
+def fk(device_file: Path | None, as_json: bool, pairs: tuple[str, ...],
+       **given: float | None) -> None:
     """Forward kinematics from the mechanism's inputs, given by name.
 
     Joint cutter: counts (--e1 --e2), lengths (--r1 --r2) or angles (--theta1 --theta2);
-    five-bar: --q1 --q2. Angles in degrees.
+    five-bar: --q1 --q2; any mechanism: --input NAME=VALUE for each of its inputs. Angles in
+    degrees.
 
     Example: kinverify fk --e1 8620 --e2 5413
     """
@@ -202,19 +215,23 @@ def fk(device_file: Path | None, as_json: bool, **given: float | None) -> None:
     from ..joint_cutter.kinematics import forward
     from ..joint_cutter.mechanism import JointCutter
 
-    mech = device_mechanism(device_file)
-    named = {k: v for k, v in given.items() if v is not None}
+    mech = device_model(device_file)
+    named = {k: v for k, v in given.items() if v is not None} | _named_inputs(pairs)
     sets = _JOINT_CUTTER_SETS if isinstance(mech, JointCutter) else {"inputs": mech.input_names}
     match = [kind for kind, names in sets.items() if set(named) == set(names)]
     if not match:
-        choices = ", or ".join(" ".join(f"--{n} X" for n in names) for names in sets.values())
+        choices = ", or ".join(" ".join(f"--{n} X" if n in given else f"--input {n}=X"
+                                        for n in names) for names in sets.values())
         got = " ".join(f"--{n}" for n in named) or "nothing"
         raise click.UsageError(f"the {mech.kind_label} \"{mech.name}\" takes {choices}; got {got}")
     kind = match[0]
-    a, b = (named[n] for n in sets[kind])
-    title = (f"fk from {kind} {' '.join('--' + n for n in sets[kind])} = ({a:g}, {b:g}); "
+    values = [named[n] for n in sets[kind]]
+    shown = ", ".join(f"{v:g}" for v in values)
+    typed = {k for k, v in given.items() if v is not None}
+    title = (f"fk from {kind} {' '.join(_flag(n, typed) for n in sets[kind])} = ({shown}); "
              f"{device_note(mech, device_file)}")
     if isinstance(mech, JointCutter):
+        a, b = values
         g = mech.geometry
         if kind == "angles":
             p = forward(g, angles=(math.radians(a), math.radians(b)))
@@ -228,9 +245,9 @@ def fk(device_file: Path | None, as_json: bool, **given: float | None) -> None:
         else:
             console.print(_posture_table(p, title))
         return
-    q = np.array([float(c.from_display(v)) for c, v in zip(mech.inputs, (a, b), strict=True)])
+    q = np.array([float(c.from_display(v)) for c, v in zip(mech.inputs, values, strict=True)])
     point = mech.checked_forward(q)
-    doc = {"input": {kind: [a, b]}} | _generic_doc(mech, q, point)
+    doc = {"input": {kind: values}} | _generic_doc(mech, q, point)
     if as_json:
         doc.pop("_details")
         emit_json(doc)
@@ -238,11 +255,42 @@ def fk(device_file: Path | None, as_json: bool, **given: float | None) -> None:
     console.print(_generic_table(mech, doc, title))
 
 
+def _flag(name: str, options: set[str]) -> str:
+    """How the user named an input: by its own option, else ``--input NAME``."""
+    return f"--{name}" if name in options else f"--input {name}"
+
+
+def _named_inputs(pairs: tuple[str, ...]) -> dict[str, float]:
+    """``--input NAME=VALUE`` options as ``{name: value}``.
+
+    Raises
+    ------
+    click.BadParameter
+        Not NAME=VALUE, a value that is not a number, or a name given twice.
+    """
+    out: dict[str, float] = {}
+    for pair in pairs:
+        name, sep, text = pair.partition("=")
+        name = name.strip()
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not sep or not name or not math.isfinite(value):
+            raise click.BadParameter(f"{pair!r} is not NAME=VALUE with a finite number "
+                                     "(e.g. q3=120)", param_hint="--input")
+        if name in out:
+            raise click.BadParameter(f"{name} is given twice", param_hint="--input")
+        out[name] = value
+    return out
+
+
 # ------------------------------------------------------------------ ik
 @click.command()
 @click.option("--x", "x", type=float, help="Target x, mm.")
 @click.option("--y", "y", type=float, help="Target y, mm (a mechanism in the x-y plane).")
-@click.option("--z", "z", type=float, help="Target z, mm (a mechanism in the x-z plane).")
+@click.option("--z", "z", type=float, help="Target z, mm (a mechanism in the x-z plane, or in "
+              "space).")
 @click.option("--point", type=click.Choice(["C", "E"]), default="C", show_default=True,
               help="Joint cutter: blade centre C or blade edge E.")
 @click.option("--frame", default="device", show_default=True,
@@ -252,7 +300,8 @@ def fk(device_file: Path | None, as_json: bool, **given: float | None) -> None:
 def ik(x: float | None, y: float | None, z: float | None, point: str, frame: str,
        device_file: Path | None, as_json: bool) -> None:
     """Inverse kinematics: the inputs that put the point at a target, given by its
-    coordinates' names (joint cutter: --x --z; five-bar: --x --y).
+    coordinates' names (joint cutter: --x --z; five-bar: --x --y; in space: --x --y --z). A
+    mechanism without an analytic inverse is solved from its Jacobian, and says so.
 
     Example: kinverify ik --x 24.987 --z 25.354 --frame home
     """
@@ -261,21 +310,24 @@ def ik(x: float | None, y: float | None, z: float | None, point: str, frame: str
     from ..joint_cutter.kinematics import inverse
     from ..joint_cutter.mechanism import JointCutter
 
-    mech = device_mechanism(device_file)
+    mech = device_model(device_file)
     coords = {"x": x, "y": y, "z": z}
     wanted = mech.output_names
     extra = [n for n, v in coords.items() if v is not None and n not in wanted]
     missing = [n for n in wanted if coords[n] is None]
     if extra or missing:
-        raise click.UsageError(f"the {mech.kind_label} \"{mech.name}\" places a point in its "
-                               f"{wanted[0]}-{wanted[1]} plane: give "
-                               f"{' '.join('--' + n for n in wanted)}"
+        where = (f"in its {wanted[0]}-{wanted[1]} plane" if len(wanted) == 2 else
+                 f"by its coordinates {', '.join(wanted)}")
+        raise click.UsageError(f"the {mech.kind_label} \"{mech.name}\" places a point {where}: "
+                               f"give {' '.join('--' + n for n in wanted)}"
                                + (f" (not {' '.join('--' + n for n in extra)})" if extra else ""))
-    a, b = (float(v) for n in wanted if (v := coords[n]) is not None)
+    target = [float(v) for n in wanted if (v := coords[n]) is not None]
     mech.frame_origin(frame)  # refuses a frame the device does not know
-    title = (f"ik for {'P' if not isinstance(mech, JointCutter) else point} = ({a:g}, {b:g}) "
+    shown = ", ".join(f"{v:g}" for v in target)
+    title = (f"ik for {'P' if not isinstance(mech, JointCutter) else point} = ({shown}) "
              f"mm, {frame} frame; {device_note(mech, device_file)}")
     if isinstance(mech, JointCutter):
+        a, b = target
         p = inverse(mech.geometry, a, b, point="E" if point == "E" else "C",
                     frame="home" if frame == "home" else "device")
         doc = {"target": {"x": a, "z": b, "point": point, "frame": frame}} | \
@@ -288,9 +340,10 @@ def ik(x: float | None, y: float | None, z: float | None, point: str, frame: str
     if point != "C":
         raise click.UsageError(f"--point {point} is the joint cutter's blade edge; the "
                                f"{mech.kind_label} places one point")
-    q = mech.checked_inverse(np.array([a, b]), frame)
-    doc = ({"target": {wanted[0]: a, wanted[1]: b, "frame": frame}}
-           | _generic_doc(mech, q, mech.to_device(np.array([a, b]), frame)))
+    q = mech.checked_inverse(np.array(target), frame)
+    doc = ({"target": dict(zip(wanted, target, strict=True)) | {"frame": frame,
+                                                                "inverse": mech.inverse_method}}
+           | _generic_doc(mech, q, mech.to_device(np.array(target), frame)))
     if as_json:
         doc.pop("_details")
         emit_json(doc)

@@ -18,6 +18,7 @@ from ._common import (
     command_bar,
     console,
     device_mechanism,
+    device_model,
     device_note,
     device_option,
     emit_json,
@@ -235,7 +236,7 @@ def design(ctx: click.Context, out: Path, replicates: int, center: int | None, s
     from ..campaign.files import write_plan
 
     refuse_existing(out, force, "--out")
-    mech = device_mechanism(device_file)
+    mech = device_model(device_file)
     given_by_user = {name for name in ("replicates", "center", "x_levels", "y_levels",
                                        "z_levels", "criterion", "instrument_sigma",
                                        "candidates", "fix", "free")

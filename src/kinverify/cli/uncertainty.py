@@ -30,9 +30,9 @@ _SHORT = {"normal": "normal", "rectangular": "rect.", "triangular": "triang.",
 
 
 @click.command()
-@click.option("--at", "at", type=Pair(), default=None, metavar="A,B",
-              help="The point, mm, in --frame (the plane's coordinates: x,z for the joint "
-                   "cutter, x,y for the five-bar). Default: the reference posture's point.")
+@click.option("--at", "at", type=Pair(upto=3), default=None, metavar="A,B[,C]",
+              help="The point, mm, in --frame (its coordinates: x,z for the joint cutter, x,y "
+                   "for the five-bar, x,y,z in space). Default: the reference posture's point.")
 @click.option("--campaign-csv", "campaign", type=InputFile(),
               default=None, help="A measurement CSV: the budget at each of its points (in the "
                                  "campaign's frame).")
@@ -154,15 +154,14 @@ def _refuse_combinations(at: Any, campaign: Path | None, frame_fit: bool, with_m
 
 
 def _print_summary(docs: list[dict[str, Any]], results: list[Any]) -> None:
-    a, b = results[0].axes
+    axes = results[0].axes
     t = Table(title="Every point", title_justify="left")
-    for col in ("point", f"{a} mm", f"{b} mm", f"u({a}) mm", f"u({b}) mm", f"U({a}) mm",
-                f"U({b}) mm", "U, least certain direction, mm"):
+    for col in ("point", *(f"{a} mm" for a in axes), *(f"u({a}) mm" for a in axes),
+                *(f"U({a}) mm" for a in axes), "U, least certain direction, mm"):
         t.add_column(col, justify="right")
     for doc in docs:
-        p, u, big_u = doc["point"], doc["u_combined"], doc["U"]
-        t.add_row(doc["point_id"], f"{p[0]:.4f}", f"{p[1]:.4f}", f"{u[0]:.4f}", f"{u[1]:.4f}",
-                  f"{big_u[0]:.4f}", f"{big_u[1]:.4f}", f"{doc['U_max']:.4f}")
+        cells = [f"{v:.4f}" for key in ("point", "u_combined", "U") for v in doc[key]]
+        t.add_row(doc["point_id"], *cells, f"{doc['U_max']:.4f}")
     console.print(t)
 
 
@@ -180,11 +179,13 @@ def _dof(v: float | None) -> str:
 
 
 def _print_point(doc: dict[str, Any], r: Any) -> None:
-    a, b = r.axes
+    axes = r.axes
+    a = axes[0]
     p = doc["point"]
     inputs = ", ".join(f"{k} = {v:.6g}" for k, v in doc["inputs"].items())
     console.print(styled("\n", (str(doc["point_id"]), "bold"),
-                         f": ({a}, {b}) = ({p[0]:.4f}, {p[1]:.4f}) mm; {inputs}"))
+                         f": ({', '.join(axes)}) = ({', '.join(f'{v:.4f}' for v in p)}) mm; "
+                         f"{inputs}"))
     if doc["near_singular"]:
         console.print(styled("  ", ("note", "yellow"),
                              ": near a singularity (the inputs' Jacobian's condition number "
@@ -192,25 +193,29 @@ def _print_point(doc: dict[str, Any], r: Any) -> None:
                              + ("" if "monte_carlo" in doc else
                                 "; check it with --monte-carlo")))
     nominal = doc["nominal_point"]
-    if max(abs(p[0] - nominal[0]), abs(p[1] - nominal[1])) > 5e-5:
-        console.print(f"  (the inputs' values move the point from ({nominal[0]:.4f}, "
-                      f"{nominal[1]:.4f}): a temperature off 20 degC, or a declared value)")
+    if max(abs(v - w) for v, w in zip(p, nominal, strict=True)) > 5e-5:
+        console.print(f"  (the inputs' values move the point from "
+                      f"({', '.join(f'{v:.4f}' for v in nominal)}): a temperature off 20 "
+                      "degC, or a declared value)")
     t = Table(title="Budget", title_justify="left",
               caption="c: sensitivity, mm per unit of the input; u(x): its contribution |c| u; "
-                      "share: of the point's variance (both coordinates)", caption_justify="left")
-    for col in ("input", "value", "u", "unit", "dist.", "type, dof", f"c_{a}", f"c_{b}",
-                f"u({a}) mm", f"u({b}) mm", "share"):
+                      "share: of the point's variance (all its coordinates)",
+              caption_justify="left")
+    for col in ("input", "value", "u", "unit", "dist.", "type, dof",
+                *(f"c_{c}" for c in axes), *(f"u({c}) mm" for c in axes), "share"):
         t.add_column(col, justify="left" if col in ("input", "unit", "dist.", "type, dof")
                      else "right")
-    total = sum(x["contribution"][0] ** 2 + x["contribution"][1] ** 2 for x in doc["budget"])
-    for row in sorted(doc["budget"], key=lambda x: -(x["contribution"][0] ** 2
-                                                     + x["contribution"][1] ** 2)):
-        share = row["contribution"][0] ** 2 + row["contribution"][1] ** 2
+
+    def variance(row: dict[str, Any]) -> float:
+        return float(sum(v ** 2 for v in row["contribution"]))
+
+    total = sum(variance(x) for x in doc["budget"])
+    for row in sorted(doc["budget"], key=lambda x: -variance(x)):
         t.add_row(row["name"], f"{row['value']:.6g}", f"{row['u']:.3g}", row["unit"],
                   _SHORT[row["distribution"]], f"{row['type']}, {_dof(row['dof'])}",
-                  f"{row['sensitivity'][0]:.3g}", f"{row['sensitivity'][1]:.3g}",
-                  f"{row['contribution'][0]:.4f}", f"{row['contribution'][1]:.4f}",
-                  f"{share / total:.1%}" if total > 0 else "-")
+                  *(f"{v:.3g}" for v in row["sensitivity"]),
+                  *(f"{v:.4f}" for v in row["contribution"]),
+                  f"{variance(row) / total:.1%}" if total > 0 else "-")
     console.print(t)
     dof = doc["dof_eff"]
     dof_text = ("; ".join(f"{c} {_dof(v)}" for c, v in zip(r.axes, dof, strict=True))
@@ -222,10 +227,11 @@ def _print_point(doc: dict[str, Any], r: Any) -> None:
         f"u({c}) = {_two(u[i])} mm, k = {k[i]:.3f}, U({c}) = {_two(big_u[i])} mm"
         for i, c in enumerate(r.axes)) + f"; degrees of freedom: {dof_text}")
     e = doc["ellipse"]
-    console.print(f"  {e['probability']:.0%} coverage ellipse: semi-axes "
-                  f"{_two(e['semi_axes'][0])} and {_two(e['semi_axes'][1])} mm, major axis at "
-                  f"{e['angle_deg']:.1f} deg from {a}; U in the least certain direction "
-                  f"{_two(doc['U_max'])} mm")
+    semi = " and ".join(_two(v) for v in e["semi_axes"])
+    region, turn = (("ellipse", f", major axis at {e['angle_deg']:.1f} deg from {a}")
+                    if e["angle_deg"] is not None else ("ellipsoid", ""))
+    console.print(f"  {e['probability']:.0%} coverage {region}: semi-axes {semi} mm{turn}; U in "
+                  f"the least certain direction {_two(doc['U_max'])} mm")
     if "monte_carlo" in doc:
         mc = doc["monte_carlo"]
         how = "adaptive" if mc["adaptive"] else "fixed"

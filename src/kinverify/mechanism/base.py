@@ -358,11 +358,11 @@ class MechanismBase(FrozenMechanism):
 class _Adapted(MechanismBase):
     """A protocol-only mechanism seen through :class:`MechanismBase`'s defaults."""
 
-    def __init__(self, inner: Mechanism) -> None:
+    def __init__(self, inner: Mechanism, source: str | None = None) -> None:
         self._inner = inner
         self.kind = str(getattr(inner, "kind", ""))
         self.kind_label = str(getattr(inner, "kind_label", "") or self.kind)
-        self.source = str(getattr(inner, "source", "<memory>"))
+        self.source = source or str(getattr(inner, "source", "<memory>"))
         if has_inverse(inner):
             object.__setattr__(self, "inverse", getattr(inner, "inverse"))  # noqa: B009
 
@@ -421,7 +421,7 @@ class _Adapted(MechanismBase):
             raise InvalidInputError(f"the {self.kind_label} \"{self.name}\" has no "
                                     "with_parameters: it cannot be rebuilt with new values",
                                     name="params")
-        return as_mechanism(rebuild(params))
+        return as_mechanism(rebuild(params), source=self.source)
 
 
 #: What the protocol requires, by name (for the message of :func:`as_mechanism`).
@@ -429,9 +429,10 @@ _REQUIRED = ("name", "parameters", "inputs", "outputs", "input_bounds", "forward
              "jacobian_params", "jacobian_inputs", "describe")
 
 
-def as_mechanism(mech: object) -> MechanismBase:
+def as_mechanism(mech: object, *, source: str | None = None) -> MechanismBase:
     """``mech`` as a :class:`MechanismBase`: itself if it is one, else the protocol object seen
-    through the base's defaults.
+    through the base's defaults (``source``: the device file it was read from, when the object
+    does not say; the view's :attr:`~MechanismBase.source`).
 
     Raises
     ------
@@ -446,4 +447,4 @@ def as_mechanism(mech: object) -> MechanismBase:
         raise InvalidInputError(f"{type(mech).__name__} is not a mechanism: it lacks "
                                 f"{', '.join(missing)} (see kinverify.mechanism.Mechanism)",
                                 name="mechanism")
-    return _Adapted(mech)  # type: ignore[arg-type]
+    return _Adapted(mech, source)  # type: ignore[arg-type]

@@ -134,16 +134,16 @@ class MonteCarloResult(Tabular):
     ndig : int
     tolerance : float
         The numerical tolerance delta reached (mm; the largest of the coordinates').
-    mean, std : ndarray, shape (2,)
+    mean, std : ndarray, shape (n_out,)
         mm.
-    covariance : ndarray, shape (2, 2)
-    interval : ndarray, shape (2, 2)
+    covariance : ndarray, shape (n_out, n_out)
+    interval : ndarray, shape (n_out, 2)
         Per coordinate the probabilistically symmetric 95.45 % coverage interval [low, high].
     seed : int or None
     converged : bool
         The adaptive procedure met its tolerance (False when it stopped at
         :data:`MAX_TRIALS`; True for a fixed number of trials).
-    values : ndarray, shape (M, 2), optional
+    values : ndarray, shape (M, n_out), optional
         The trials' points (kept when asked for).
     axes : tuple of str
         The point's coordinates (``x, z`` or ``x, y``).
@@ -207,7 +207,7 @@ def _column_interval(values: Array) -> Array:
 
 def _interval(values: Array) -> Array:
     lo, hi = (1.0 - COVERAGE) / 2.0, (1.0 + COVERAGE) / 2.0
-    return np.asarray(np.quantile(values, [lo, hi], axis=0).T)   # (2, 2): per coordinate
+    return np.asarray(np.quantile(values, [lo, hi], axis=0).T)   # (n_out, 2): per coordinate
 
 
 def monte_carlo(mech: Mechanism, budget: Budget, q: ArrayLike, *, frame: str = "device",
@@ -361,10 +361,11 @@ def monte_carlo(mech: Mechanism, budget: Budget, q: ArrayLike, *, frame: str = "
 def _converged(stats: Array, ndig: int) -> tuple[float, bool]:
     """JCGM 101 7.9.4: the batches' spread against the numerical tolerance."""
     h = len(stats)
+    n = stats.shape[1] // 4                                     # mean, std, low, high each
     spread = stats.std(axis=0, ddof=1) / math.sqrt(h)            # of the averages
-    u = stats[:, 2:4].mean(axis=0)
+    u = stats[:, n:2 * n].mean(axis=0)
     delta = np.array([numerical_tolerance(float(v), ndig) for v in u])
-    need = np.concatenate([delta, delta, delta, delta])
+    need = np.tile(delta, 4)
     return float(delta.max()), bool(np.all(2.0 * spread <= need))
 
 

@@ -330,9 +330,11 @@ def _asked_points(mech: MechanismBase, at: ArrayLike | None, m: MeasurementSet |
         return points
     if at is not None:
         targets = np.atleast_2d(np.asarray(at, dtype=np.float64))
-        if targets.ndim != 2 or targets.shape[-1] != 2:
-            raise InvalidInputError(f"at must be a point (a, b) or points (n, 2), mm, got shape "
-                                    f"{np.shape(at)}", name="at")
+        n = len(mech.outputs)
+        if targets.ndim != 2 or targets.shape[-1] != n:
+            point = "(a, b)" if n == 2 else f"({', '.join(mech.output_names)})"
+            raise InvalidInputError(f"at must be a point {point} or points (n, {n}), mm, got "
+                                    f"shape {np.shape(at)}", name="at")
         names = ("point",) if len(targets) == 1 else tuple(f"point {k + 1}"
                                                            for k in range(len(targets)))
     else:

@@ -9,7 +9,7 @@ import io
 
 from sqlalchemy import Engine, func, select
 
-from ...mechanism import PlanarMechanism
+from ...mechanism import MechanismBase
 from ..files import input_cell
 from .ledger import campaign_info, current_observations, planned_observations
 from .schema import observations, planned
@@ -17,7 +17,7 @@ from .schema import observations, planned
 __all__ = ["export_csv"]
 
 
-def export_csv(engine: Engine, campaign_id: int, mech: PlanarMechanism) -> tuple[str, int, int]:
+def export_csv(engine: Engine, campaign_id: int, mech: MechanismBase) -> tuple[str, int, int]:
     """The campaign's measured observations (current values, corrections applied) as CSV
     text, in run order; with the number exported and the number still unmeasured."""
     info = campaign_info(engine, campaign_id)

@@ -31,7 +31,7 @@ from ..records import MeasurementSet, Plan
 from .schema import campaigns, device_versions, instruments, observations, operators, planned
 
 if TYPE_CHECKING:
-    from ...mechanism import PlanarMechanism
+    from ...mechanism import MechanismBase
 
 __all__ = ["CampaignInfo", "Observation", "PlannedObservation", "campaign_info", "correct",
            "current_observations", "device_sha256", "list_campaigns", "measurement_set",
@@ -79,7 +79,7 @@ class CampaignInfo:
         """
         return device_document(self.device_text, f"campaign {self.id}'s device")
 
-    def mechanism(self) -> PlanarMechanism:
+    def mechanism(self) -> MechanismBase:
         """The device version the campaign was measured with, as its mechanism (the
         kinematics of :meth:`device_document`).
 

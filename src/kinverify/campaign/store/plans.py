@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import DatasetError, UnreachableError
-from ...mechanism import PlanarMechanism
+from ...mechanism import MechanismBase
 from ..files import load_measurements
 from ..records import Plan
 
@@ -19,7 +19,7 @@ __all__ = ["PLAN_GAP_MM", "load_plan"]
 PLAN_GAP_MM = 0.01
 
 
-def load_plan(path: str | Path, mech: PlanarMechanism) -> Plan:
+def load_plan(path: str | Path, mech: MechanismBase) -> Plan:
     """Read a plan CSV (the measurement schema, measured cells empty; ``kinverify design``
     writes one) for ``mech``.
 
@@ -62,7 +62,7 @@ def load_plan(path: str | Path, mech: PlanarMechanism) -> Plan:
         _, ok = mech.forward(q)
         bad = ~ok
     else:
-        q, ok = mech.inverse(mech.to_device(mech.project(m.nominal), m.frame))
+        q, ok = mech.solve_inputs(mech.to_device(mech.project(m.nominal), m.frame))
         bad = ~ok
     if bad.any():
         k = int(np.argmax(bad))

@@ -1,22 +1,30 @@
-"""A mechanism whose point moves in space, written against the protocol alone (no kinverify base
-class): a three-axis Cartesian gantry whose axes are skewed and whose scales and zeros are off.
+"""A mechanism whose point moves in space, written outside kinverify against its public names
+only (no kinverify base class: the protocol's members on a frozen dataclass), and its device
+file: a three-axis Cartesian gantry whose axes are skewed and whose scales and zeros are off.
 
     x = s1 (q1 - o1) + gxy s2 (q2 - o2) + gxz s3 (q3 - o3)
     y =                      s2 (q2 - o2) + gyz s3 (q3 - o3)
     z =                                          s3 (q3 - o3)
 
-Inputs q1..q3 are the axes' positions, mm, each in [0, 500]; the point is in mm, device frame.
-``SpatialGantry`` has an analytic inverse (the triangular system solved); ``BlindGantry`` is the
-same model without one (the analyses then fall back on the numeric inverse).
+Inputs q1..q3 are the axes' positions, mm, each in [0, 500]; the point is in mm, device frame;
+the skews are small angles, rad (degrees in the device file). ``SpatialGantry`` has an analytic
+inverse (the triangular system solved); ``BlindGantry`` is the same model without one (the
+analyses then fall back on the numeric inverse). The device file's ``[mechanism] inverse =
+"none"`` reads the blind one. Installed beside kinverify, its entry point
+(``kinverify.mechanisms: spatial_gantry``) adds the kind to every command.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 
+import kinverify.device_file as df
+from kinverify.errors import DeviceFileError
 from kinverify.mechanism import (
     Coordinate,
     Parameter,
@@ -31,12 +39,15 @@ NAMES = ("s1", "s2", "s3", "o1", "o2", "o3", "gxy", "gxz", "gyz")
 UNITS = ("1", "1", "1", "mm", "mm", "mm", "rad", "rad", "rad")
 TOLERANCES = (2e-4, 2e-4, 2e-4, 0.5, 0.5, 0.5, 5e-4, 5e-4, 5e-4)
 NOMINAL = (1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+MEANING = ("axis 1 scale", "axis 2 scale", "axis 3 scale", "axis 1 zero", "axis 2 zero",
+           "axis 3 zero", "skew of axis 2 towards x", "skew of axis 3 towards x",
+           "skew of axis 3 towards y")
 
 
-def gantry_parameters(values=NOMINAL) -> ParameterSet:
-    return ParameterSet(tuple(Parameter(n, u, float(v), tolerance=t)
-                              for n, u, v, t in zip(NAMES, UNITS, values, TOLERANCES,
-                                                    strict=True)))
+def gantry_parameters(values=NOMINAL, tolerances=TOLERANCES) -> ParameterSet:
+    return ParameterSet(tuple(Parameter(n, u, float(v), tolerance=t, description=d)
+                              for n, u, v, t, d in zip(NAMES, UNITS, values, tolerances, MEANING,
+                                                       strict=True)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,12 +56,14 @@ class BlindGantry:
 
     values: tuple[float, ...] = NOMINAL
     name: str = "spatial gantry"
-    kind: str = "spatial_gantry"
-    kind_label: str = "spatial gantry"
+    tolerances: tuple[float | None, ...] = TOLERANCES
+    description: str = ""
+    kind: ClassVar[str] = "spatial_gantry"
+    kind_label: ClassVar[str] = "spatial gantry"
 
     @property
     def parameters(self) -> ParameterSet:
-        return gantry_parameters(self.values)
+        return gantry_parameters(self.values, self.tolerances)
 
     @property
     def inputs(self) -> tuple[Coordinate, ...]:
@@ -135,3 +148,51 @@ class SpatialGantry(BlindGantry):
             q = np.stack(np.broadcast_arrays(a1, a2, a3), axis=-1) / s + o
             ok = np.isfinite(q).all(axis=-1) & ((q >= b[:, 0]) & (q <= b[:, 1])).all(axis=-1)
         return np.where(ok[..., None], q, np.nan), ok
+
+
+# ------------------------------------------------------------------ its device file
+def read(sections: Mapping[str, Any], source: str) -> BlindGantry:
+    """The gantry of its sections of a device file (``[axes]``, ``[parameters]``)."""
+    mech = df.table(sections, "mechanism", source, known=("inverse",))
+    inverse = mech.get("inverse", "analytic")
+    if inverse not in ("analytic", "none"):
+        raise DeviceFileError('must be "analytic" or "none"', key="mechanism.inverse",
+                              value=inverse, source=source)
+    axes = df.table(sections, "axes", source, known=("scale", "zero", "skew_deg"))
+    triples = []
+    for key, default in (("scale", [1.0, 1.0, 1.0]), ("zero", [0.0, 0.0, 0.0]),
+                         ("skew_deg", [0.0, 0.0, 0.0])):
+        value = axes.get(key, default)
+        if not (isinstance(value, list) and len(value) == 3):
+            raise DeviceFileError("must be three numbers", key=f"axes.{key}", value=value,
+                                  source=source)
+        triples.append([df.number(v, f"axes.{key}", source) for v in value])
+    scale, zero, skew = triples
+    values = (*scale, *zero, *(math.radians(v) for v in skew))
+    cls = SpatialGantry if inverse == "analytic" else BlindGantry
+    plain = cls(values=values)
+    given = df.parameters_from_table(sections, source, plain.parameters)
+    return cls(values=values, name=str(sections.get("name", "spatial gantry")),
+               description=str(sections.get("description", "")),
+               tolerances=tuple(p.tolerance for p in given))
+
+
+def write(g: BlindGantry) -> tuple[dict[str, Any], dict[str, str]]:
+    """The gantry's sections of its device file, and comments on them."""
+    v = [float(x) for x in g.values]
+    doc: dict[str, Any] = {"name": g.name} | ({"description": g.description}
+                                              if g.description else {})
+    if not isinstance(g, SpatialGantry):
+        doc["mechanism"] = {"inverse": "none"}
+    doc["axes"] = {"scale": v[0:3], "zero": v[3:6], "skew_deg": [df.degrees(a) for a in v[6:9]]}
+    table = df.parameters_table(g.parameters)
+    if table:
+        doc["parameters"] = table
+    return doc, {"axes": "scale: per axis; zero: mm; skew_deg: gxy, gxz, gyz, degrees"}
+
+
+KIND = df.DeviceKind("spatial_gantry", read, write, sections=("axes", "parameters"),
+                     label="spatial gantry", mechanism_keys=("inverse",),
+                     parameter_keys={n: k for n, k in zip(
+                         NAMES, ("axes.scale",) * 3 + ("axes.zero",) * 3 + ("axes.skew_deg",) * 3,
+                         strict=True)})
