@@ -120,6 +120,7 @@ def _installed(site: Path, module: str):
     import kinverify.device_file as device_file
 
     kinds = dict(device_file._KINDS)
+    previous = sys.modules.get(module)   # a test module may hold it already, as a library
     path = os.pathsep.join(p for p in (str(site), os.environ.get("PYTHONPATH")) if p)
     with pytest.MonkeyPatch.context() as mp:
         mp.syspath_prepend(str(site))
@@ -128,6 +129,9 @@ def _installed(site: Path, module: str):
         try:
             yield importlib.import_module(module)
         finally:
-            sys.modules.pop(module, None)
+            if previous is None:
+                sys.modules.pop(module, None)
+            else:
+                sys.modules[module] = previous
             device_file._KINDS.clear()
             device_file._KINDS.update(kinds)

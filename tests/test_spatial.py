@@ -178,3 +178,13 @@ def test_several_points_per_posture_are_refused_by_the_analyses_in_one_line():
                          ids=["analytic", "numeric", "analytic, adapted", "numeric, adapted"])
 def test_the_spatial_gantry_keeps_the_contract(spatial, make, check):
     dict(mechanism_checks(make()))[check]()
+
+
+def test_the_condition_number_of_a_spatial_jacobian_is_its_singular_values_ratio():
+    from kinverify._linalg import condition_number
+
+    mech = SpatialGantry().with_parameters(TRUE)
+    j = mech.jacobian_inputs(np.random.default_rng(3).uniform(10, 490, (50, 3)))
+    np.testing.assert_allclose(condition_number(j), np.linalg.cond(j), rtol=1e-12)
+    masked = condition_number(mech.jacobian_inputs([[-1.0, 0.0, 0.0]]))
+    assert np.isnan(masked).all() and condition_number(np.zeros((3, 3))) == np.inf

@@ -51,8 +51,20 @@ def inverse(j: ArrayLike) -> tuple[Array, Array]:
     return inv, det
 
 
+def _condition_svd(j: Array) -> Array:
+    """2-norm condition number of (..., m, n) matrices from their singular values: the largest
+    over the smallest of min(m, n) (inf when it is 0; NaN for a matrix with a NaN entry)."""
+    bad = ~np.isfinite(j).all(axis=(-2, -1))
+    s = np.linalg.svd(np.where(bad[..., None, None], 1.0, j), compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cond = np.where(s[..., -1] > 0, s[..., 0] / s[..., -1], np.inf)
+    out: Array = np.where(bad, np.nan, cond)
+    return out if out.ndim else out[()]
+
+
 def condition_number(j: ArrayLike) -> Array:
-    """2-norm condition number of (..., 2, 2) matrices, in closed form (inf when singular).
+    """2-norm condition number of (..., 2, 2) matrices, in closed form (inf when singular);
+    of any other (..., m, n), from their singular values (a spatial mechanism's Jacobian).
 
     With T = ||J||_F^2 and d = det J, the singular values satisfy
     s_max^2 + s_min^2 = T and s_max s_min = |d|, so
@@ -62,6 +74,8 @@ def condition_number(j: ArrayLike) -> Array:
     :func:`kinverify.joint_cutter.velocity.condition_number`).
     """
     j = np.asarray(j, dtype=np.float64)
+    if j.shape[-2:] != (2, 2):
+        return _condition_svd(j)
     det = determinant(j)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.sum(j * j, axis=(-2, -1))
