@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -170,3 +171,46 @@ def test_uncertainty_at_a_point_in_space(spatial, files, capsys):
     assert len(point["ellipse"]["semi_axes"]) == 3 and point["ellipse"]["angle_deg"] is None
     code, _, err = run(capsys, "uncertainty", "--device", files[0], "--at", "100,200")
     assert code == 2 and err.count("\n") == 1 and "(x, y, z) or points (n, 3)" in err
+
+
+def _readme_block() -> list[tuple[str, list[str]]]:
+    """The console block of README's "A mechanism that is not planar": each command and the
+    lines it shows (``...`` for the lines left out)."""
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("**A mechanism that is not planar**"):]
+    block = section.split("```\n", 2)[1]
+    out: list[tuple[str, list[str]]] = []
+    for line in block.splitlines():
+        if line.startswith("$ "):
+            out.append((line[2:], []))
+        else:
+            out[-1][1].append(line)
+    return out
+
+
+def test_the_readmes_console_block_is_what_the_commands_print(spatial, files, capsys,
+                                                                monkeypatch, tmp_path):
+    """Each line README shows (but ``...``) is a line the command prints, in order, run where
+    the test's spatial.toml and campaign.csv are."""
+    import shlex
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    source = Path(spatial.__file__).read_text(encoding="utf-8").splitlines()
+    assert f"`tests/plugins/kinverify_spatial` ({len(source)} lines with its device file)" in \
+        readme.replace("\n", " ")
+    monkeypatch.chdir(files[0].parent)
+    commands = _readme_block()
+    assert [c.split()[1] for c, _ in commands] == ["calibrate", "uncertainty"]
+    for command, shown in commands:
+        args = shlex.split(command)[1:]
+        if "--out" in args:
+            args[args.index("--out") + 1] = str(tmp_path / "corrected.toml")
+        code, out, err = run(capsys, *args)
+        assert code == 0, err
+        printed = out.splitlines()
+        at = 0
+        for line in shown:
+            if line.strip() == "...":
+                continue
+            assert line in printed[at:], line
+            at = printed.index(line, at) + 1
