@@ -54,7 +54,7 @@ def inverse(j: ArrayLike) -> tuple[Array, Array]:
 def _condition_svd(j: Array) -> Array:
     """2-norm condition number of (..., m, n) matrices from their singular values: the largest
     over the smallest of min(m, n) (inf when it is 0; NaN for a matrix with a NaN entry)."""
-    bad = ~np.isfinite(j).all(axis=(-2, -1))
+    bad = np.asarray(~np.isfinite(j).all(axis=(-2, -1)))
     s = np.linalg.svd(np.where(bad[..., None, None], 1.0, j), compute_uv=False)
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = np.where(s[..., -1] > 0, s[..., 0] / s[..., -1], np.inf)

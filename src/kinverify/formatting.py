@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 __all__ = [
     "column_decimals",
     "fixed",
+    "name_parameters",
+    "named_throughout",
     "number",
     "p_clause",
     "p_value",
@@ -160,3 +162,27 @@ def shown_path(label: str) -> str:
         return str(p.relative_to(Path.cwd()))
     except ValueError:
         return p.name
+
+
+#: A parameter named in a library text: between backquotes (`instrument_sigma`), as numpy and
+#: scipy write them.
+PARAMETER = re.compile(r"`([A-Za-z_][A-Za-z0-9_]*)`")
+
+
+def name_parameters(text: str, names: Mapping[str, str]) -> str:
+    """A library text as a caller names its parameters: each backquoted parameter that
+    ``names`` knows replaced by its name there (the command line's ``--instrument-sigma``),
+    any other without its quotes."""
+    return PARAMETER.sub(lambda m: names.get(m[1], m[1]), text)
+
+
+def named_throughout(value: Any, names: Mapping[str, str]) -> Any:
+    """``value`` (a JSON-ready document) with :func:`name_parameters` applied to every text in
+    it, keys left as they are."""
+    if isinstance(value, str):
+        return name_parameters(value, names) if "`" in value else value
+    if isinstance(value, dict):
+        return {k: named_throughout(v, names) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [named_throughout(v, names) for v in value]
+    return value

@@ -337,7 +337,8 @@ def verify_campaign(source: str | PathLike[str] | MeasurementSet | StoredCampaig
         ``progress(step, k, n)`` as each step starts (:func:`verify_steps`).
     names : mapping, optional
         How the report names the caller's parameters where it says whence a value came
-        (``{"tolerance": "--tolerance"}``; default ``the tolerance argument``).
+        (``{"tolerance": "--tolerance"}``; default ``the tolerance argument``), and in every
+        text that names one between backquotes (`instrument_sigma`).
 
     Returns
     -------
@@ -390,7 +391,7 @@ def verify_campaign(source: str | PathLike[str] | MeasurementSet | StoredCampaig
                           record=None if inputs.record is None else inputs.record.as_dict(),
                           pdf=pdf, paper=paper, observations_csv=observations_csv,
                           data_label=inputs.data_label, gauge_label=inputs.gauge_label,
-                          device_label=inputs.device_label)
+                          device_label=inputs.device_label, names=names)
     return VerifiedCampaign(report, m, mech, inputs.gauge, cal, limits, trace,
                             source if isinstance(source, StoredCampaign) else None,
                             inputs.record, {"data": inputs.data_label,

@@ -391,7 +391,7 @@ def design_calibration(mech: Mechanism, n: int, *, criterion: Criterion = "D",
     ident = analyse(jac[:, :k_analysed], probe.names[:k_analysed], scales[:k_analysed], len(q),
                     prefer=free, units=probe.units[:k_analysed], source="<candidate grid>")
     held |= {k: v.replace("at these postures", "at the candidate postures")
-             + (" (although --free named it)" if k in free else "")
+             + (" (although `free` named it)" if k in free else "")
              for k, v in ident.held.items()}
     base_cols = [probe.names.index(b) for b in ident.base if b not in held]
     p = len(base_cols)

@@ -111,7 +111,7 @@ def _estimated_sigma(result: FitResult) -> tuple[float, str]:
     s = float(1.4826 * np.median(np.abs(r - np.median(r))) * math.sqrt(n / max(n - p, 1)))
     return max(s, 1e-6), ("estimated from the campaign: 1.4826 x the median absolute deviation "
                           "of the residual coordinates of a robust fit of the identifiable "
-                          "parameters (no gauge study or --instrument-sigma given)")
+                          "parameters (no gauge study or `instrument_sigma` given)")
 
 
 def _weighted_ss(result: FitResult, weights: Array) -> float:
@@ -154,7 +154,7 @@ def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0
     x_nominal = np.concatenate([frame0, params.to_vector()[candidates]])
     ident = analyse(probe.jacobian(x_nominal), probe.names, scales_of(probe), len(obs),
                     prefer=tuple(exempt), units=probe.units, source=obs.source)
-    held = {k: (v + " (although --free named it: no campaign of these postures can estimate "
+    held = {k: (v + " (although `free` named it: no campaign of these postures can estimate "
                 "it)" if k in exempt else v) for k, v in ident.held.items()}
     free = [i for i in candidates if params[i].name not in held]
     start = np.concatenate([frame0, params.to_vector()[free]])
@@ -354,7 +354,7 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
     frame_problem = Problem(mech, obs, [])
     frame_only = fit(frame_problem, frame_problem.initial_frame(), loss="linear", f_scale=1.0)
     if sigma is not None:
-        sigma_from = "stated: --instrument-sigma"
+        sigma_from = "stated: `instrument_sigma`"
     elif gauge is not None:
         sigma = instrument_sigma_of(gauge)
         if not sigma > 0:

@@ -179,7 +179,7 @@ def candidate_parameters(mech: Mechanism, fix: Sequence[str], free: Sequence[str
                                         name=p.name)
             chosen.append(i)
         elif p.name in fix:
-            held[p.name] = "held by --fix"
+            held[p.name] = "held by `fix`"
         elif p.fixed:
             held[p.name] = "held by the device file ([parameters] fixed = true)"
         elif p.name in gauge:

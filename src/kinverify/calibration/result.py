@@ -289,7 +289,7 @@ class Calibration(Tabular):
             return (f"the residuals are {rs:.3g} mm per coordinate; the instrument's "
                     "uncertainty was estimated from them, so whether the model explains the "
                     "measurements to their noise cannot be judged (give a gauge study or "
-                    "--instrument-sigma)")
+                    "`instrument_sigma`)")
         p_upper = self.chi_square_p
         if p_upper is None or self.chi_square is None:
             return (f"the residuals are {rs:.3g} mm per coordinate; no degree of freedom is "
@@ -306,7 +306,7 @@ class Calibration(Tabular):
             return (f"the residuals ({self.residual_sigma:.3g} mm per coordinate) are "
                     f"{ratio:.3g} times the "
                     f"instrument's uncertainty ({s:.3g} mm), far beyond what a calibration "
-                    "explains: check the measurements' units (mm) and that --device is the "
+                    "explains: check the measurements' units (mm) and that `device` is the "
                     "campaign's device")
         if p_upper < FIT_ALPHA:
             return (f"the residuals ({rs:.3g} mm per coordinate) exceed the instrument's "
@@ -337,7 +337,7 @@ class Calibration(Tabular):
             return ("nothing estimated (every parameter held, each with its reason): the "
                     f"nominal device with its best-fit frame{shown}; no calibrated device to "
                     "compare with it (to estimate: measure more postures spread over the "
-                    "workspace, kinverify design --optimal N)")
+                    "workspace: an optimal design, `design_calibration`)")
         if v is None or v.holdout is None:
             return ("no held-out validation (" + (v.note if v is not None and v.note
                                                   else "not run") + "): the gain is unproven")
@@ -368,7 +368,7 @@ class Calibration(Tabular):
                     f"the instrument's uncertainty of a point ({self.gain_threshold:.3g} mm), "
                     f"but not significantly over the points ({test}, not below "
                     f"{FIT_ALPHA:g}): the gain is unproven (measure more postures spread over "
-                    "the workspace, kinverify design --optimal N)" + caveat)
+                    "the workspace: an optimal design, `design_calibration`)" + caveat)
         if self.gain:
             return (f"held-out rms {h.nominal_rms:.4g} mm -> {h.calibrated_rms:.4g} mm "
                     f"({h.ratio:.3g} times smaller, {h.method}): it removes a systematic error "
@@ -380,7 +380,8 @@ class Calibration(Tabular):
                 f"quadrature, is no more than the instrument's uncertainty of a point "
                 f"({self.gain_threshold:.3g} mm); the nominal device with a fitted frame is as "
                 "good (to do better: measure more postures spread over the workspace, "
-                "kinverify design --optimal N, and check the device file and the instrument's "
+                "an optimal design, `design_calibration`, and check the device file and the "
+                "instrument's "
                 "sigma)" + (f"; {', '.join(bound)} on a bound of {BOUND_FACTOR:g} tolerances: "
                             "the device file or the model may be wrong there" if bound else "")
                 + caveat)

@@ -15,7 +15,6 @@ import importlib
 import json
 import math
 import os
-import re
 import sys
 import threading
 from collections.abc import Iterator
@@ -29,7 +28,7 @@ from rich.text import Text
 from .._io import not_a_regular_file
 from ..csvfile import MAX_COORDINATE, collector_paused
 from ..errors import ResultFailedError
-from ..formatting import shown_path, typeset
+from ..formatting import name_parameters, named_throughout, shown_path, typeset
 
 if TYPE_CHECKING:
     from ..mechanism import MechanismBase, PlanarMechanism
@@ -78,7 +77,7 @@ class TypesetConsole(Console):
     table cells, titles and captions alike, measured as shown (so tables keep their shape)."""
 
     def render_str(self, text: str, **kwargs: Any) -> Text:
-        return super().render_str(typeset(text), **kwargs)
+        return super().render_str(typeset(cli_message(text)), **kwargs)
 
 
 console = TypesetConsole(highlight=False, width=None if sys.stdout.isatty() else 120,
@@ -293,7 +292,8 @@ def names_option(flag: str, text: str) -> Any:
 def emit_json(doc: dict[str, Any]) -> None:
     """The command's one JSON document: printed at the end of the run (:data:`RUN`), or at
     once when the command runs outside the entry point."""
-    text = json.dumps(doc, indent=2, allow_nan=False)   # a value JSON cannot hold: raised here
+    # the library's texts name its parameters; the command line's document names its options
+    text = json.dumps(named_throughout(doc, OPTIONS), indent=2, allow_nan=False)
     if RUN.deferred:
         RUN.document = text
     else:
@@ -415,16 +415,15 @@ OPTIONS = {
     "ndig": "--ndig", "operator": "--operator", "optimal": "--optimal", "out": "--out",
     "pdf": "--pdf", "reason": "--reason", "seed": "--seed", "temperature_c": "--temperature",
     "tolerance": "--tolerance", "trials": "--trials", "verdict_required": "--fail-on-reject",
+    "design_calibration": "kinverify design --optimal N",
 }
-
-_PARAMETER = re.compile(r"`([A-Za-z_][A-Za-z0-9_]*)`")
 
 
 def cli_message(text: str) -> str:
     """A library message as the command line says it: each backquoted parameter its option
     (:data:`OPTIONS`: `instrument_sigma` -> --instrument-sigma), any other backquoted name
     without its quotes."""
-    return _PARAMETER.sub(lambda m: OPTIONS.get(m[1], m[1]), text)
+    return name_parameters(text, OPTIONS)
 
 
 def fail(message: str, code: int = 2, prefix: str = "kinverify: error: ") -> int:

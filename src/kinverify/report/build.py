@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import base64
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -33,7 +33,7 @@ from .._listing import each_point
 from ..campaign.prediction import CampaignPoints, campaign_points, predicted_campaign
 from ..campaign.records import AXES, GaugeStudy, MeasurementSet
 from ..device import Device, as_device
-from ..formatting import plus_minus
+from ..formatting import named_throughout, plus_minus
 from ..mechanism import Mechanism, MechanismBase, PlanarMechanism, PlanarWorkspace, as_mechanism
 from ..uncertainty.campaign import (
     CampaignUncertainty,
@@ -324,7 +324,8 @@ def build_report(m: MeasurementSet, device: Device | Mechanism, out: str | Path,
                  instrument_sigma_from: str = "the instrument_sigma argument",
                  record: dict[str, Any] | None = None,
                  traceability: dict[str, Any] | None = None, pdf: bool = False,
-                 paper: str = "A4", observations_csv: bool = False) -> Report:
+                 paper: str = "A4", observations_csv: bool = False,
+                 names: Mapping[str, str] | None = None) -> Report:
     """Analyse a campaign and write the report folder.
 
     Parameters
@@ -374,6 +375,10 @@ def build_report(m: MeasurementSet, device: Device | Mechanism, out: str | Path,
         Also write ``observations.csv``: every observation with its error, whatever the
         campaign's size (results.json lists them only up to
         :data:`~kinverify.verification.analysis.OBSERVATIONS_LISTED`).
+    names : mapping, optional
+        How the caller names the library's parameters: every text of the report that names
+        one between backquotes (`instrument_sigma`) names it so (the command line: its
+        options); without it the texts keep the library's names.
     """
     step = progress or (lambda _s: None)
     dev = as_device(device)       # a mechanism alone: a device without tables
@@ -457,6 +462,8 @@ def build_report(m: MeasurementSet, device: Device | Mechanism, out: str | Path,
             images[name] = {"caption": caption, "src": "data:image/png;base64,"
                             + base64.b64encode(png).decode("ascii")}
         step("report")
+        if names:   # the texts name the caller's parameters as the caller does
+            doc = named_throughout(doc, names)
         atomic_write_text(work / "results.json",
                           json_text(doc) + "\n")
         atomic_write_text(work / "report.html", render_html(doc, images, paper=paper))

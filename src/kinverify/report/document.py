@@ -110,7 +110,7 @@ def device_notes(m: MeasurementSet, mech: Mechanism) -> list[str]:
     if spread > 1e-6:
         a, b = mech.output_names
         notes.append(f"the campaign's nominal points leave this device's {a}-{b} plane (their "
-                     f"{normal} spans {spread:.3f} mm): is --device the campaign's device?")
+                     f"{normal} spans {spread:.3f} mm): is `device` the campaign's device?")
     return notes
 
 

@@ -77,7 +77,7 @@ def instrument_budget(mech: MechanismBase, *, gauge: Any = None,
             raise InvalidInputError(f"the instrument's standard uncertainty must be a positive "
                                     f"length in mm, got {instrument_sigma!r}",
                                     name="instrument_sigma")
-        sigma, dof, source = float(instrument_sigma), math.inf, "stated: --instrument-sigma"
+        sigma, dof, source = float(instrument_sigma), math.inf, "stated: `instrument_sigma`"
     return measurement_inputs(mech, instrument_sigma=sigma, instrument_dof=dof,
                               instrument_source=source, scale_u=scale_u,
                               scale_source=scale_source, scale_frame=pivot)

@@ -227,7 +227,7 @@ def parse_cli_input(text: str) -> tuple[str, dict[str, Any]]:
         raise InvalidInputError(f"`inputs` {name}: {value!r} is not a number", name="input") \
             from None
     entry: dict[str, Any] = {"half_width" if half else "u": number,
-                             "source": f"--input {text}"}
+                             "source": f"`inputs` {text}"}
     if _:
         if not dist.strip():
             raise InvalidInputError(f"`inputs` {name}: a distribution after ':' (normal, "

@@ -200,9 +200,9 @@ class Verdict(Tabular):
         tol = self.acceptance.max_position_error
         how = ("ISO 14253-1: proven within when error + U <= tolerance, proven beyond when "
                "error - U > tolerance" if self.with_uncertainty else
-               "U unknown: no gauge study, no replicates and no --instrument-sigma, so ISO "
+               "U unknown: no gauge study, no replicates and no `instrument_sigma`, so ISO "
                "14253-1 proves neither; state the instrument's standard uncertainty "
-               "(--instrument-sigma MM) or give a gauge study")
+               "(`instrument_sigma`, mm) or give a gauge study")
         extra = "".join(f"; {name} limit {v:g} mm per point" for name, v in
                         (("AP", self.acceptance.ap), ("RP", self.acceptance.rp)) if v)
         return (f"{self.outcome}: of {n} observations, {self.conforming} within the tolerance "
