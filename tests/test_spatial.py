@@ -188,3 +188,16 @@ def test_the_condition_number_of_a_spatial_jacobian_is_its_singular_values_ratio
     np.testing.assert_allclose(condition_number(j), np.linalg.cond(j), rtol=1e-12)
     masked = condition_number(mech.jacobian_inputs([[-1.0, 0.0, 0.0]]))
     assert np.isnan(masked).all() and condition_number(np.zeros((3, 3))) == np.inf
+
+
+def test_the_input_grid_covers_the_box_shrunk_by_the_margin():
+    mech = as_mechanism(SpatialGantry())
+    q = mech.input_grid(1000, margin=10.0)
+    assert q.shape == (10 ** 3, 3)                      # ceil(1000^(1/3)) values per input
+    np.testing.assert_array_equal(q.min(axis=0), [10.0] * 3)
+    np.testing.assert_array_equal(q.max(axis=0), [490.0] * 3)
+    with pytest.raises(InvalidInputError, match=r"a margin of 250 .* leaves no range"):
+        mech.input_grid(100, margin=250.0)
+    free = kv.FiveBar(a1=(0, 0), a2=(100, 0), proximal=(120, 120), distal=(150, 150))
+    span = free.input_grid(4)                           # no strokes: +/-1000 rad about 0
+    assert span.shape == (4, 2) and span.min() == -free.UNBOUNDED_SPAN

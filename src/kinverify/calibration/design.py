@@ -169,17 +169,8 @@ def _planar_grid(mech: PlanarMechanism, count: int, margin: float) -> Array:
 def _input_grid(mech: MechanismBase, count: int, margin: float) -> Array:
     """The points (m, n_out), device frame, of about ``count`` postures on a grid over the input
     box shrunk by ``margin`` (input units) at each end (a mechanism without the planar
-    capability; an unbounded input spans +/-1000 of its unit about 0)."""
-    b = np.asarray(mech.input_bounds, dtype=np.float64)
-    lo = np.where(np.isfinite(b[:, 0]), b[:, 0], -1e3) + margin
-    hi = np.where(np.isfinite(b[:, 1]), b[:, 1], 1e3) - margin
-    if not (lo < hi).all():
-        raise InvalidInputError(f"a margin of {margin:g} {mech.margin_unit} leaves no range of "
-                                "the inputs", name="margin")
-    per = max(2, math.ceil(count ** (1 / len(lo))))
-    axes = [np.linspace(a, c, per) for a, c in zip(lo, hi, strict=True)]
-    q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(lo))
-    placed, ok = mech.forward(mech.command(q))
+    capability: :meth:`~kinverify.mechanism.MechanismBase.input_grid`)."""
+    placed, ok = mech.forward(mech.command(mech.input_grid(count, margin)))
     return placed[ok]
 
 

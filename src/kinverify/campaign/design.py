@@ -70,16 +70,7 @@ def _box_fits(mech: MechanismBase, centre: Array, half: Array, margin: float,
 def _admissible_cloud(mech: MechanismBase, margin: float) -> Array:
     """Points (m, k), device frame, of postures on a grid inside the input box shrunk by
     ``margin`` (the region of a mechanism without the planar capability)."""
-    b = np.asarray(mech.input_bounds, dtype=np.float64)
-    lo = np.where(np.isfinite(b[:, 0]), b[:, 0], -1e3) + margin
-    hi = np.where(np.isfinite(b[:, 1]), b[:, 1], 1e3) - margin
-    if not (lo < hi).all():
-        raise InvalidInputError(f"a margin of {margin:g} {mech.margin_unit} leaves no range of "
-                                "the inputs", name="margin")
-    per = max(3, round(20000 ** (1 / len(lo))))
-    grid = np.stack(np.meshgrid(*(np.linspace(a, c, per) for a, c in zip(lo, hi, strict=True)),
-                                indexing="ij"), axis=-1).reshape(-1, len(lo))
-    placed, ok = mech.forward(grid)
+    placed, ok = mech.forward(mech.input_grid(20_000, margin))
     return placed[ok]
 
 

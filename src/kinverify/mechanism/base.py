@@ -22,6 +22,7 @@ but a campaign records one point per row, so the analyses refuse it in one line.
 from __future__ import annotations
 
 import abc
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -264,6 +265,30 @@ class MechanismBase(FrozenMechanism):
 
     #: What a design margin keeps clear, in words.
     margin_unit: str = "of each input's range, in the input's unit"
+
+    #: How far a grid of postures spans an unbounded input either side of 0, in its unit.
+    UNBOUNDED_SPAN = 1e3
+
+    def input_grid(self, count: int, margin: float = 0.0) -> Array:
+        """About ``count`` postures (m, n_in) on a grid over the input box shrunk by ``margin``
+        (input units) at each end: at least two values of each input, the ends included (an
+        unbounded input spans :data:`UNBOUNDED_SPAN` either side of 0). Where a plan may go on
+        a mechanism without the planar capability.
+
+        Raises
+        ------
+        InvalidInputError
+            A margin that leaves no range of an input.
+        """
+        b = np.asarray(self.input_bounds, dtype=np.float64)
+        lo = np.where(np.isfinite(b[:, 0]), b[:, 0], -self.UNBOUNDED_SPAN) + margin
+        hi = np.where(np.isfinite(b[:, 1]), b[:, 1], self.UNBOUNDED_SPAN) - margin
+        if not (lo < hi).all():
+            raise InvalidInputError(f"a margin of {margin:g} {self.margin_unit} leaves no "
+                                    "range of the inputs", name="margin")
+        per = max(2, math.ceil(count ** (1 / len(lo))))
+        axes = [np.linspace(a, c, per) for a, c in zip(lo, hi, strict=True)]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(lo))
 
     def admissible(self, points: ArrayLike, margin: float) -> Mask:
         """Whether points (..., n_out), mm in the device frame, are placed by a posture whose
