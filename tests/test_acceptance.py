@@ -38,7 +38,8 @@ def test_iso_14253_decides_at_its_boundaries():
     v3 = decide(point, e, None, acc, ap={"a": (0.1, None), "b": (0.1, None), "c": (0.1, None)})
     assert (v3.conforming, v3.nonconforming, v3.undecided) == (0, 0, 4)
     assert not v3.with_uncertainty and v3.outcome == "NOT DECIDED"
-    assert "U unknown" in v3.sentence and "--instrument-sigma" in v3.sentence
+    assert "U unknown" in v3.sentence and "`instrument_sigma`" in v3.sentence
+    assert "--" not in v3.sentence            # the library names its parameter, not an option
     far = decide(("a", "b"), np.array([0.001, 50.0]), None, Acceptance(1.0, ap=1.0, rp=0.5),
                  ap={"a": (0.001, None), "b": (50.0, None)}, rp={"a": 0.1, "b": 0.9})
     assert [(p.decision, p.ap_decision) for p in far.points] == [("not decided",) * 2] * 2

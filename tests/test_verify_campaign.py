@@ -222,8 +222,10 @@ def test_the_command_line_names_its_options_for_the_librarys_parameters():
         "accept it)")
     assert cli_message("`unknown_name` stays, unquoted; `a b` is no name") == (
         "unknown_name stays, unquoted; `a b` is no name")
+    from kinverify.campaign.store import engine_url
+
     with pytest.raises(StoreError, match=r"^`db` is empty") as e:
-        kv.campaign.store.engine_url("")
+        engine_url("")
     assert cli_message(str(e.value)).startswith("--db is empty")
 
 
@@ -238,3 +240,36 @@ def test_the_command_line_names_its_options_for_the_librarys_parameters():
 def test_a_library_error_on_the_command_line_names_the_option(capsys, args, line):
     code, _, err = run(capsys, *args)
     assert code == 2 and err.count("\n") == 1 and line in err and "`" not in err, err
+
+
+def _texts(path: Path) -> list[tuple[int, str]]:
+    """Each string literal of a module but its docstrings."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    docstrings = {id(node.body[0].value) for node in ast.walk(tree)
+                  if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef
+                                | ast.AsyncFunctionDef)
+                  and node.body and isinstance(node.body[0], ast.Expr)
+                  and isinstance(node.body[0].value, ast.Constant)}
+    return [(node.lineno, node.value) for node in ast.walk(tree)
+            if isinstance(node, ast.Constant) and isinstance(node.value, str)
+            and id(node) not in docstrings]
+
+
+#: Library modules whose texts hold other programs' options (Chromium's command line).
+OTHER_PROGRAMS = {Path("report/pdf.py")}
+
+
+def test_no_library_text_names_a_command_line_option():
+    """Results too (a calibration's verdict, a budget's sources, a report's notes): the library
+    names its parameters; the command line maps them to its options where it prints."""
+    found = [f"{p.relative_to(SRC)}:{line}: {text}" for p in SRC.rglob("*.py")
+             if "cli" not in p.relative_to(SRC).parts and p.relative_to(SRC) not in OTHER_PROGRAMS
+             for line, text in _texts(p) if re.search(r"(^|[\s(])--[a-z]", text)]
+    assert found == []
+
+
+def test_the_command_line_names_its_options_in_what_it_prints(capsys):
+    from clitools import run
+
+    code, out, _ = run(capsys, "calibrate", "--instrument-sigma", "0.01")
+    assert code == 0 and "stated: --instrument-sigma" in out and "`" not in out
