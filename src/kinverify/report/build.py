@@ -407,7 +407,8 @@ def build_report(m: MeasurementSet, device: Device | Mechanism, out: str | Path,
                            calibration=calibration, uncertainty=unc,
                            calibrated_frame=calibrated_frame_errors(prediction.campaign,
                                                                     dev.calibration,
-                                                                    data_sha256))
+                                                                    data_sha256),
+                           points=points)
     doc["traceability"] = traceability
     doc["record"] = record
     pc = prediction.campaign

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._version import __version__
-from ..campaign.prediction import Prediction
+from ..campaign.prediction import CampaignPoints, Prediction, campaign_points
 from ..campaign.records import MeasurementSet
 from ..mechanism import (
     Coordinate,
@@ -66,15 +66,21 @@ def _shown(c: Coordinate, shown: float) -> float | int | None:
     return round(shown) if c.unit == "count" and shown == round(shown) else shown
 
 
-def commands_document(m: MeasurementSet, mech: Mechanism) -> dict[str, Any]:
-    """What to command to reach each nominal point (the inverse kinematics, then what the
-    controller can command): inputs in their units at the user's edge (whole counts, degrees),
-    and the mechanism's other coordinates of each posture."""
+def commands_document(m: MeasurementSet, mech: Mechanism,
+                      points: CampaignPoints | None = None) -> dict[str, Any]:
+    """What to command to reach each nominal point (the inverse kinematics of the campaign's
+    points, :func:`~kinverify.campaign.prediction.campaign_points`, computed once per campaign:
+    ``points`` when the caller has them; then what the controller can command): inputs in
+    their units at the user's edge (whole counts, degrees), and the mechanism's other
+    coordinates of each posture."""
     mech = as_mechanism(mech)
-    if m.frame not in mech.frames:  # said in device_notes
+    points = campaign_points(m, mech) if points is None else points
+    if points.inputs is None or points.reached is None:  # a frame the device lacks: noted
         return {"frame": m.frame, "inputs": [], "details": [], "points": []}
-    nominal = mech.project(m.nominal[first_observations(m)])
-    q, _, ok = mech.commands_for(nominal, m.frame)
+    reached = points.reached[:, None]
+    with np.errstate(invalid="ignore"):
+        q = np.where(reached, mech.command(np.where(reached, points.inputs, 0.0)), np.nan)
+    ok = points.reached & mech.forward(q)[1]
     details = mech.posture_details(np.where(ok[:, None], q, np.nan))
     # every column converted once (not a numpy scalar per cell)
     inputs = [[_shown(c, v) for v in c.to_display(q[:, i]).tolist()]
@@ -133,11 +139,12 @@ def results_document(a: Analysis, mech: Mechanism, ws: PlanarWorkspace | None,
                      device_label: str, prediction: Prediction | None = None,
                      calibration: Calibration | None = None,
                      uncertainty: CampaignUncertainty | None = None,
-                     calibrated_frame: dict[str, Any] | None = None) -> dict[str, Any]:
+                     calibrated_frame: dict[str, Any] | None = None,
+                     points: CampaignPoints | None = None) -> dict[str, Any]:
     """Every number of the report, JSON-ready (``prediction``: where the nominal points the
     analysis used come from; ``calibrated_frame``: the errors in the device's calibrated
     frame, also in the summary without the per-observation list; see
-    :func:`analysis_document`)."""
+    :func:`analysis_document`; ``points``: the campaign's points, computed once)."""
     mech = as_mechanism(mech)
     analysis = analysis_document(a, prediction, calibrated_frame)
     wp, wr, we = a.worst
@@ -154,7 +161,7 @@ def results_document(a: Analysis, mech: Mechanism, ws: PlanarWorkspace | None,
     }
     return {
         "kinverify": __version__,
-        "commands": commands_document(a.measurements, mech),
+        "commands": commands_document(a.measurements, mech, points),
         "device_notes": device_notes(a.measurements, mech),
         "data_notes": list(a.measurements.notes),
         "inputs": {"data": data_label, "gauge": gauge_label, "device": device_label},
