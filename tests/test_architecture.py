@@ -124,7 +124,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
      "kinverify.streaming", "kinverify.measuring_frame", "kinverify.calibration_record",
      "kinverify.mechanism"),
     # the mechanisms built in
-    ("kinverify.joint_cutter", "kinverify.five_bar"),
+    ("kinverify.joint_cutter", "kinverify.five_bar", "kinverify.serial"),
     # the seam between a device file and its kind: the generic sections, the registry of kinds;
     # the kit that checks a mechanism against the seam (its device file's round trip too)
     ("kinverify.device_file", "kinverify.testing"),

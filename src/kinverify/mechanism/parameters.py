@@ -65,7 +65,8 @@ class Parameter:
     Attributes
     ----------
     name : str
-        Stable name used in files, JSON and reports (``R``, ``kappa1``, ``l21``).
+        Stable name used in files, JSON and reports (``R``, ``kappa1``, ``l21``; words joined
+        by ``.`` for a robot's, ``arm_5_joint.offset``).
     unit : str
         Unit inside the library (``mm``, ``mm/count``, ``count``, ``rad``).
     nominal : float
@@ -89,9 +90,11 @@ class Parameter:
     description: str = ""
 
     def __post_init__(self) -> None:
-        if not self.name or not self.name.replace("_", "").isalnum():
+        if not all(part and part.replace("_", "").isalnum() for part in
+                   str(self.name).split(".")):
             raise InvalidInputError(f"a parameter name must be a word of letters, digits and "
-                                    f"'_', got {self.name!r}", name="name")
+                                    f"'_' (or words joined by '.', as a robot's "
+                                    f"arm_5_joint.offset), got {self.name!r}", name="name")
         _require_number(f"parameter {self.name}", self.nominal)
         object.__setattr__(self, "nominal", float(self.nominal))
         if self.tolerance is not None:

@@ -1,0 +1,277 @@
+"""A serial robot as a mechanism: its joints are the inputs, a point on its tip link (a
+marker) in the base frame the output, and its geometry the parameters.
+
+    p = B(base) . prod_j [ O_j . E_j(errors) . M_j(q_j + offset_j) ] . marker
+
+``O_j`` is joint j's nominal placement (its URDF origin), ``E_j = T(dx, dy, dz) Rz(drz) Ry(dry)
+Rx(drx)`` its placement's six errors (the full model), ``M_j`` its motion (a rotation about, or a
+translation along, its axis), ``B = T(x, y, z) Rz(rz) Ry(ry) Rx(rx)`` the base frame and
+``marker`` the point on the tip link. Every parameter is the value of one elementary rotation or
+translation in the product, so each column of the parameter Jacobian is exact: a rotation by
+theta about the unit axis w (in the world) through o moves p at w x (p - o) per radian, a
+translation along w at w per mm. Units: mm and rad (a prismatic joint's value in mm).
+
+Parameters are named ``base.x`` ... ``base.rz``, ``JOINT.offset``, ``JOINT.dx`` ... ``JOINT.drz``
+(moving joints) and ``marker.NAME.x`` ... ``marker.NAME.z``. A full model is never minimal:
+the calibration's identifiability finds which combinations the measuring frame and the other
+joints absorb. A posture outside a joint's limits (widened by :data:`LIMIT_SLACK` of its range),
+or not finite, is masked (NaN).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
+
+from ..errors import InvalidInputError
+from ..mechanism import (
+    Coordinate,
+    MechanismBase,
+    Parameter,
+    ParameterSet,
+    Params,
+    as_inputs,
+    check_broadcast,
+    resolve_parameters,
+    seam_description,
+)
+from ..mechanism.shapes import Array, Mask
+from .chain import Chain
+
+__all__ = ["SerialRobot"]
+
+_AXES = np.eye(3)
+_ERRORS = (("dx", "T", 0), ("dy", "T", 1), ("dz", "T", 2), ("drz", "R", 2), ("dry", "R", 1),
+           ("drx", "R", 0))
+_BASE = (("x", "T", 0), ("y", "T", 1), ("z", "T", 2), ("rz", "R", 2), ("ry", "R", 1),
+         ("rx", "R", 0))
+
+
+@dataclasses.dataclass(frozen=True)
+class _Factor:
+    """One factor of the product: a constant transform (``matrix``), or an elementary rotation
+    (``R``) or translation (``T``) along ``axis`` (local) by a parameter, or by an input plus a
+    parameter (its offset)."""
+
+    kind: str
+    axis: Array | None = None
+    matrix: Array | None = None
+    param: int | None = None
+    input: int | None = None
+
+
+def _rotation(axis: Array, angle: Array) -> Array:
+    """Rotations (..., 3, 3) by ``angle`` (...) about the unit ``axis`` (3,) (Rodrigues)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]],
+                  [-axis[1], axis[0], 0.0]])
+    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+#: A joint may read this share of its range beyond a URDF limit and still be taken: a URDF's
+#: limits are where its controller stops, and a joint at its stop reads a little past it (the
+#: TIAGo's torso, 0.18 mm beyond its 350 mm, in FIGAROH's sessions).
+LIMIT_SLACK = 0.01
+
+
+def _widened(limits: tuple[float, float] | None) -> tuple[float, float]:
+    """A joint's accepted range: its limits widened by :data:`LIMIT_SLACK` of the range at each
+    end (unbounded without limits)."""
+    if limits is None:
+        return (-np.inf, np.inf)
+    lo, hi = limits
+    slack = LIMIT_SLACK * (hi - lo)
+    return (lo - slack, hi + slack)
+
+
+class SerialRobot(MechanismBase):
+    """A serial robot's chain seen as a mechanism placing one marker in its base frame.
+
+    Parameters
+    ----------
+    chain : Chain
+        The joints from the base link to the tip link (:func:`~kinverify.serial.chain.
+        chain_from_table`).
+    marker : tuple
+        ``(name, (x, y, z))``: the measured point on the tip link, mm in its frame.
+    name : str
+    parameters : ParameterSet, optional
+        Values, tolerances and fixed flags of the parameters (default: nominal 0 errors,
+        offsets and base, the marker's given position, no tolerance).
+    """
+
+    kind = "serial"
+    kind_label = "serial robot"
+
+    def __init__(self, chain: Chain, marker: tuple[str, Sequence[float]], *,
+                 name: str = "robot", parameters: ParameterSet | None = None) -> None:
+        if not chain.moving:
+            raise InvalidInputError(f"the chain from {chain.base} to {chain.tip} has no "
+                                    "moving joint", name="chain")
+        label, xyz = marker
+        self.chain = chain
+        self.marker_name = str(label)
+        self._name = name
+        nominal = self._nominal_parameters([float(v) for v in xyz])
+        if parameters is not None:
+            if parameters.names != nominal.names:
+                raise InvalidInputError(f"parameters must be the robot's ({len(nominal)}: "
+                                        f"{', '.join(nominal.names[:4])}, ...)",
+                                        name="parameters")
+            nominal = parameters
+        self._parameters = nominal
+        self._factors = self._build_factors()
+        self._inputs = tuple(Coordinate(j.name, j.unit, f"joint {j.name}")
+                             for j in chain.moving)
+        bounds = np.array([_widened(j.limits) for j in chain.moving], dtype=np.float64)
+        bounds.flags.writeable = False
+        self._bounds = bounds
+
+    # ------------------------------------------------------------------ the model
+    def _nominal_parameters(self, marker: list[float]) -> ParameterSet:
+        out = [Parameter(f"base.{n}", "mm" if t == "T" else "rad", 0.0,
+                         description=f"base frame {n}") for n, t, _ in _BASE]
+        for j in self.chain.moving:
+            out.append(Parameter(f"{j.name}.offset", j.unit, 0.0,
+                                 description=f"zero offset of {j.name}"))
+            out += [Parameter(f"{j.name}.{n}", "mm" if t == "T" else "rad", 0.0,
+                              description=f"placement error of {j.name}")
+                    for n, t, _ in _ERRORS]
+        out += [Parameter(f"marker.{self.marker_name}.{a}", "mm", v,
+                          description=f"marker {self.marker_name} on {self.chain.tip}")
+                for a, v in zip("xyz", marker, strict=True)]
+        return ParameterSet(tuple(out))
+
+    def _build_factors(self) -> tuple[_Factor, ...]:
+        index = {n: i for i, n in enumerate(self._parameters.names)}
+        factors = [_Factor(t, axis=_AXES[a], param=index[f"base.{n}"]) for n, t, a in _BASE]
+        k = 0
+        for j in self.chain.joints:
+            placement = np.eye(4)
+            placement[:3, :3] = Rotation.from_euler("xyz", j.rpy).as_matrix()
+            placement[:3, 3] = j.xyz
+            factors.append(_Factor("M", matrix=placement))
+            if not j.moves:
+                continue
+            factors += [_Factor(t, axis=_AXES[a], param=index[f"{j.name}.{n}"])
+                        for n, t, a in _ERRORS]
+            factors.append(_Factor("R" if j.type != "prismatic" else "T",
+                                   axis=np.asarray(j.axis), param=index[f"{j.name}.offset"],
+                                   input=k))
+            k += 1
+        factors += [_Factor("T", axis=_AXES[a], param=index[f"marker.{self.marker_name}.{c}"])
+                    for a, c in enumerate("xyz")]
+        return tuple(factors)
+
+    def _chain(self, q: ArrayLike, params: Params, frames: bool = False
+               ) -> tuple[Array, Mask, list[tuple[_Factor, Array]]]:
+        """The point (..., 3), ``valid``, and (with ``frames``) each parameter factor with the
+        transform (..., 4, 4) before it."""
+        qa = as_inputs(q, len(self._inputs), self.input_names)
+        theta = resolve_parameters(self._parameters, params)
+        check_broadcast(theta, qa)
+        shape = np.broadcast_shapes(qa.shape[:-1], theta.shape[:-1])
+        lo, hi = self._bounds[:, 0], self._bounds[:, 1]
+        with np.errstate(invalid="ignore"):
+            ok = np.broadcast_to((np.isfinite(qa) & (qa >= lo) & (qa <= hi)).all(axis=-1),
+                                 shape)
+        qv = np.where(np.broadcast_to(ok[..., None], (*shape, qa.shape[-1])),
+                      np.broadcast_to(qa, (*shape, qa.shape[-1])), 0.0)
+        tv = np.broadcast_to(theta, (*shape, theta.shape[-1]))
+        t = np.broadcast_to(np.eye(4), (*shape, 4, 4)).copy()
+        seen: list[tuple[_Factor, Array]] = []
+        for f in self._factors:
+            if f.kind == "M":
+                assert f.matrix is not None
+                t = t @ f.matrix
+                continue
+            assert f.axis is not None and f.param is not None
+            value = tv[..., f.param] + (qv[..., f.input] if f.input is not None else 0.0)
+            if frames:
+                seen.append((f, t.copy()))
+            step = np.broadcast_to(np.eye(4), (*shape, 4, 4)).copy()
+            if f.kind == "R":
+                step[..., :3, :3] = _rotation(f.axis, value)
+            else:
+                step[..., :3, 3] = value[..., None] * f.axis
+            t = t @ step
+        point = np.where(ok[..., None], t[..., :3, 3], np.nan)
+        return point, ok, seen
+
+    # ------------------------------------------------------------------ the protocol
+    @property
+    def name(self) -> str:
+        return self._name
+
+    @property
+    def parameters(self) -> ParameterSet:
+        return self._parameters
+
+    @property
+    def inputs(self) -> tuple[Coordinate, ...]:
+        return self._inputs
+
+    @property
+    def outputs(self) -> tuple[Coordinate, ...]:
+        return tuple(Coordinate(a, "mm", f"marker {self.marker_name}, base frame")
+                     for a in "xyz")
+
+    @property
+    def input_bounds(self) -> Array:
+        return self._bounds
+
+    def forward(self, q: ArrayLike, params: Params = None) -> tuple[Array, Mask]:
+        """The marker (..., 3), mm, base frame, and ``valid``, from joint values (..., n)."""
+        point, ok, _ = self._chain(q, params)
+        return point, ok
+
+    def _columns(self, q: ArrayLike, params: Params) -> tuple[Array, Mask, Array, Array]:
+        """d(point)/d(parameters) (..., 3, n_params) and d(point)/d(inputs) (..., 3, n_in)."""
+        point, ok, seen = self._chain(q, params, frames=True)
+        shape = ok.shape
+        jp = np.zeros((*shape, 3, len(self._parameters)))
+        ji = np.zeros((*shape, 3, len(self._inputs)))
+        p = np.where(ok[..., None], point, 0.0)
+        for f, before in seen:
+            assert f.axis is not None and f.param is not None
+            w = before[..., :3, :3] @ f.axis
+            col = np.cross(w, p - before[..., :3, 3]) if f.kind == "R" else w
+            jp[..., :, f.param] += col
+            if f.input is not None:
+                ji[..., :, f.input] += col
+        mask = ok[..., None, None]
+        return point, ok, np.where(mask, jp, np.nan), np.where(mask, ji, np.nan)
+
+    def jacobian_params(self, q: ArrayLike, params: Params = None) -> Array:
+        """d(marker)/d(parameters), (..., 3, n_params), exact (see the module)."""
+        return self._columns(q, params)[2]
+
+    def jacobian_inputs(self, q: ArrayLike, params: Params = None) -> Array:
+        """d(marker)/d(joints), (..., 3, n), mm per rad (per mm for a prismatic joint)."""
+        return self._columns(q, params)[3]
+
+    def describe(self) -> dict[str, Any]:
+        return seam_description(self) | {
+            "base_link": self.chain.base, "tip_link": self.chain.tip,
+            "joints": [{"name": j.name, "type": j.type} for j in self.chain.joints],
+            "marker": self.marker_name, "frames": {"device": [0.0, 0.0, 0.0]}}
+
+    def with_parameters(self, params: Params) -> SerialRobot:
+        values = resolve_parameters(self._parameters, params)
+        if values.ndim != 1:
+            raise InvalidInputError(f"a robot is built from one parameter vector, got shape "
+                                    f"{values.shape}", name="params")
+        marker = tuple(float(values[self._parameters.index(f"marker.{self.marker_name}.{a}")])
+                       for a in "xyz")
+        return SerialRobot(self.chain, (self.marker_name, marker), name=self._name,
+                           parameters=self._parameters.with_vector(values))
+
+    def calibration_gauge(self) -> dict[str, str]:
+        """The base frame: a rigid motion of the whole robot, the measuring frame's to take."""
+        why = "the base frame moves the whole robot rigidly: the measuring frame absorbs it"
+        return {f"base.{n}": why for n, _, _ in _BASE}
