@@ -28,7 +28,7 @@ from rich.text import Text
 from .._io import not_a_regular_file
 from ..csvfile import MAX_COORDINATE, collector_paused
 from ..errors import ResultFailedError
-from ..formatting import name_parameters, named_throughout, shown_path, typeset
+from ..formatting import name_parameters, shown_path, typeset
 
 if TYPE_CHECKING:
     from ..mechanism import MechanismBase, PlanarMechanism
@@ -293,7 +293,9 @@ def emit_json(doc: dict[str, Any]) -> None:
     """The command's one JSON document: printed at the end of the run (:data:`RUN`), or at
     once when the command runs outside the entry point."""
     # the library's texts name its parameters; the command line's document names its options
-    text = json.dumps(named_throughout(doc, OPTIONS), indent=2, allow_nan=False)
+    # (on the encoded text, one pass: a backquote stands only inside a string, and no option
+    # holds a character JSON would escape)
+    text = cli_message(json.dumps(doc, indent=2, allow_nan=False))
     if RUN.deferred:
         RUN.document = text
     else:

@@ -270,14 +270,14 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: MechanismBase,
     names = [points.names[k] for k in reached]
     pts = points.planar[reached] if names else None     # the campaign's frame
     out: dict[str, tuple[str, Any]] = {}
-    planar = ws if isinstance(mech, PlanarMechanism) else None
-    if planar is not None and isinstance(mech, PlanarMechanism):
+    plane = mech if isinstance(mech, PlanarMechanism) and ws is not None else None
+    if plane is not None and ws is not None:
         grid, result = gum_map(mech, unc.budget, 101)          # device frame
         out["uncertainty_map"] = (
             "The device's expanded uncertainty (k = 2) in its least certain direction over the "
             "workspace, from its position budget (tolerances, quantisation). Squares: the "
             "campaign's points.",
-            partial(fu.uncertainty_map_figure, mech, planar, grid, result, pts, frame=frame))
+            partial(fu.uncertainty_map_figure, plane, ws, grid, result, pts, frame=frame))
     if names and pts is not None:
         results: list[GumResult] | GumResult
         batch = unc.position.batch if isinstance(unc.position, PointBudgets) else None
@@ -292,14 +292,14 @@ def _uncertainty_figures(unc: CampaignUncertainty, mech: MechanismBase,
                                      "input's share of the variance.",
                                      partial(fu.budget_figure, unc.position[names[worst]],
                                              names[worst]))
-        if planar is None or not isinstance(mech, PlanarMechanism):
+        if plane is None or ws is None:
             return out
         out["uncertainty_ellipses"] = (("The 95 % coverage ellipse of the device's point at "
                                         "each of the campaign's points, magnified."
                                         if each_point(len(names)) else
                                         "The 95 % coverage ellipses of the device's point, "
                                         "magnified."),
-                                       partial(fu.ellipses_figure, mech, planar, pts, results,
+                                       partial(fu.ellipses_figure, plane, ws, pts, results,
                                                names, frame=frame))
     return out
 

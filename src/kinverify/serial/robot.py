@@ -38,7 +38,6 @@ from ..mechanism import (
     as_inputs,
     check_broadcast,
     resolve_parameters,
-    seam_description,
 )
 from ..mechanism.shapes import Array, Mask
 from .chain import Chain
@@ -256,10 +255,10 @@ class SerialRobot(MechanismBase):
         return self._columns(q, params)[3]
 
     def describe(self) -> dict[str, Any]:
-        return seam_description(self) | {
+        return super().describe() | {
             "base_link": self.chain.base, "tip_link": self.chain.tip,
             "joints": [{"name": j.name, "type": j.type} for j in self.chain.joints],
-            "marker": self.marker_name, "frames": {"device": [0.0, 0.0, 0.0]}}
+            "marker": self.marker_name}
 
     def with_parameters(self, params: Params) -> SerialRobot:
         values = resolve_parameters(self._parameters, params)
