@@ -230,6 +230,7 @@ def test_auto_chooses_without_looking_at_a_holdout_session(tiago, capsys):
     alone = run_json(capsys, *base)
     held = run_json(capsys, *base, "--holdout", tiago["val"])
     assert alone["model"]["by"] == "the training session's k-fold held-out points"
+    folds_width = alone["model"]["prior_width"]
     assert held["model"]["model"] == alone["model"]["model"]
     assert held["model"]["scores"] == alone["model"]["scores"]
     assert held["validation"]["sessions"][0]["role"] == "holdout"
@@ -237,7 +238,8 @@ def test_auto_chooses_without_looking_at_a_holdout_session(tiago, capsys):
     assert alone["model"]["scores"][chosen] == min(alone["model"]["scores"].values())
     # the figures the README states
     val = held["validation"]["sessions"][0]["calibrated_rms"]
-    assert f"│ val.csv │ holdout │ all │ 62 │ 4.875 │ {val:.3f} │" in README
+    se = held["validation"]["sessions"][0]["calibrated_rms_se"]
+    assert f"│ val.csv │ holdout │ all │ 62 │ 4.875 │ {val:.3f} │ {se:.2f} │" in README
     assert f"{val:.3f} mm on the validation session" in README
     assert held["model"]["why"] in README
     validated = run_json(capsys, *base, "--validate", tiago["val"])
@@ -245,6 +247,35 @@ def test_auto_chooses_without_looking_at_a_holdout_session(tiago, capsys):
     scores = validated["model"]["scores"]
     assert validated["validation"]["sessions"][0]["calibrated_rms"] == pytest.approx(
         min(scores.values()))
+    on_validation = validated["model"]["prior_widths"][f"{folds_width:g}"]
+    assert f"they prefer {folds_width:g}, which gives {on_validation:.3f} mm" in README
+
+
+@needs_tiago
+def test_auto_on_the_validation_session_does_better_than_figarohs_full_model(tiago, capsys):
+    doc = run_json(capsys, "calibrate", tiago["train"], "--device", tiago["device"],
+                   "--model", "auto", "--validate", tiago["val"], "--loss", "linear",
+                   "--instrument-sigma", "0.3", "--folds", "0")
+    s = doc["validation"]["sessions"][0]
+    model = doc["model"]
+    assert model["model"] == "regularised" and s["role"] == "validate"
+    # FIGAROH's full model (its 31 identifiable parameters) gives 3.07 mm on this session
+    assert s["calibrated_rms"] < 3.07
+    assert s["calibrated_rms"] == pytest.approx(min(model["scores"].values()), rel=1e-12)
+    # the width is a true minimum of the path, not one of its ends (offsets-like or full-like)
+    widths = {float(k): v for k, v in model["prior_widths"].items()}
+    assert min(widths) < model["prior_width"] < max(widths)
+    assert widths[model["prior_width"]] < min(widths[min(widths)], widths[max(widths)]) - 0.5
+    # shrunk between the offsets model (2.88 mm in training, FIGAROH's too) and the full one
+    assert 1.6 < doc["residuals"]["after"]["rms"] < 2.8
+    assert doc["prior"] and not any(n.startswith("marker.") for n in doc["prior"])
+    assert f"{s['calibrated_rms']:.3f} mm on the validation session" in README
+    assert f"a regularised model: {s['calibrated_rms']:.3f} mm against 3.07" in README
+    assert model["why"].replace(str(tiago["val"]), "robot/val.csv") in README
+    assert (f"{widths[1]:.3f} mm (width 1" in README and f"{widths[200]:.3f} mm (width 200"
+            in README and f"known to {s['calibrated_rms_se']:.2f} mm" in README)
+    out = s["groups"]["out of range"]["calibrated_rms"]
+    assert f"out of range: {out:.3f} mm" in README
 
 
 @needs_tiago
@@ -383,3 +414,19 @@ def test_the_four_points_of_the_hand_import_as_four_markers(tiago, capsys, tmp_p
 @pytest.mark.parametrize("check", CHECK_NAMES)
 def test_the_tiago_read_from_its_urdf_keeps_the_contract(tiago, check):
     dict(mechanism_checks(kv.load_device(tiago["device"]).mechanism))[check]()
+
+
+def test_an_rms_standard_error_is_the_spread_of_the_rms_over_repeated_sessions():
+    from kinverify.calibration.sessions import rms_standard_error
+
+    rng = np.random.default_rng(4)
+    # 3-D errors of isotropic normal coordinates (sd 2 mm): 40 postures a session
+    sessions = np.linalg.norm(rng.normal(0, 2.0, (4000, 40, 3)), axis=2)
+    rms = np.sqrt(np.mean(sessions ** 2, axis=1))
+    se = np.array([rms_standard_error(e) for e in sessions[:200]])
+    assert np.median(se) == pytest.approx(np.std(rms), rel=0.1)
+    # e^2 / 4 is chi-square with 3 dof: rms^2 = 4 mean(chi2_3) has sd 4 sqrt(6 / 40) about
+    # 4 x 3 = 12, so the rms's sd is 4 sqrt(6 / 40) / (2 sqrt(12)) (the delta method)
+    assert np.std(rms) == pytest.approx(4 * np.sqrt(6 / 40) / (2 * np.sqrt(12)), rel=0.05)
+    assert rms_standard_error(np.array([1.0])) is None
+    assert rms_standard_error(np.zeros(5)) == 0.0

@@ -12,7 +12,7 @@ libraries (statsmodels, scipy.optimize, matplotlib) are imported when a job runs
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from os import PathLike
 from typing import TYPE_CHECKING, Literal
 
@@ -167,7 +167,8 @@ def calibrate(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
               instrument_sigma: float | None = None,
               loss: Literal["soft_l1", "huber", "linear"] = "soft_l1",
               fix: Sequence[str] = (), free: Sequence[str] = (), folds: int = 5,
-              rng: np.random.Generator | None = None) -> Calibration:
+              rng: np.random.Generator | None = None,
+              prior: Mapping[str, float] | None = None) -> Calibration:
     """Calibrate a device's kinematic parameters and the measuring frame from a campaign
     (``kinverify calibrate``).
 
@@ -198,6 +199,10 @@ def calibrate(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
         k of the k-fold validation (0: leave-one-point-out only).
     rng : numpy.random.Generator, optional
         Shuffles the points into the folds (default: seed 0).
+    prior : dict, optional
+        ``{name: width}``: a Gaussian prior on these parameters at the device's values, of
+        these standard deviations in their units (a regularised calibration: the maximum a
+        posteriori estimate; ``kinverify calibrate --model regularised`` chooses the widths).
 
     Returns
     -------
@@ -217,4 +222,4 @@ def calibrate(data: Data | MeasurementSet = None, device: DeviceLike = None, *,
     m = campaign_of(data, mech)
     return run(mech, m, gauge=gauge_of(_default_gauge(data, gauge)),
                instrument_sigma=instrument_sigma, loss=loss, fix=tuple(fix), free=tuple(free),
-               folds=folds, rng=rng)
+               folds=folds, rng=rng, prior=prior)

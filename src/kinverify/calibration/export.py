@@ -211,6 +211,10 @@ def _provenance(cal: Calibration, campaign: str, digest: str, date: str,
         "estimated": list(cal.estimated),
         "held": [n for n, p in cal.parameters.items() if p.held],
         "instrument_sigma_mm": cal.instrument_sigma, "loss": cal.loss}
+    if cal.prior:   # a regularised calibration: its estimates are maximum a posteriori ones
+        record["prior"] = list(cal.prior)
+        record["prior_std"] = [float(f"{w * display_unit(cal.parameters[n].unit)[1]:.6g}")
+                               for n, w in cal.prior.items()]
     if h is not None:
         record |= {"holdout": h.method, "holdout_rms_before_mm": h.nominal_rms,
                    "holdout_rms_after_mm": h.calibrated_rms,

@@ -97,6 +97,23 @@ def instrument_sigma_of(gauge: GaugeStudy) -> float:
 
 
 
+def _checked_prior(prior: Mapping[str, float] | None, mech: MechanismBase
+                   ) -> dict[str, float]:
+    """The prior's widths, each a positive finite number for a parameter of ``mech``."""
+    if not prior:
+        return {}
+    names = set(mech.parameters.names)
+    for name, width in prior.items():
+        if name not in names:
+            raise InvalidInputError(f"the prior names {name!r}, not a parameter of "
+                                    f"{mech.name}", name="prior")
+        if isinstance(width, bool) or not isinstance(width, int | float) \
+                or not (math.isfinite(width) and width > 0):
+            raise InvalidInputError(f"the prior width of {name} must be a positive number in "
+                                    f"its unit, got {width!r}", name="prior")
+    return {n: float(w) for n, w in prior.items()}
+
+
 def _checked_sigma(instrument_sigma: float) -> float:
     if isinstance(instrument_sigma, bool) or not isinstance(instrument_sigma, int | float) \
             or not (math.isfinite(instrument_sigma) and instrument_sigma > 0):
@@ -121,8 +138,18 @@ def _weighted_ss(result: FitResult, weights: Array) -> float:
     return float(np.sum(weights * result.residuals ** 2))
 
 
+def _widths(prior: Mapping[str, float] | None, mech: MechanismBase,
+            free: Sequence[int] | NDArray[np.intp]) -> Array | None:
+    """The prior widths of the free parameters ``free`` (inf: none), or None: no prior."""
+    if not prior:
+        return None
+    params = mech.parameters
+    return np.array([prior.get(params[int(i)].name, math.inf) for i in free])
+
+
 def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0: Array,
-           exempt: set[str], loss: Loss, sigma: float | None
+           exempt: set[str], loss: Loss, sigma: float | None,
+           prior: Mapping[str, float] | None = None
            ) -> tuple[FitResult, Identifiability, dict[str, str], dict[str, str],
                       dict[str, float], float, float]:
     """Identifiability, the fit, the statistical holds tested.
@@ -149,6 +176,10 @@ def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0
     not stated, or the full model's residuals exceed it (their chi-square test rejects at
     :data:`FIT_ALPHA`), the rise is judged against the full model's own residual variance
     instead (the F test). Either test keeps it estimated, and the reason names the test.
+
+    ``prior`` (``{name: width}``) adds a Gaussian prior at the values ``mech`` holds to every
+    fit (:func:`~.solver.fit`); the spread's fits too, so that it is the spread of the model
+    solved.
     """
     params = mech.parameters
     probe = Problem(mech, obs, candidates)
@@ -159,16 +190,18 @@ def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0
                 "it)" if k in exempt else v) for k, v in ident.held.items()}
     free = [i for i in candidates if params[i].name not in held]
     start = np.concatenate([frame0, params.to_vector()[free]])
-    first = fit(Problem(mech, obs, free), start, loss="linear", f_scale=1.0)
+    first = fit(Problem(mech, obs, free), start, loss="linear", f_scale=1.0,
+                prior=_widths(prior, mech, free))
     # the residuals' robust spread: a least-squares fit's residuals are pulled by outliers,
     # so fit again with a robust loss at their MAD and take the MAD of that fit's
-    second = fit(first.problem, first.x, loss="soft_l1", f_scale=_estimated_sigma(first)[0])
+    second = fit(first.problem, first.x, loss="soft_l1", f_scale=_estimated_sigma(first)[0],
+                 prior=_widths(prior, mech, free))
     spread = _estimated_sigma(second)[0]
     stated = sigma is not None
     sigma = spread if sigma is None else sigma
     scale = max(sigma, spread)
     full = fit(Problem(mech, obs, free), np.concatenate([frame0, params.to_vector()[free]]),
-               loss=loss, f_scale=scale)
+               loss=loss, f_scale=scale, prior=_widths(prior, mech, free))
     weights = loss_weights(full.residuals, loss, scale)
     ss_full = _weighted_ss(full, weights)
     dof_full = full.residuals.size - full.problem.size
@@ -187,7 +220,8 @@ def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0
         theta = result.problem.parameters(result.x)
         ratio = [(se[k] / default_scale(params[i]) if np.isfinite(se[k]) else np.inf, k)
                  for k, i in enumerate(free)
-                 if params[i].name not in exempt and params[i].name not in kept]
+                 if params[i].name not in exempt and params[i].name not in kept
+                 and params[i].name not in (prior or {})]
         worst = max(ratio, default=(0.0, -1))
         if worst[0] <= 1.0:
             return result, ident, held, kept, u_held, sigma, scale
@@ -209,7 +243,7 @@ def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0
         trial_free = [j for j in free if j != i]
         trial = fit(Problem(mech, obs, trial_free),
                     np.concatenate([result.x[:6], np.delete(result.x[6:], k)]),
-                    loss=loss, f_scale=scale)
+                    loss=loss, f_scale=scale, prior=_widths(prior, mech, trial_free))
         dof = len(stat_held) + 1
         rise_ss = max(_weighted_ss(trial, weights) - ss_full, 0.0)
         if use_f:
@@ -298,7 +332,8 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
               gauge: GaugeStudy | None = None, instrument_sigma: float | None = None,
               loss: Loss = "soft_l1", fix: Sequence[str] = (), free: Sequence[str] = (),
               folds: int = 5, rng: np.random.Generator | None = None,
-              validate: bool = True, progress: Progress | None = None) -> Calibration:
+              validate: bool = True, progress: Progress | None = None,
+              prior: Mapping[str, float] | None = None) -> Calibration:
     """Calibrate a mechanism's parameters and the measuring frame from a campaign.
 
     Parameters
@@ -329,6 +364,11 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
         Told ``(fits done, fits planned)``: the calibration's own fit counts one, each
         validation fold one more (:func:`~.validation.planned_folds`; the last call
         has done == total: :mod:`kinverify.progress`).
+    prior : dict, optional
+        ``{name: width}``: a Gaussian prior on these parameters, centred on ``mech``'s values,
+        of these standard deviations (their units): the estimate is the maximum a posteriori
+        one and its covariance the posterior's (:mod:`~.solver`); every validation fold has it
+        too. A parameter the prior names is estimated wherever the postures identify it.
 
     Raises
     ------
@@ -347,6 +387,7 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
         raise InvalidInputError(f"folds must be a whole number >= 0, got {folds!r}",
                                 name="folds")
     sigma = _checked_sigma(instrument_sigma) if instrument_sigma is not None else None
+    widths = _checked_prior(prior, mech)
     # a pattern holds what `free` does not name: --fix '*' --free 'marker.*'
     fix, free = fix_and_free(mech.parameters.names, fix, free)
     obs = observations(campaign, mech)
@@ -372,7 +413,7 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
     else:
         sigma_from = ""
     base, ident, auto_held, kept, u_held, sigma, loss_scale = _solve(
-        mech, obs, candidates, frame_only.x, set(free), loss, sigma)
+        mech, obs, candidates, frame_only.x, set(free), loss, sigma, widths)
     planned = 1 + (planned_folds(len(set(obs.point)), folds) if validate else 0)
     if progress is not None:
         progress(1, planned)
@@ -424,7 +465,8 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
             lambda done, total: progress(1 + done, None if total is None else 1 + total))
         validation = validate_calibration(mech, obs, problem.free, base.x, frame_only.x,
                                           loss=loss, f_scale=loss_scale, folds=folds, rng=rng,
-                                          exclude=outliers, progress=told)
+                                          exclude=outliers, progress=told,
+                                          prior=_widths(widths, mech, problem.free))
     ordered = {p.name: held[p.name] for p in params if p.name in held}
     names = problem.names
     d_all = np.sqrt(np.abs(np.diag(cov)))
@@ -449,4 +491,5 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
         chi_square=chi_square, chi_square_dof=chi_square_dof,
         held_covariance=cross[6:], held_correlated=cross_held,
         held_uncertainty={h: float(u_held.get(h, params[h].standard_uncertainty or 0.0))
-                          for h in cross_held})
+                          for h in cross_held},
+        prior={n: w for n, w in widths.items() if n in free_names})

@@ -10,7 +10,18 @@ full            every parameter the postures identify (a full model is never min
                 rank test holds what the frame, the markers or another joint absorbs)
 significant     the full model's candidates, each kept only when the data determine it
                 better than its tolerance or move it (the calibration's statistical hold)
+regularised     the full model's, with a Gaussian prior on all but the registration's: the
+                maximum a posteriori estimate (ridge regression) at each prior width of
+                :data:`PRIOR_WIDTHS`, the width chosen as ``auto`` chooses a model
 =============== =========================================================================
+
+The regularised model's prior is centred on the offsets model's estimate (the full model's
+corrections to it shrunk; the offsets too, towards their own estimate). Its widths are
+multiples of each parameter's prior scale (:func:`prior_scale`): its tolerance as a standard
+uncertainty where the device states one, else 1 mm for a length and 1 mrad for an angle (two
+errors that move a point 1 m away alike). Between the full model (no prior, an infinite width)
+and the offsets model (a width of zero), the width is the one number the choice sets: by the
+validation session when there is one, else by the training session's k-fold held-out points.
 
 Each model after the registration starts where the one before it ended (``offsets`` from the
 registration's markers, ``full`` and ``significant`` from the offsets): at a marker's nominal
@@ -18,11 +29,14 @@ position on a joint's axis, that joint's offset moves nothing and would be held 
 
 ``auto`` fits them all and chooses the one with the smallest rms 3-D error on the validation
 session (``--validate``) when there is one, else on the training session's k-fold held-out
-points; never on a hold-out session. The choice and every model's score are said.
+points; never on a hold-out session. The choice and every model's score are said. A choice
+made on the validation session is the best of several on it: its figure there is optimistic,
+and only a hold-out session (``--holdout``) measures the chosen model without that bias.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from collections.abc import Sequence
 from typing import Any
@@ -31,17 +45,19 @@ import numpy as np
 
 from ..campaign.records import MeasurementSet
 from ..errors import InvalidInputError
-from ..mechanism import Mechanism, MechanismBase, as_mechanism
+from ..mechanism import Mechanism, MechanismBase, Parameter, as_mechanism
 from .fit import calibrate
+from .problem import default_scale, fix_and_free
 from .problem import expand_names as expand_names  # the tests import it from here
-from .problem import fix_and_free
 from .sessions import SessionResult, session_errors, session_result
 
-__all__ = ["CHOICES", "MODELS", "ModelChoice", "SessionCalibration", "calibrate_model",
-           "calibrate_sessions", "model_parameters"]
+__all__ = ["CHOICES", "MODELS", "PRIOR_WIDTHS", "ModelChoice", "SessionCalibration",
+           "calibrate_model", "calibrate_sessions", "model_parameters", "prior_scale"]
 
 #: The models, in the order they are fitted.
-MODELS = ("registration", "offsets", "full", "significant")
+MODELS = ("registration", "offsets", "full", "significant", "regularised")
+#: The regularised model's prior widths, in multiples of each parameter's prior scale.
+PRIOR_WIDTHS = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0)
 #: What ``--model`` takes.
 CHOICES = (*MODELS, "auto")
 
@@ -72,9 +88,18 @@ def model_parameters(mech: Mechanism, model: str) -> tuple[tuple[str, ...], tupl
         return markers, markers
     if model == "offsets":
         return (*markers, *offsets), (*markers, *offsets)
-    if model == "full":
+    if model in ("full", "regularised"):
         return tuple(names), tuple(names)
     return markers, tuple(names)
+
+
+def prior_scale(p: Parameter) -> float:
+    """A parameter's prior scale, in its unit: its tolerance as a standard uncertainty where it
+    is stated, else 1 mm for a length and 1 mrad for an angle, else the solver's scale (see
+    the module)."""
+    if p.standard_uncertainty is not None and p.standard_uncertainty > 0:
+        return float(p.standard_uncertainty)
+    return {"mm": 1.0, "rad": 1e-3}.get(p.unit, default_scale(p))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,11 +113,19 @@ class ModelChoice:
     asked : str
         What was asked (a model, or ``auto``).
     scores : dict
-        ``{model: rms mm}`` on what the choice looked at (``auto`` only).
+        ``{model: rms mm}`` on what the choice looked at (``auto`` only; the regularised
+        model's at its chosen width).
     by : str
-        What the choice looked at (``auto`` only): the validation session, or the k-fold.
+        What the choice looked at (``auto``, or the regularised model's width): the validation
+        session, or the k-fold.
     stages : dict
-        ``{model: Calibration}`` of every model fitted.
+        ``{model: Calibration}`` of every model fitted (the regularised one at its chosen
+        width).
+    width : float or None
+        The regularised model's chosen prior width, in multiples of the prior scales (None:
+        not fitted).
+    widths : dict
+        ``{width: rms mm}`` of every prior width tried, on what the choice looked at.
     """
 
     model: str
@@ -100,20 +133,33 @@ class ModelChoice:
     scores: dict[str, float]
     by: str
     stages: dict[str, Any]
+    width: float | None = None
+    widths: dict[float, float] = dataclasses.field(default_factory=dict)
+
+    def _named(self, model: str) -> str:
+        if model == "regularised" and self.width is not None:
+            return f"regularised model (prior width {self.width:g} x the prior scales)"
+        return f"{model} model"
 
     @property
     def why(self) -> str:
         """The choice in one sentence."""
         if self.asked != "auto":
-            return f"the {self.model} model, as asked"
-        ranked = ", ".join(f"{k} {v:.3f} mm" for k, v in sorted(self.scores.items(),
-                                                                key=lambda kv: kv[1]))
-        return (f"auto: the {self.model} model, the smallest rms 3-D error on {self.by} "
-                f"({ranked})")
+            head = f"the {self._named(self.model)}, as asked"
+            if self.model == "regularised" and self.widths:
+                head += f"; its width the smallest rms 3-D error on {self.by}"
+            return head
+        ranked = ", ".join(
+            f"{k}{f' (width {self.width:g})' if k == 'regularised' else ''} {v:.3f} mm"
+            for k, v in sorted(self.scores.items(), key=lambda kv: kv[1]))
+        return (f"auto: the {self._named(self.model)}, the smallest rms 3-D error on "
+                f"{self.by} ({ranked})")
 
     def as_dict(self) -> dict[str, Any]:
         return {"model": self.model, "asked": self.asked, "by": self.by or None,
                 "scores": dict(self.scores), "why": self.why,
+                "prior_width": self.width,
+                "prior_widths": {f"{k:g}": v for k, v in self.widths.items()} or None,
                 "estimated": {k: list(c.estimated) for k, c in self.stages.items()}}
 
 
@@ -174,47 +220,71 @@ def calibrate_model(mech: Mechanism, campaign: MeasurementSet, model: str, *,
     if both:
         raise InvalidInputError(f"{', '.join(sorted(both))} both fixed and freed", name="fix")
     wanted = MODELS if model == "auto" else MODELS[:MODELS.index(model) + 1]
-    if model in ("full", "significant"):
+    if model in ("full", "significant", "regularised"):
         wanted = ("registration", "offsets", model)
-    folds_for_choice = model == "auto" and validate is None
+    by = ""
+    if model in ("auto", "regularised"):
+        by = (f"the validation session {validate_label}".rstrip() if validate is not None
+              else "the training session's k-fold held-out points")
+    folds_for_choice = model in ("auto", "regularised") and validate is None
+    # every candidate is scored on the same k folds: each call shuffles with a copy of the
+    # caller's generator, not with one generator advancing from call to call
+    given = options.pop("rng", None)
+
+    def calibrate_one(*args: Any, **kwargs: Any) -> Any:
+        return calibrate(*args, rng=copy.deepcopy(given), **kwargs)
+
+    def score(cal: Any) -> float:
+        if validate is not None:
+            return float(np.sqrt(np.mean(session_errors(cal, validate) ** 2)))
+        v = cal.validation
+        return (float(v.kfold.calibrated_rms) if v is not None and v.kfold is not None
+                else float("inf"))
+
     stages: dict[str, Any] = {}
+    calls: dict[str, tuple[MechanismBase, dict[str, Any]]] = {}
+    widths: dict[float, float] = {}
+    width = None
     start: MechanismBase = device
     for name in wanted:
         forced, candidates = model_parameters(device, name)
         forced = tuple(n for n in (*forced, *freed) if n not in fixed)
         allowed = {*candidates, *freed} - fixed
         hold = tuple(n for n in names if n not in allowed)
-        last = name == wanted[-1] and model != "auto"
-        cal = calibrate(start, campaign, free=forced, fix=hold,
-                  validate=last or folds_for_choice, **options)
-        stages[name] = cal
+        last = name == wanted[-1] and model not in ("auto", "regularised")
+        call = {"free": forced, "fix": hold, **options}
+        if name != "regularised":
+            stages[name] = calibrate_one(start, campaign, validate=last or folds_for_choice,
+                                         **call)
+        else:
+            registration = set(model_parameters(device, "registration")[0])
+            tried = {}
+            for k in PRIOR_WIDTHS:
+                prior = {n: k * prior_scale(start.parameters[n]) for n in sorted(allowed)
+                         if n not in registration}
+                tried[k] = calibrate_one(start, campaign, validate=folds_for_choice,
+                                         **call, prior=prior)
+                widths[k] = score(tried[k])
+            width = min(widths, key=lambda k: (widths[k], -k))   # a tie: the weaker prior
+            call["prior"] = tried[width].prior
+            stages[name] = tried[width]
+        calls[name] = (start, call)
         if name in ("registration", "offsets"):
-            start = start.with_parameters(cal.calibrated.parameters)
+            start = start.with_parameters(stages[name].calibrated.parameters)
     scores: dict[str, float] = {}
-    by = ""
     chosen = model
     if model == "auto":
-        if validate is not None:
-            by = f"the validation session {validate_label}".rstrip()
-            for k, c in stages.items():
-                e = session_errors(c, validate)
-                scores[k] = float(np.sqrt(np.mean(e ** 2)))
-        else:
-            by = "the training session's k-fold held-out points"
-            for k, c in stages.items():
-                v = c.validation
-                scores[k] = (float(v.kfold.calibrated_rms) if v is not None
-                             and v.kfold is not None else float("inf"))
+        scores = {k: (widths[width] if k == "regularised" and width is not None else score(c))
+                  for k, c in stages.items()}
         chosen = min(scores, key=lambda k: (scores[k], MODELS.index(k)))
     result = stages[chosen]
     if result.validation is None:   # the choice looked at another session: validate it too
-        result = calibrate(result.mechanism, campaign, free=tuple(result.estimated),
-                     fix=tuple(n for n in names if n not in result.estimated), validate=True,
-                     **options)
+        begun, call = calls[chosen]
+        result = calibrate_one(begun, campaign, validate=True, **call)
     _, candidates = model_parameters(device, chosen)
     outside = {n for n in names if n not in {*candidates, *freed} and n not in fixed}
     return (_rebased(result, device, chosen, outside, freed),
-            ModelChoice(chosen, model, scores, by, stages))
+            ModelChoice(chosen, model, scores, by, stages, width, widths))
 
 
 @dataclasses.dataclass(frozen=True)

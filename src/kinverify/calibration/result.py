@@ -155,6 +155,9 @@ class Calibration(Tabular):
         ``{name: u}`` of each of ``held_correlated``: the standard uncertainty its hold was
         counted with, in its unit (its tolerance's; for a statistical hold, with the part of
         its change the noise does not explain added, sqrt(u^2 + max(change^2 - se^2, 0))).
+    prior : dict
+        ``{name: width}`` of the estimates a Gaussian prior held near the device's values (a
+        regularised calibration: maximum a posteriori), in their units; empty: none.
     """
 
     mechanism: MechanismBase
@@ -188,6 +191,7 @@ class Calibration(Tabular):
     held_covariance: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
     held_correlated: tuple[str, ...] = ()
     held_uncertainty: dict[str, float] = dataclasses.field(default_factory=dict)
+    prior: dict[str, float] = dataclasses.field(default_factory=dict)
 
     @property
     def gain_threshold(self) -> float:
@@ -458,6 +462,7 @@ class Calibration(Tabular):
                                               "after": self.after.tolist(),
                                               "weight": self.weights.tolist()}},
             "outliers": list(self.outliers),
+            "prior": dict(self.prior) or None,
             "validation": self.validation.as_dict() if self.validation is not None else None,
         }
 

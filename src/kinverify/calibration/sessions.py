@@ -106,6 +106,19 @@ def _rms(e: Array) -> float | None:
     return float(np.sqrt(np.mean(e ** 2))) if e.size else None
 
 
+def rms_standard_error(e: Array) -> float | None:
+    """The standard error of the rms of errors ``e`` (n,) as an estimate of the rms over such
+    postures, mm: the delta method, sd(e^2) / (2 rms sqrt(n)) (None below 2 errors; 0 when
+    every error is 0)."""
+    e = np.asarray(e, dtype=np.float64)
+    if e.size < 2:
+        return None
+    rms = float(np.sqrt(np.mean(e ** 2)))
+    if rms == 0:
+        return 0.0
+    return float(np.std(e ** 2, ddof=1) / (2.0 * rms * np.sqrt(e.size)))
+
+
 @dataclasses.dataclass(frozen=True)
 class SessionResult:
     """A session predicted with the training estimate.
@@ -140,6 +153,12 @@ class SessionResult:
     def calibrated_rms(self) -> float:
         return float(np.sqrt(np.mean(self.calibrated ** 2)))
 
+    @property
+    def calibrated_rms_se(self) -> float | None:
+        """The calibrated rms's standard error over the session's postures
+        (:func:`rms_standard_error`), mm."""
+        return rms_standard_error(self.calibrated)
+
     def removed(self) -> float:
         """The systematic error the calibration removes from the session, in quadrature:
         sqrt(nominal_rms^2 - calibrated_rms^2), mm (0 when it removes none)."""
@@ -162,15 +181,18 @@ class SessionResult:
         return self.removed() > threshold and self.gain_p() < alpha
 
     def as_dict(self) -> dict[str, Any]:
-        """``{file, role, n, nominal_rms, calibrated_rms, removed, gain_p, groups: {group:
-        {n, nominal_rms, calibrated_rms}}}`` (mm)."""
+        """``{file, role, n, nominal_rms, calibrated_rms, calibrated_rms_se, removed, gain_p,
+        groups: {group: {n, nominal_rms, calibrated_rms, calibrated_rms_se}}}`` (mm; ``_se``:
+        the rms's standard error over the postures, :func:`rms_standard_error`)."""
         groups = {}
         for g in GROUPS:
             sel = self.groups == g
             groups[g] = {"n": int(sel.sum()), "nominal_rms": _rms(self.nominal[sel]),
-                         "calibrated_rms": _rms(self.calibrated[sel])}
+                         "calibrated_rms": _rms(self.calibrated[sel]),
+                         "calibrated_rms_se": rms_standard_error(self.calibrated[sel])}
         return {"file": self.file, "role": self.role, "n": self.n,
                 "nominal_rms": self.nominal_rms, "calibrated_rms": self.calibrated_rms,
+                "calibrated_rms_se": self.calibrated_rms_se,
                 "removed": self.removed(), "gain_p": self.gain_p(), "groups": groups}
 
 

@@ -14,6 +14,14 @@ rho''(u^2) (scipy's rho of z = u^2),
 
 which for the linear loss is the familiar sum(r^2) / (3 n - p) (J^T J)^-1. Not scipy's ``cost``:
 that is half the loss-weighted sum, and for a robust loss not a sum of squares at all.
+
+A Gaussian prior on the parameters (``prior``: each free parameter's prior standard deviation,
+centred on the value the problem holds) appends the rows f_scale (theta - centre) / width to
+the residuals: the maximum a posteriori estimate with noise f_scale per coordinate (ridge
+regression in the parameters' prior widths). The rows are under the same loss as the
+measurements (a robust loss is quadratic while a parameter stays within about a prior width of
+its centre). The covariance is then the linearised posterior's, C = s^2 (J^T J + f_scale^2
+W^-2)^-1 with s^2 the H1 scale above and W the widths.
 """
 
 from __future__ import annotations
@@ -64,8 +72,11 @@ def loss_slopes(residuals: Array, loss: Loss, f_scale: float) -> Array:
     return np.ones_like(z)
 
 
-def m_covariance(jac: Array, residuals: Array, loss: Loss, f_scale: float) -> Array:
-    """Huber's H1 covariance of an M-estimate (see the module), shape (p, p)."""
+def m_covariance(jac: Array, residuals: Array, loss: Loss, f_scale: float,
+                 information: Array | None = None) -> Array:
+    """Huber's H1 covariance of an M-estimate (see the module), shape (p, p); with a prior's
+    ``information`` (p, p) added to J^T J (f_scale^2 W^-2: see the module), the linearised
+    posterior's."""
     n, p = jac.shape
     w = loss_weights(residuals, loss, f_scale)
     slope = loss_slopes(residuals, loss, f_scale)
@@ -74,8 +85,9 @@ def m_covariance(jac: Array, residuals: Array, loss: Loss, f_scale: float) -> Ar
         return np.full((p, p), np.inf)
     k = 1.0 + (p / n) * float(np.var(slope)) / mean**2
     scale2 = k**2 * float(np.sum((w * residuals) ** 2)) / max(n - p, 1) / mean**2
+    normal = jac.T @ jac if information is None else jac.T @ jac + information
     try:
-        return np.asarray(scale2 * np.linalg.inv(jac.T @ jac))
+        return np.asarray(scale2 * np.linalg.inv(normal))
     except np.linalg.LinAlgError:
         return np.full((p, p), np.inf)
 
@@ -107,6 +119,8 @@ class FitResult:
         Parameters whose estimate sits on a bound.
     loss, f_scale
         As solved.
+    prior : ndarray or None
+        The free parameters' prior widths, as solved (None: no prior).
     """
 
     problem: Problem
@@ -122,6 +136,7 @@ class FitResult:
     at_bound: tuple[str, ...]
     loss: Loss = "linear"
     f_scale: float = 1.0
+    prior: Array | None = None
 
     @property
     def errors(self) -> Array:
@@ -148,13 +163,46 @@ def scales_of(problem: Problem) -> Array:
     return np.concatenate([FRAME_SCALES, [default_scale(params[int(i)]) for i in problem.free]])
 
 
-def fit(problem: Problem, x0: Array, *, loss: Loss, f_scale: float) -> FitResult:
-    """Solve one measurement model from ``x0``."""
+def _prior_rows(problem: Problem, prior: Array | None, f_scale: float
+                ) -> tuple[Array, Array]:
+    """The prior's row weights f_scale / width of the unknowns it constrains (the frame's
+    none), shape (p,), and their centres (the values the problem holds), shape (p,)."""
+    weight = np.zeros(problem.size)
+    centre = np.zeros(problem.size)
+    if prior is not None:
+        widths = np.asarray(prior, dtype=np.float64)
+        if widths.shape != (len(problem.free),):
+            raise ValueError(f"a prior of {widths.shape} widths for {len(problem.free)} free "
+                             "parameters")
+        with np.errstate(divide="ignore"):
+            weight[6:] = np.where(np.isfinite(widths) & (widths > 0), f_scale / widths, 0.0)
+        centre[6:] = problem.theta[problem.free]
+    return weight, centre
+
+
+def fit(problem: Problem, x0: Array, *, loss: Loss, f_scale: float,
+        prior: Array | None = None) -> FitResult:
+    """Solve one measurement model from ``x0``.
+
+    ``prior``: each free parameter's prior standard deviation in its unit (inf: none),
+    centred on the value ``problem`` holds for it (see the module); None: no prior."""
     lo, hi = _bounds(problem)
     margin = 1e-9 * np.where(np.isfinite(lo), hi - lo, 0.0)
     start = np.clip(np.asarray(x0, dtype=np.float64), lo + margin, hi - margin)
+    weight, centre = _prior_rows(problem, prior, f_scale)
+    rows = np.flatnonzero(weight)
+    extra = np.zeros((rows.size, problem.size))
+    extra[np.arange(rows.size), rows] = weight[rows]
+
+    def residuals(x: Array) -> Array:
+        r = problem.residuals(x)
+        return r if not rows.size else np.concatenate([r, weight[rows] * (x[rows] - centre[rows])])
+
+    def jacobian(x: Array) -> Array:
+        j = problem.jacobian(x)
+        return j if not rows.size else np.vstack([j, extra])
     with np.errstate(all="ignore"):
-        sol = least_squares(problem.residuals, start, jac=problem.jacobian, method="trf",
+        sol = least_squares(residuals, start, jac=jacobian, method="trf",
                             x_scale=scales_of(problem), loss=loss, f_scale=f_scale,
                             bounds=(lo, hi), xtol=1e-10, ftol=1e-12, gtol=1e-10,
                             max_nfev=50 * (problem.size + 1))
@@ -164,7 +212,8 @@ def fit(problem: Problem, x0: Array, *, loss: Loss, f_scale: float) -> FitResult
         w = loss_weights(r, loss, f_scale)
         jac = problem.jacobian(x)
         sigma2 = float(np.sum(r * r) / max(r.size - problem.size, 1))
-        cov = m_covariance(jac, r, loss, f_scale)
+        cov = m_covariance(jac, r, loss, f_scale,
+                           np.diag(weight ** 2) if rows.size else None)
     at_bound = tuple(problem.names[k] for k in range(6, problem.size)
                      if np.isfinite(lo[k]) and (x[k] <= lo[k] + 2 * margin[k]
                                                 or x[k] >= hi[k] - 2 * margin[k]))
@@ -174,4 +223,5 @@ def fit(problem: Problem, x0: Array, *, loss: Loss, f_scale: float) -> FitResult
                    "solver reached; " + message)
     return FitResult(problem, x, np.asarray(cov, dtype=np.float64), math.sqrt(sigma2), r, w,
                      jac, bool(sol.status > 0) and assembled, message, int(sol.nfev), at_bound,
-                     loss, f_scale)
+                     loss, f_scale,
+                     None if prior is None else np.asarray(prior, dtype=np.float64))

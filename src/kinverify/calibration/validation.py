@@ -201,7 +201,7 @@ def _scheme(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDArra
             x_full: Array,
             frame0: Array, fold_of: NDArray[np.intp], folds: int, method: str, *,
             loss: Loss, f_scale: float, exclude: Sequence[int] = (),
-            tally: Tally | None = None) -> HoldOut | None:
+            tally: Tally | None = None, prior: Array | None = None) -> HoldOut | None:
     nominal = np.full(len(obs), np.nan)
     calibrated = np.full(len(obs), np.nan)
     unconverged = 0
@@ -223,7 +223,7 @@ def _scheme(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDArra
             if tally is not None:
                 tally.add()
             continue
-        cal_fit = fit(Problem(mech, tr, free), x_full, loss=loss, f_scale=f_scale)
+        cal_fit = fit(Problem(mech, tr, free), x_full, loss=loss, f_scale=f_scale, prior=prior)
         calibrated[test] = _errors(Problem(mech, te, free), cal_fit.x, te)
         unconverged += int(not (frame_fit.success and cal_fit.success))
         if tally is not None:
@@ -243,7 +243,8 @@ def validate_calibration(mech: Mechanism, obs: Observations,
                          x_full: Array, frame0: Array, *, loss: Loss, f_scale: float,
                          folds: int = 5, rng: np.random.Generator | None = None,
                          exclude: Sequence[int] = (),
-                         progress: Progress | None = None) -> Validation:
+                         progress: Progress | None = None,
+                         prior: Array | None = None) -> Validation:
     """Held-out errors of a calibration: leave one point out, and k-fold.
 
     Parameters
@@ -268,13 +269,16 @@ def validate_calibration(mech: Mechanism, obs: Observations,
     progress : callable, optional
         Told ``(folds fitted, folds planned)`` after each fold (:func:`planned_folds`; the
         last call has done == total: :mod:`kinverify.progress`).
+    prior : ndarray, optional
+        The free parameters' prior widths, as the full fit had them (every fold has them).
     """
     mech = as_mechanism(mech)
     names, group = _groups(obs.point)
     m = len(names)
     tally = Tally(progress, planned_folds(m, folds))
     result = _validate(mech, obs, free, x_full, frame0, names, group, loss=loss,
-                       f_scale=f_scale, folds=folds, rng=rng, exclude=exclude, tally=tally)
+                       f_scale=f_scale, folds=folds, rng=rng, exclude=exclude, tally=tally,
+                       prior=prior)
     tally.finish()
     return result
 
@@ -282,7 +286,8 @@ def validate_calibration(mech: Mechanism, obs: Observations,
 def _validate(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDArray[np.intp],
               x_full: Array, frame0: Array, names: list[str], group: NDArray[np.intp], *,
               loss: Loss, f_scale: float, folds: int, rng: np.random.Generator | None,
-              exclude: Sequence[int], tally: Tally) -> Validation:
+              exclude: Sequence[int], tally: Tally, prior: Array | None = None
+              ) -> Validation:
     m = len(names)
     notes = []
     holdout = None
@@ -290,7 +295,8 @@ def _validate(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDAr
         return Validation(None, None, "a single point: nothing to hold out")
     if m <= LOPO_LIMIT:
         holdout = _scheme(mech, obs, free, x_full, frame0, group, m, "leave-one-point-out",
-                          loss=loss, f_scale=f_scale, exclude=exclude, tally=tally)
+                          loss=loss, f_scale=f_scale, exclude=exclude, tally=tally,
+                          prior=prior)
         if holdout is None:
             notes.append(f"leaving one of {m} points out leaves fewer equations than the "
                          f"{6 + len(free)} unknowns")
@@ -304,7 +310,8 @@ def _validate(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDAr
         k = min(k, m)
         gen = rng if rng is not None else np.random.default_rng(0)
         kfold = _scheme(mech, obs, free, x_full, frame0, fold_assignment(obs.point, k, gen), k,
-                        "k-fold", loss=loss, f_scale=f_scale, exclude=exclude, tally=tally)
+                        "k-fold", loss=loss, f_scale=f_scale, exclude=exclude, tally=tally,
+                        prior=prior)
         if kfold is None:
             notes.append(f"a {k}-fold split leaves fewer equations than the "
                          f"{6 + len(free)} unknowns")

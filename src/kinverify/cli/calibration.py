@@ -35,7 +35,7 @@ __all__ = ["calibrate"]
 
 #: --model's choices (kinverify.calibration.models.CHOICES, named here so that the command
 #: line's start imports none of the calibration).
-MODEL_CHOICES = ("registration", "offsets", "full", "significant", "auto")
+MODEL_CHOICES = ("registration", "offsets", "full", "significant", "regularised", "auto")
 
 
 @click.command()
@@ -55,9 +55,11 @@ MODEL_CHOICES = ("registration", "offsets", "full", "significant", "auto")
 @click.option("--model", type=click.Choice(MODEL_CHOICES), default=None,
               help="What to estimate beside the measuring frame: registration (a robot's "
                    "markers), offsets (and every identifiable joint offset), full (every "
-                   "identifiable parameter), significant (those the data determine), or auto "
-                   "(the one of smallest error on --validate, else on the k-fold). Default: "
-                   "every parameter the data determine, in one stage.")
+                   "identifiable parameter), significant (those the data determine), "
+                   "regularised (the full model under a Gaussian prior at the offsets "
+                   "model's estimate, its width chosen as auto chooses), or auto (the one of "
+                   "smallest error on --validate, else on the k-fold). Default: every "
+                   "parameter the data determine, in one stage.")
 @click.option("--validate", "validate_file", type=InputFile(), default=None,
               help="Another session of the same device: predicted with the training estimate, "
                    "and the one a model choice (--model auto) may look at (the training "
@@ -307,6 +309,8 @@ def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str,
                   f"condition number {cal.identifiability.condition_number:.4g}; observability "
                   f"O1 {o['O1']:.3g}, O2 {o['O2']:.3g}, O3 {o['O3']:.3g}, O4 {o['O4']:.3g}, "
                   f"O5 {o['O5']:.3g}")
+    if cal.prior:
+        console.print(f"  prior: {_prior_line(cal)}", markup=False, highlight=False)
     r = doc["residuals"]
     pair = bool(cal.estimated)   # nothing estimated: one model, no before/after pair
     if pair:
@@ -341,6 +345,21 @@ def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str,
     console.print(f"  verdict: {cal.verdict}")
 
 
+def _prior_line(cal: Any) -> str:
+    """A regularised calibration's prior in a line: its widths by unit, at the user's edge."""
+    from ..mechanism import display_unit
+
+    widths: dict[str, set[float]] = {}
+    for name, width in cal.prior.items():
+        unit, factor = display_unit(cal.parameters[name].unit)
+        widths.setdefault(unit, set()).add(width * factor)
+    shown = "; ".join(f"{', '.join(f'{w:.3g}' for w in sorted(ws))} {u}"
+                      for u, ws in widths.items())
+    return (f"a Gaussian prior at the values the fit started from holds {len(cal.prior)} "
+            f"estimates near them (maximum a posteriori), standard deviations {shown} (each "
+            "in --json: prior)")
+
+
 def _print_sessions(done: Any) -> None:
     """The model choice and every other session's error, by posture group."""
     if done.choice is not None:
@@ -350,17 +369,25 @@ def _print_sessions(done: Any) -> None:
     t = Table(title="Other sessions, predicted with the training estimate (rms 3-D error, mm; "
                     "nominal: the registration alone)", title_justify="left")
     for col, just in (("session", "left"), ("role", "left"), ("postures", "left"),
-                      ("n", "right"), ("nominal", "right"), ("calibrated", "right")):
+                      ("n", "right"), ("nominal", "right"), ("calibrated", "right"),
+                      ("±", "right")):
         t.add_column(col, justify=just)  # type: ignore[arg-type]
+
+    def se(v: float | None) -> str:
+        return "" if v is None else f"{v:.2f}"
+
     for s in done.sessions:
         d = s.as_dict()
         t.add_row(Path(s.file).name, s.role, "all", str(s.n), f"{s.nominal_rms:.3f}",
-                  f"{s.calibrated_rms:.3f}")
+                  f"{s.calibrated_rms:.3f}", se(s.calibrated_rms_se))
         for g, v in d["groups"].items():
             if v["n"]:
                 t.add_row("", "", g, str(v["n"]), f"{v['nominal_rms']:.3f}",
-                          f"{v['calibrated_rms']:.3f}")
+                          f"{v['calibrated_rms']:.3f}", se(v["calibrated_rms_se"]))
     console.print(t)
+    console.print("±: the calibrated rms's standard error over the session's postures (delta "
+                  "method: an rms over few postures is known to no better)", markup=False,
+                  highlight=False)
 
 
 def _folds(value: int) -> int:
