@@ -268,7 +268,9 @@ def test_auto_on_the_validation_session_does_better_than_figarohs_full_model(tia
     assert widths[model["prior_width"]] < min(widths[min(widths)], widths[max(widths)]) - 0.5
     # shrunk between the offsets model (2.88 mm in training, FIGAROH's too) and the full one
     assert 1.6 < doc["residuals"]["after"]["rms"] < 2.8
-    assert doc["prior"] and not any(n.startswith("marker.") for n in doc["prior"])
+    assert doc["prior"] and not any(n.startswith("marker.") or n.endswith(".offset")
+                                    for n in doc["prior"])
+    assert doc["baseline"] == "the offsets model"
     assert f"{s['calibrated_rms']:.3f} mm on the validation session" in README
     assert f"a regularised model: {s['calibrated_rms']:.3f} mm against 3.07" in README
     assert model["why"].replace(str(tiago["val"]), "robot/val.csv") in README

@@ -46,6 +46,7 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import scipy.stats
@@ -68,7 +69,7 @@ from .problem import (
     observations,
 )
 from .result import FIT_ALPHA, Calibration, ParameterEstimate, _finite
-from .solver import LOSSES, FitResult, Loss, fit, loss_weights, scales_of
+from .solver import LOSSES, FitResult, Loss, fit, loss_weights, prior_rows, scales_of
 from .validation import planned_folds, validate_calibration
 
 __all__ = ["OUTLIER_SIGMAS", "Calibration", "ParameterEstimate", "calibrate",
@@ -177,9 +178,9 @@ def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0
     :data:`FIT_ALPHA`), the rise is judged against the full model's own residual variance
     instead (the F test). Either test keeps it estimated, and the reason names the test.
 
-    ``prior`` (``{name: width}``) adds a Gaussian prior at the values ``mech`` holds to every
-    fit (:func:`~.solver.fit`); the spread's fits too, so that it is the spread of the model
-    solved.
+    ``prior`` (``{name: width}``) adds a Gaussian prior at the values ``mech`` holds to the
+    fit and the holds' trial fits (:func:`~.solver.fit`), not to the spread's: the noise is
+    the data's, so that a width means the same whatever the data.
     """
     params = mech.parameters
     probe = Problem(mech, obs, candidates)
@@ -190,12 +191,11 @@ def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0
                 "it)" if k in exempt else v) for k, v in ident.held.items()}
     free = [i for i in candidates if params[i].name not in held]
     start = np.concatenate([frame0, params.to_vector()[free]])
-    first = fit(Problem(mech, obs, free), start, loss="linear", f_scale=1.0,
-                prior=_widths(prior, mech, free))
+    first = fit(Problem(mech, obs, free), start, loss="linear", f_scale=1.0)
     # the residuals' robust spread: a least-squares fit's residuals are pulled by outliers,
-    # so fit again with a robust loss at their MAD and take the MAD of that fit's
-    second = fit(first.problem, first.x, loss="soft_l1", f_scale=_estimated_sigma(first)[0],
-                 prior=_widths(prior, mech, free))
+    # so fit again with a robust loss at their MAD and take the MAD of that fit's (without
+    # the prior: the noise is the data's, whatever the prior's width)
+    second = fit(first.problem, first.x, loss="soft_l1", f_scale=_estimated_sigma(first)[0])
     spread = _estimated_sigma(second)[0]
     stated = sigma is not None
     sigma = spread if sigma is None else sigma
@@ -310,7 +310,14 @@ def _consider_covariance(result: FitResult, mech: MechanismBase, obs: Observatio
     jac = wide.jacobian(x_wide)
     j_free, j_held = jac[:, :problem.size], jac[:, problem.size:]
     with np.errstate(all="ignore"):
-        gain, *_ = np.linalg.lstsq(j_free, -j_held, rcond=None)
+        # a prior's rows hold the estimates too: G = -(J^T J + f^2 W^-2)^-1 J^T J_h
+        rows = prior_rows(problem, result.prior, result.f_scale)[0]
+        j_prior = np.zeros((int(np.count_nonzero(rows)), problem.size))
+        j_prior[np.arange(j_prior.shape[0]), np.flatnonzero(rows)] = rows[rows > 0]
+        gain, *_ = np.linalg.lstsq(np.vstack([j_free, j_prior]),
+                                   -np.vstack([j_held, np.zeros((j_prior.shape[0],
+                                                                 j_held.shape[1]))]),
+                                   rcond=None)
         rest = np.linalg.norm(j_held + j_free @ gain, axis=0)
         size = np.linalg.norm(j_held, axis=0)
     gauge = mech.calibration_gauge()
@@ -332,7 +339,7 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
               gauge: GaugeStudy | None = None, instrument_sigma: float | None = None,
               loss: Loss = "soft_l1", fix: Sequence[str] = (), free: Sequence[str] = (),
               folds: int = 5, rng: np.random.Generator | None = None,
-              validate: bool = True, progress: Progress | None = None,
+              validate: bool | Literal["k-fold"] = True, progress: Progress | None = None,
               prior: Mapping[str, float] | None = None) -> Calibration:
     """Calibrate a mechanism's parameters and the measuring frame from a campaign.
 
@@ -358,8 +365,9 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
         k of the k-fold validation (besides leaving out one point at a time).
     rng : numpy.random.Generator, optional
         Shuffles the points into the k folds (default: seed 0).
-    validate : bool
-        Run the validation (two fits per fold).
+    validate : bool or "k-fold"
+        Run the validation (two fits per fold); ``"k-fold"``: the k-fold alone, not leaving one
+        point out, while ``folds`` asks one (a model choice's score; the k-fold stands for it).
     progress : callable, optional
         Told ``(fits done, fits planned)``: the calibration's own fit counts one, each
         validation fold one more (:func:`~.validation.planned_folds`; the last call
@@ -414,7 +422,8 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
         sigma_from = ""
     base, ident, auto_held, kept, u_held, sigma, loss_scale = _solve(
         mech, obs, candidates, frame_only.x, set(free), loss, sigma, widths)
-    planned = 1 + (planned_folds(len(set(obs.point)), folds) if validate else 0)
+    planned = 1 + (planned_folds(len(set(obs.point)), folds, validate is True)
+                   if validate else 0)
     if progress is not None:
         progress(1, planned)
     if not sigma_from:
@@ -466,7 +475,8 @@ def calibrate(mech: Mechanism, campaign: MeasurementSet, *,
         validation = validate_calibration(mech, obs, problem.free, base.x, frame_only.x,
                                           loss=loss, f_scale=loss_scale, folds=folds, rng=rng,
                                           exclude=outliers, progress=told,
-                                          prior=_widths(widths, mech, problem.free))
+                                          prior=_widths(widths, mech, problem.free),
+                                          lopo=validate is True)
     ordered = {p.name: held[p.name] for p in params if p.name in held}
     names = problem.names
     d_all = np.sqrt(np.abs(np.diag(cov)))

@@ -10,35 +10,41 @@ full            every parameter the postures identify (a full model is never min
                 rank test holds what the frame, the markers or another joint absorbs)
 significant     the full model's candidates, each kept only when the data determine it
                 better than its tolerance or move it (the calibration's statistical hold)
-regularised     the full model's, with a Gaussian prior on all but the registration's: the
+regularised     the full model's, with a Gaussian prior on all but the offsets model's: the
                 maximum a posteriori estimate (ridge regression) at each prior width of
                 :data:`PRIOR_WIDTHS`, the width chosen as ``auto`` chooses a model
 =============== =========================================================================
 
-The regularised model's prior is centred on the offsets model's estimate (the full model's
-corrections to it shrunk; the offsets too, towards their own estimate). Its widths are
-multiples of each parameter's prior scale (:func:`prior_scale`): its tolerance as a standard
-uncertainty where the device states one, else 1 mm for a length and 1 mrad for an angle (two
-errors that move a point 1 m away alike). Between the full model (no prior, an infinite width)
-and the offsets model (a width of zero), the width is the one number the choice sets: by the
-validation session when there is one, else by the training session's k-fold held-out points.
+The regularised model's prior is centred on the device's values (nominal: the placements'
+errors zero) and holds every parameter of the full model but the markers and the offsets,
+which stay as free as in the offsets model (and any parameter ``free`` names). A prior that
+does not depend on the data keeps the k-fold honest: each fold's estimate is its own. Its
+widths are multiples of each parameter's prior scale (:func:`prior_scale`): its tolerance as a
+standard uncertainty where the device states one, else 1 mm for a length and 1 mrad for an
+angle (two errors that move a point 1 m away alike). Between the offsets model (a width of
+zero) and the full model (no prior, an infinite width), the width is the one number the choice
+sets: by the validation session when there is one, else by the training session's held-out
+points (k-fold, or leaving one point out with ``folds`` 0), every width on the same folds and
+scored on every observation (each fit's flagged outliers too).
 
 Each model after the registration starts where the one before it ended (``offsets`` from the
 registration's markers, ``full`` and ``significant`` from the offsets): at a marker's nominal
 position on a joint's axis, that joint's offset moves nothing and would be held for it.
 
 ``auto`` fits them all and chooses the one with the smallest rms 3-D error on the validation
-session (``--validate``) when there is one, else on the training session's k-fold held-out
-points; never on a hold-out session. The choice and every model's score are said. A choice
-made on the validation session is the best of several on it: its figure there is optimistic,
-and only a hold-out session (``--holdout``) measures the chosen model without that bias.
+session (``--validate``) when there is one, else on the training session's held-out points
+(within :data:`TIE` of the smallest, the simpler model); never on a hold-out session. The
+choice and every model's score are said. A choice made on the validation session is the best
+of several on it: its figure there is optimistic, and only a hold-out session
+(``--holdout``) measures the chosen model without that bias.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -58,6 +64,9 @@ __all__ = ["CHOICES", "MODELS", "PRIOR_WIDTHS", "ModelChoice", "SessionCalibrati
 MODELS = ("registration", "offsets", "full", "significant", "regularised")
 #: The regularised model's prior widths, in multiples of each parameter's prior scale.
 PRIOR_WIDTHS = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0)
+#: Scores within this share of the smallest tie: the choice takes the simpler model (the
+#: weaker prior among the widths), not a difference the next seed would reverse.
+TIE = 1e-3
 #: What ``--model`` takes.
 CHOICES = (*MODELS, "auto")
 
@@ -125,7 +134,8 @@ class ModelChoice:
         The regularised model's chosen prior width, in multiples of the prior scales (None:
         not fitted).
     widths : dict
-        ``{width: rms mm}`` of every prior width tried, on what the choice looked at.
+        ``{width: rms mm}`` of every prior width tried, on what the choice looked at (inf: no
+        held-out error; None in :meth:`as_dict`).
     """
 
     model: str
@@ -138,50 +148,70 @@ class ModelChoice:
 
     def _named(self, model: str) -> str:
         if model == "regularised" and self.width is not None:
-            return f"regularised model (prior width {self.width:g} x the prior scales)"
+            return (f"regularised model (prior width {self.width:g} x the prior scales: the "
+                    "tolerances as standard uncertainties, else 1 mm and 1 mrad)")
         return f"{model} model"
 
     @property
     def why(self) -> str:
         """The choice in one sentence."""
+        tie = f"within {TIE:.1%} of the smallest rms 3-D error on {self.by}"
         if self.asked != "auto":
             head = f"the {self._named(self.model)}, as asked"
-            if self.model == "regularised" and self.widths:
-                head += f"; its width the smallest rms 3-D error on {self.by}"
+            if self.model == "regularised" and self.widths and self.width is not None:
+                head += (f"; its width the smallest rms 3-D error on {self.by}"
+                         if self.widths[self.width] == min(self.widths.values())
+                         else f"; its width the weakest prior {tie}")
             return head
-        ranked = ", ".join(
-            f"{k}{f' (width {self.width:g})' if k == 'regularised' else ''} {v:.3f} mm"
-            for k, v in sorted(self.scores.items(), key=lambda kv: kv[1]))
+        if self.scores[self.model] > min(self.scores.values()):
+            return (f"auto: the {self._named(self.model)}, the simplest {tie} ("
+                    + self._ranked() + ")")
         return (f"auto: the {self._named(self.model)}, the smallest rms 3-D error on "
-                f"{self.by} ({ranked})")
+                f"{self.by} ({self._ranked()})")
+
+    def _ranked(self) -> str:
+        return ", ".join(
+            f"{k}{f' (width {self.width:g})' if k == 'regularised' and self.width else ''} "
+            + (f"{v:.3f} mm" if math.isfinite(v) else "no held-out error")
+            for k, v in sorted(self.scores.items(), key=lambda kv: kv[1]))
 
     def as_dict(self) -> dict[str, Any]:
+        def finite(v: float) -> float | None:
+            return v if math.isfinite(v) else None
+
         return {"model": self.model, "asked": self.asked, "by": self.by or None,
-                "scores": dict(self.scores), "why": self.why,
+                "scores": {k: finite(v) for k, v in self.scores.items()}, "why": self.why,
                 "prior_width": self.width,
-                "prior_widths": {f"{k:g}": v for k, v in self.widths.items()} or None,
+                "prior_widths": {f"{k:g}": finite(v) for k, v in self.widths.items()} or None,
                 "estimated": {k: list(c.estimated) for k, c in self.stages.items()}}
 
 
 def _rebased(cal: Any, mech: MechanismBase, model: str, outside: set[str],
-             freed: Sequence[str]) -> Any:
+             freed: Sequence[str], previous: str | None) -> Any:
     """A stage's calibration told against the device as given (its nominal values), not the
-    stage's start, the parameters outside its model held for that reason."""
+    stage's start (the ``previous`` model's estimate; None: the device), the parameters
+    outside its model held for that reason, and a parameter held where the previous model put
+    it said so."""
     why = f"not in the {model} model"
 
     def reason(n: str, r: str | None) -> str | None:
         if n in outside:
             return why
-        return r.replace("although `free` named it", f"although the {model} model names it"
-                         ) if r and n not in freed else r
+        if r and n not in freed:
+            r = r.replace("although `free` named it", f"although the {model} model names it")
+        if r and previous and cal.parameters[n].estimate != mech.parameters[n].nominal:
+            r = r.replace("held at its nominal value", f"held at the {previous} model's "
+                          "estimate")
+        return r
 
     params = {n: dataclasses.replace(e, nominal=mech.parameters[n].nominal,
                                      reason=reason(n, e.reason))
               for n, e in cal.parameters.items()}
     held = {n: reason(n, r) or "" for n, r in cal.identifiability.held.items()}
-    return dataclasses.replace(cal, mechanism=mech, parameters=params,
-                               identifiability=dataclasses.replace(cal.identifiability,
-                                                                   held=held))
+    return dataclasses.replace(
+        cal, mechanism=mech, parameters=params,
+        identifiability=dataclasses.replace(cal.identifiability, held=held),
+        baseline=f"the {previous} model" if previous else cal.baseline)
 
 
 def calibrate_model(mech: Mechanism, campaign: MeasurementSet, model: str, *,
@@ -223,10 +253,15 @@ def calibrate_model(mech: Mechanism, campaign: MeasurementSet, model: str, *,
     if model in ("full", "significant", "regularised"):
         wanted = ("registration", "offsets", model)
     by = ""
+    folds = options.get("folds", 5)
+    campaign_points = len(dict.fromkeys(campaign.point))
     if model in ("auto", "regularised"):
         by = (f"the validation session {validate_label}".rstrip() if validate is not None
-              else "the training session's k-fold held-out points")
+              else "the training session's k-fold held-out points" if folds >= 2
+              else "the training session's leave-one-point-out held-out points")
     folds_for_choice = model in ("auto", "regularised") and validate is None
+    # a candidate's score needs one scheme: the k-fold when asked, else leaving one point out
+    scored: bool | str = ("k-fold" if folds >= 2 else True) if folds_for_choice else False
     # every candidate is scored on the same k folds: each call shuffles with a copy of the
     # caller's generator, not with one generator advancing from call to call
     given = options.pop("rng", None)
@@ -237,9 +272,26 @@ def calibrate_model(mech: Mechanism, campaign: MeasurementSet, model: str, *,
     def score(cal: Any) -> float:
         if validate is not None:
             return float(np.sqrt(np.mean(session_errors(cal, validate) ** 2)))
+        # every observation's held-out error, the fit's flagged outliers too: the candidates
+        # are compared on the same points (each flags its own)
         v = cal.validation
-        return (float(v.kfold.calibrated_rms) if v is not None and v.kfold is not None
-                else float("inf"))
+        held = None if v is None else v.kfold if v.kfold is not None else v.holdout
+        if held is None:
+            return math.inf
+        return float(np.sqrt(np.mean(held.calibrated ** 2)))
+
+    def best(scores: Mapping[Any, float], order: Callable[[Any], Any]) -> Any:
+        """The smallest score; within :data:`TIE` of it, the first in ``order``."""
+        finite = [v for v in scores.values() if math.isfinite(v)]
+        if not finite:
+            raise InvalidInputError(
+                f"nothing held out to choose by: the training session's {campaign_points} "
+                f"points give no held-out error at `folds` {folds} (too few to leave some "
+                f"out with {len(names)} parameters, or too many to leave one out at a time "
+                "without folds): give another session (`validate`), more points or `folds` "
+                "of 2 or more", name="folds")
+        low = min(finite)
+        return min((k for k, v in scores.items() if v <= low * (1 + TIE)), key=order)
 
     stages: dict[str, Any] = {}
     calls: dict[str, tuple[MechanismBase, dict[str, Any]]] = {}
@@ -253,19 +305,19 @@ def calibrate_model(mech: Mechanism, campaign: MeasurementSet, model: str, *,
         hold = tuple(n for n in names if n not in allowed)
         last = name == wanted[-1] and model not in ("auto", "regularised")
         call = {"free": forced, "fix": hold, **options}
-        if name != "regularised":
-            stages[name] = calibrate_one(start, campaign, validate=last or folds_for_choice,
+        flat = set(model_parameters(device, "offsets")[0])   # the markers and the offsets
+        shrunk = sorted(n for n in allowed if n not in flat and n not in freed)
+        if name != "regularised" or not shrunk:
+            stages[name] = calibrate_one(start, campaign, validate=True if last else scored,
                                          **call)
         else:
-            registration = set(model_parameters(device, "registration")[0])
             tried = {}
             for k in PRIOR_WIDTHS:
-                prior = {n: k * prior_scale(start.parameters[n]) for n in sorted(allowed)
-                         if n not in registration}
-                tried[k] = calibrate_one(start, campaign, validate=folds_for_choice,
-                                         **call, prior=prior)
+                prior = {n: k * prior_scale(device.parameters[n]) for n in shrunk}
+                tried[k] = calibrate_one(start, campaign, validate=scored, **call,
+                                         prior=prior)
                 widths[k] = score(tried[k])
-            width = min(widths, key=lambda k: (widths[k], -k))   # a tie: the weaker prior
+            width = best(widths, lambda k: -k)   # within a tie: the weaker prior
             call["prior"] = tried[width].prior
             stages[name] = tried[width]
         calls[name] = (start, call)
@@ -276,14 +328,15 @@ def calibrate_model(mech: Mechanism, campaign: MeasurementSet, model: str, *,
     if model == "auto":
         scores = {k: (widths[width] if k == "regularised" and width is not None else score(c))
                   for k, c in stages.items()}
-        chosen = min(scores, key=lambda k: (scores[k], MODELS.index(k)))
+        chosen = best(scores, MODELS.index)   # within a tie: the simpler model
     result = stages[chosen]
-    if result.validation is None:   # the choice looked at another session: validate it too
+    if result.validation is None or scored == "k-fold":   # validate the choice in full
         begun, call = calls[chosen]
         result = calibrate_one(begun, campaign, validate=True, **call)
     _, candidates = model_parameters(device, chosen)
     outside = {n for n in names if n not in {*candidates, *freed} and n not in fixed}
-    return (_rebased(result, device, chosen, outside, freed),
+    previous = {"registration": None, "offsets": "registration"}.get(chosen, "offsets")
+    return (_rebased(result, device, chosen, outside, freed, previous),
             ModelChoice(chosen, model, scores, by, stages, width, widths))
 
 

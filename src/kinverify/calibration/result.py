@@ -158,6 +158,10 @@ class Calibration(Tabular):
     prior : dict
         ``{name: width}`` of the estimates a Gaussian prior held near the device's values (a
         regularised calibration: maximum a posteriori), in their units; empty: none.
+    baseline : str
+        What "before" is, the model every held-out and in-sample comparison starts from: the
+        nominal device, or the model a staged fit started from (``the offsets model``), each
+        with its best-fit frame.
     """
 
     mechanism: MechanismBase
@@ -192,6 +196,7 @@ class Calibration(Tabular):
     held_correlated: tuple[str, ...] = ()
     held_uncertainty: dict[str, float] = dataclasses.field(default_factory=dict)
     prior: dict[str, float] = dataclasses.field(default_factory=dict)
+    baseline: str = "the nominal device"
 
     @property
     def gain_threshold(self) -> float:
@@ -382,7 +387,7 @@ class Calibration(Tabular):
         return (f"held-out rms {h.nominal_rms:.4g} mm -> {h.calibrated_rms:.4g} mm "
                 f"({h.method}): the systematic error it removes, {removed:.3g} mm in "
                 f"quadrature, is no more than the instrument's uncertainty of a point "
-                f"({self.gain_threshold:.3g} mm); the nominal device with a fitted frame is as "
+                f"({self.gain_threshold:.3g} mm); {self.baseline} with a fitted frame is as "
                 "good (to do better: measure more postures spread over the workspace, "
                 "an optimal design, `design_calibration`, and check the device file and the "
                 "instrument's "
@@ -462,7 +467,7 @@ class Calibration(Tabular):
                                               "after": self.after.tolist(),
                                               "weight": self.weights.tolist()}},
             "outliers": list(self.outliers),
-            "prior": dict(self.prior) or None,
+            "prior": dict(self.prior) or None, "baseline": self.baseline,
             "validation": self.validation.as_dict() if self.validation is not None else None,
         }
 

@@ -20,8 +20,9 @@ centred on the value the problem holds) appends the rows f_scale (theta - centre
 the residuals: the maximum a posteriori estimate with noise f_scale per coordinate (ridge
 regression in the parameters' prior widths). The rows are under the same loss as the
 measurements (a robust loss is quadratic while a parameter stays within about a prior width of
-its centre). The covariance is then the linearised posterior's, C = s^2 (J^T J + f_scale^2
-W^-2)^-1 with s^2 the H1 scale above and W the widths.
+its centre). The covariance is then the linearised posterior's, C = (J^T J / s^2 + W^-2)^-1
+with s^2 the H1 scale above (the noise the residuals show) and W the widths: no standard error
+exceeds its prior's width.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from scipy.optimize import least_squares
 from .problem import FRAME_SCALES, Problem, default_scale
 
 __all__ = ["BOUND_FACTOR", "LOSSES", "FitResult", "Loss", "fit", "loss_slopes", "loss_weights",
-           "m_covariance", "scales_of"]
+           "m_covariance", "prior_rows", "scales_of"]
 
 Array = NDArray[np.float64]
 Loss = Literal["soft_l1", "huber", "linear"]
@@ -75,8 +76,8 @@ def loss_slopes(residuals: Array, loss: Loss, f_scale: float) -> Array:
 def m_covariance(jac: Array, residuals: Array, loss: Loss, f_scale: float,
                  information: Array | None = None) -> Array:
     """Huber's H1 covariance of an M-estimate (see the module), shape (p, p); with a prior's
-    ``information`` (p, p) added to J^T J (f_scale^2 W^-2: see the module), the linearised
-    posterior's."""
+    precision ``information`` (p, p: W^-2, see the module), the linearised posterior's,
+    (J^T J / s^2 + W^-2)^-1 with s^2 the H1 scale."""
     n, p = jac.shape
     w = loss_weights(residuals, loss, f_scale)
     slope = loss_slopes(residuals, loss, f_scale)
@@ -85,9 +86,10 @@ def m_covariance(jac: Array, residuals: Array, loss: Loss, f_scale: float,
         return np.full((p, p), np.inf)
     k = 1.0 + (p / n) * float(np.var(slope)) / mean**2
     scale2 = k**2 * float(np.sum((w * residuals) ** 2)) / max(n - p, 1) / mean**2
-    normal = jac.T @ jac if information is None else jac.T @ jac + information
     try:
-        return np.asarray(scale2 * np.linalg.inv(normal))
+        if information is None:
+            return np.asarray(scale2 * np.linalg.inv(jac.T @ jac))
+        return np.asarray(np.linalg.inv(jac.T @ jac / scale2 + information))
     except np.linalg.LinAlgError:
         return np.full((p, p), np.inf)
 
@@ -163,7 +165,7 @@ def scales_of(problem: Problem) -> Array:
     return np.concatenate([FRAME_SCALES, [default_scale(params[int(i)]) for i in problem.free]])
 
 
-def _prior_rows(problem: Problem, prior: Array | None, f_scale: float
+def prior_rows(problem: Problem, prior: Array | None, f_scale: float
                 ) -> tuple[Array, Array]:
     """The prior's row weights f_scale / width of the unknowns it constrains (the frame's
     none), shape (p,), and their centres (the values the problem holds), shape (p,)."""
@@ -189,7 +191,7 @@ def fit(problem: Problem, x0: Array, *, loss: Loss, f_scale: float,
     lo, hi = _bounds(problem)
     margin = 1e-9 * np.where(np.isfinite(lo), hi - lo, 0.0)
     start = np.clip(np.asarray(x0, dtype=np.float64), lo + margin, hi - margin)
-    weight, centre = _prior_rows(problem, prior, f_scale)
+    weight, centre = prior_rows(problem, prior, f_scale)
     rows = np.flatnonzero(weight)
     extra = np.zeros((rows.size, problem.size))
     extra[np.arange(rows.size), rows] = weight[rows]
@@ -213,7 +215,7 @@ def fit(problem: Problem, x0: Array, *, loss: Loss, f_scale: float,
         jac = problem.jacobian(x)
         sigma2 = float(np.sum(r * r) / max(r.size - problem.size, 1))
         cov = m_covariance(jac, r, loss, f_scale,
-                           np.diag(weight ** 2) if rows.size else None)
+                           np.diag((weight / f_scale) ** 2) if rows.size else None)
     at_bound = tuple(problem.names[k] for k in range(6, problem.size)
                      if np.isfinite(lo[k]) and (x[k] <= lo[k] + 2 * margin[k]
                                                 or x[k] >= hi[k] - 2 * margin[k]))

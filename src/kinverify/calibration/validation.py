@@ -185,16 +185,17 @@ def fold_assignment(point: Sequence[str], folds: int, rng: np.random.Generator
     return np.asarray(of_point[group])
 
 
-def planned_folds(points: int, folds: int) -> int:
+def planned_folds(points: int, folds: int, lopo: bool = True) -> int:
     """How many folds :func:`validate_calibration` fits (one or two fits each) for a campaign
     of ``points`` distinct points and a k-fold scheme of ``folds``: one per point left out (up
-    to :data:`LOPO_LIMIT` points), and k (none when k-fold would be leaving one point out
-    again). Fewer are fitted when a split leaves too few equations."""
+    to :data:`LOPO_LIMIT` points; none without ``lopo`` while a k-fold is asked), and k (none
+    when k-fold would be leaving one point out again). Fewer are fitted when a split leaves
+    too few equations."""
     if points < 2:
         return 0
-    lopo = points if points <= LOPO_LIMIT else 0
+    left = points if points <= LOPO_LIMIT and (lopo or int(folds) < 2) else 0
     k = int(folds)
-    return lopo + (0 if (k >= points and lopo) or k < 2 else min(k, points))
+    return left + (0 if (k >= points and left) or k < 2 else min(k, points))
 
 
 def _scheme(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDArray[np.intp],
@@ -244,7 +245,7 @@ def validate_calibration(mech: Mechanism, obs: Observations,
                          folds: int = 5, rng: np.random.Generator | None = None,
                          exclude: Sequence[int] = (),
                          progress: Progress | None = None,
-                         prior: Array | None = None) -> Validation:
+                         prior: Array | None = None, lopo: bool = True) -> Validation:
     """Held-out errors of a calibration: leave one point out, and k-fold.
 
     Parameters
@@ -271,14 +272,18 @@ def validate_calibration(mech: Mechanism, obs: Observations,
         last call has done == total: :mod:`kinverify.progress`).
     prior : ndarray, optional
         The free parameters' prior widths, as the full fit had them (every fold has them).
+    lopo : bool
+        False: no leaving one point out while a k-fold is asked (a model choice's score needs
+        the k-fold alone); the k-fold then stands for it.
     """
     mech = as_mechanism(mech)
     names, group = _groups(obs.point)
     m = len(names)
-    tally = Tally(progress, planned_folds(m, folds))
+    lopo = lopo or int(folds) < 2
+    tally = Tally(progress, planned_folds(m, folds, lopo))
     result = _validate(mech, obs, free, x_full, frame0, names, group, loss=loss,
                        f_scale=f_scale, folds=folds, rng=rng, exclude=exclude, tally=tally,
-                       prior=prior)
+                       prior=prior, lopo=lopo)
     tally.finish()
     return result
 
@@ -286,21 +291,21 @@ def validate_calibration(mech: Mechanism, obs: Observations,
 def _validate(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDArray[np.intp],
               x_full: Array, frame0: Array, names: list[str], group: NDArray[np.intp], *,
               loss: Loss, f_scale: float, folds: int, rng: np.random.Generator | None,
-              exclude: Sequence[int], tally: Tally, prior: Array | None = None
-              ) -> Validation:
+              exclude: Sequence[int], tally: Tally, prior: Array | None = None,
+              lopo: bool = True) -> Validation:
     m = len(names)
     notes = []
     holdout = None
     if m < 2:
         return Validation(None, None, "a single point: nothing to hold out")
-    if m <= LOPO_LIMIT:
+    if m <= LOPO_LIMIT and lopo:
         holdout = _scheme(mech, obs, free, x_full, frame0, group, m, "leave-one-point-out",
                           loss=loss, f_scale=f_scale, exclude=exclude, tally=tally,
                           prior=prior)
         if holdout is None:
             notes.append(f"leaving one of {m} points out leaves fewer equations than the "
                          f"{6 + len(free)} unknowns")
-    else:
+    elif lopo:
         notes.append(f"{m} points: the k-fold result stands for leaving one point out")
     kfold = None
     k = int(folds)
@@ -317,6 +322,6 @@ def _validate(mech: MechanismBase, obs: Observations, free: Sequence[int] | NDAr
                          f"{6 + len(free)} unknowns")
     elif folds:
         notes.append(f"{folds}-fold validation needs at least 2 points and 2 folds")
-    if holdout is None and m > LOPO_LIMIT:
+    if holdout is None and (m > LOPO_LIMIT or not lopo):
         holdout = kfold
     return Validation(holdout, kfold, "; ".join(notes))

@@ -480,7 +480,7 @@ OPTIONS = {
     "allow_gaps": "--allow-gaps", "pairs": "--pairs", "drift_window": "--drift-window",
     "margin": "--margin", "axis_files": "--iso230-2", "columns": "--columns",
     "delimiter": "--delimiter", "decimal": "--decimal", "min_time": "--min-time",
-    "setpoints": "--setpoints",
+    "setpoints": "--setpoints", "folds": "--folds", "validate": "--validate",
     "design_calibration": "kinverify design --optimal N",
 }
 

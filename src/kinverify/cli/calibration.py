@@ -314,9 +314,11 @@ def _print(cal: Any, doc: dict[str, Any], data_path: Path, device: str,
     r = doc["residuals"]
     pair = bool(cal.estimated)   # nothing estimated: one model, no before/after pair
     if pair:
+        before = ("nominal parameters" if cal.baseline == "the nominal device"
+                  else cal.baseline)
         console.print(f"  in-sample error: rms {r['before']['rms']:.4f} -> "
                       f"{r['after']['rms']:.4f} mm, max {r['before']['max']:.4f} -> "
-                      f"{r['after']['max']:.4f} mm (nominal parameters with a best-fit frame "
+                      f"{r['after']['max']:.4f} mm ({before} with a best-fit frame "
                       "-> calibrated)")
     else:
         console.print(f"  in-sample error: rms {r['before']['rms']:.4f} mm, max "
@@ -355,9 +357,9 @@ def _prior_line(cal: Any) -> str:
         widths.setdefault(unit, set()).add(width * factor)
     shown = "; ".join(f"{', '.join(f'{w:.3g}' for w in sorted(ws))} {u}"
                       for u, ws in widths.items())
-    return (f"a Gaussian prior at the values the fit started from holds {len(cal.prior)} "
-            f"estimates near them (maximum a posteriori), standard deviations {shown} (each "
-            "in --json: prior)")
+    return (f"a Gaussian prior at the device's values (the table's nominal) holds "
+            f"{len(cal.prior)} estimates near them (maximum a posteriori), standard deviations "
+            f"{shown} (each in --json: prior, in the parameters' units)")
 
 
 def _print_sessions(done: Any) -> None:
@@ -370,7 +372,7 @@ def _print_sessions(done: Any) -> None:
                     "nominal: the registration alone)", title_justify="left")
     for col, just in (("session", "left"), ("role", "left"), ("postures", "left"),
                       ("n", "right"), ("nominal", "right"), ("calibrated", "right"),
-                      ("±", "right")):
+                      ("se", "right")):
         t.add_column(col, justify=just)  # type: ignore[arg-type]
 
     def se(v: float | None) -> str:
@@ -385,7 +387,7 @@ def _print_sessions(done: Any) -> None:
                 t.add_row("", "", g, str(v["n"]), f"{v['nominal_rms']:.3f}",
                           f"{v['calibrated_rms']:.3f}", se(v["calibrated_rms_se"]))
     console.print(t)
-    console.print("±: the calibrated rms's standard error over the session's postures (delta "
+    console.print("se: the calibrated rms's standard error over the session's postures (delta "
                   "method: an rms over few postures is known to no better)", markup=False,
                   highlight=False)
 
