@@ -205,3 +205,4 @@ def test_nothing_to_shrink_is_no_width_chosen(tmp_path, capsys):
                    "--fix", "*", "--free", "marker.*", "--folds", "0")
     assert doc["model"]["prior_width"] is None and doc["model"]["prior_widths"] is None
     assert doc["prior"] is None and doc["model"]["why"] == "the regularised model, as asked"
+

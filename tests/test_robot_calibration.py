@@ -334,7 +334,21 @@ def test_the_corrected_urdf_read_back_is_the_calibration(tiago, capsys, tmp_path
     expected = float(np.sqrt(np.mean(errors_of(predicted, kv.load_measurements(
         tiago["val"], device=tiago["device"])) ** 2)))
     assert rms == pytest.approx(expected, abs=1e-3)
-    assert f"(rms {rms:.3f} mm: the training frame and the corrected file give" in README
+    assert (f"(rms {rms:.3f} mm of `analysis.error` in `results.json`: the training frame "
+            "and the corrected file give") in README
+
+
+@needs_tiago
+def test_the_validation_session_s_proof_is_said_without_out(tiago, capsys):
+    # the training session's leave-one-out finds no gain; the validation session proves one,
+    # and says so whether or not a corrected file is asked for
+    code, out, _ = run(capsys, "calibrate", tiago["train"], "--device", tiago["device"],
+                       "--model", "offsets", "--validate", tiago["val"], "--loss", "linear",
+                       "--instrument-sigma", "0.3", "--folds", "0")
+    assert code == 0 and "is as good" in out
+    proof = [line for line in out.splitlines() if "proves the gain" in line]
+    assert len(proof) == 1 and "written on that evidence" not in proof[0]
+    assert "se: the calibrated rms's standard error" in out
 
 
 @needs_tiago

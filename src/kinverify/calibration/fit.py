@@ -230,9 +230,10 @@ def _solve(mech: MechanismBase, obs: Observations, candidates: list[int], frame0
         p = params[i]
         u = default_scale(p)
         change = float(theta[i] - p.nominal)
+        own = ("its tolerance as a standard uncertainty" if p.standard_uncertainty
+               else "no tolerance stated: 1e-3 of its value or of one unit, a guess")
         poorly = (f"the campaign's noise alone leaves it +/- {_in_unit(se[k], p.unit)}, no "
-                  f"better than its own uncertainty +/- {_in_unit(u, p.unit)} (its tolerance "
-                  "as a standard uncertainty)")
+                  f"better than its own uncertainty +/- {_in_unit(u, p.unit)} ({own})")
         z = abs(change) / se[k] if np.isfinite(se[k]) and se[k] > 0 else 0.0
         p_wald = float(2.0 * scipy.stats.norm.sf(z))
         if z > HOLD_Z:

@@ -161,8 +161,9 @@ def calibrate(data: Path | None, device_file: Path | None, gauge_file: Path | No
     else:
         _print(cal, doc, data_path, device_note(mech, device_file), m.notes)
         _print_sessions(done)
-        if proven and out is not None:
-            console.print(f"  {proven}: the corrected device is written on that evidence",
+        if proven:
+            console.print(f"  {proven}" + (": the corrected device is written on that evidence"
+                                           if out is not None else ""),
                           markup=False, highlight=False)
     if refused is not None:
         # a result, not a bad input: one line (the verdict is above, or in the JSON), exit 1
