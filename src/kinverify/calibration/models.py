@@ -298,6 +298,7 @@ def calibrate_model(mech: Mechanism, campaign: MeasurementSet, model: str, *,
     widths: dict[float, float] = {}
     width = None
     start: MechanismBase = device
+    flat = set(model_parameters(device, "offsets")[0])   # the markers and the offsets
     for name in wanted:
         forced, candidates = model_parameters(device, name)
         forced = tuple(n for n in (*forced, *freed) if n not in fixed)
@@ -305,7 +306,6 @@ def calibrate_model(mech: Mechanism, campaign: MeasurementSet, model: str, *,
         hold = tuple(n for n in names if n not in allowed)
         last = name == wanted[-1] and model not in ("auto", "regularised")
         call = {"free": forced, "fix": hold, **options}
-        flat = set(model_parameters(device, "offsets")[0])   # the markers and the offsets
         shrunk = sorted(n for n in allowed if n not in flat and n not in freed)
         if name != "regularised" or not shrunk:
             stages[name] = calibrate_one(start, campaign, validate=True if last else scored,
@@ -326,8 +326,7 @@ def calibrate_model(mech: Mechanism, campaign: MeasurementSet, model: str, *,
     scores: dict[str, float] = {}
     chosen = model
     if model == "auto":
-        scores = {k: (widths[width] if k == "regularised" and width is not None else score(c))
-                  for k, c in stages.items()}
+        scores = {k: score(c) for k, c in stages.items()}
         chosen = best(scores, MODELS.index)   # within a tie: the simpler model
     result = stages[chosen]
     if result.validation is None or scored == "k-fold":   # validate the choice in full

@@ -65,6 +65,8 @@ class PostureImport:
     left: tuple[str, ...]
     source: str
     sha256: str
+    #: What else the reader noticed: none (the instruments' importers' result has them).
+    notes: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, object]:
         return {"source": self.source, "sha256": self.sha256, "rows": self.rows,

@@ -124,11 +124,8 @@ def import_file(fmt: str, source: Path, device_file: Path | None, out: Path,
         if given:
             raise click.UsageError(f"{given[0]} is not an option of the figaroh format")
         mech = load_device(device_file).mechanism
-        done = import_static_postures(source, mech, fmt=fmt, markers=_marker(markers) or None)
-        text, rows, observations, taken, left, sha = (done.text, done.rows, done.observations,
-                                                      done.taken, done.left, done.sha256)
-        doc: dict[str, Any] = dict(done.as_dict())
-        notes: tuple[str, ...] = ()
+        done: Any = import_static_postures(source, mech, fmt=fmt,
+                                           markers=_marker(markers) or None)
     else:
         from ..instruments.imported import ImportOptions
         from ..instruments.importers import run_import
@@ -141,25 +138,20 @@ def import_file(fmt: str, source: Path, device_file: Path | None, out: Path,
             from ..device import load_device
 
             mech = load_device(device_file).mechanism
-        imported = run_import(fmt, source, ImportOptions(
+        done = run_import(fmt, source, ImportOptions(
             units=units, columns=_columns(columns), delimiter=delimiter, decimal=decimal,
             frame=frame, band=band, min_time=min_time, setpoints=setpoints, device=mech))
-        text, rows, observations, taken, left, sha = (
-            imported.text, imported.rows, imported.observations, imported.taken,
-            imported.left, imported.sha256)
-        doc = imported.as_dict()
-        notes = imported.notes
-    atomic_write_text(out, text)
+    atomic_write_text(out, done.text)
     if as_json:
-        emit_json(doc | {"out": str(out)})
+        emit_json(dict(done.as_dict()) | {"out": str(out)})
         return
     unit = "postures" if fmt == "figaroh" else "rows"
-    console.print(f"imported {source} ({fmt}, sha256 {sha[:16]}...): {rows} {unit}, "
-                  f"{observations} observations", highlight=False, markup=False)
-    for column, how in taken.items():
+    console.print(f"imported {source} ({fmt}, sha256 {done.sha256[:16]}...): {done.rows} "
+                  f"{unit}, {done.observations} observations", highlight=False, markup=False)
+    for column, how in done.taken.items():
         console.print(f"  {column} <- {how}", highlight=False, markup=False)
-    if left:
-        console.print(f"  left out: {', '.join(left)}", highlight=False, markup=False)
-    for note in notes:
+    if done.left:
+        console.print(f"  left out: {', '.join(done.left)}", highlight=False, markup=False)
+    for note in done.notes:
         console.print(f"  note: {note}", highlight=False, markup=False)
     console.print(f"wrote {out}", highlight=False, markup=False)
